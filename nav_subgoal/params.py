@@ -1,0 +1,96 @@
+"""The planner's tunables in one validated dataclass, with units in the names."""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields, replace
+import math
+
+STRATEGIES = ('left', 'right', 'closer')  # Fig. 12 (a)-(c)
+
+
+class ParameterError(ValueError):
+    """An invalid parameter value; the message names the parameter."""
+
+    def __init__(self, name: str, message: str):
+        super().__init__(f'{name}: {message}')
+        self.name = name
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Every tunable of the planner core.
+
+    The defaults are the paper's: r = body radius + safety clearance, rho = 2 r (eq. 5),
+    no extra range uncertainty (eq. 2 as written).
+    """
+
+    body_radius_m: float = 0.10
+    safety_clearance_m: float = 0.03
+    exit_clearance_m: float = 0.02          # epsilon of Sec. 5
+    rho_factor: float = 2.0                 # rho = rho_factor * r (eq. 5)
+    extra_range_uncertainty_m: float = 0.0  # added to u_i of eq. 2; 0 = paper-faithful
+    goal_tolerance_m: float = 0.05
+    subgoal_tolerance_m: float = 0.03
+    max_linear_speed_mps: float = 0.4
+    max_angular_speed_radps: float = 1.5
+    max_linear_accel_mps2: float = 1.0
+    max_angular_accel_radps2: float = 4.0
+    heading_tolerance_rad: float = 0.05     # turn in place until the heading error is below
+    strategy: str = 'left'
+    # Mounting pose of the laser on the robot (base_link), as in Sec. 8 (off-centre sensor).
+    laser_x_m: float = 0.0
+    laser_y_m: float = 0.0
+    laser_yaw_rad: float = 0.0
+
+    def __post_init__(self):
+        self.validate()
+
+    @property
+    def effective_radius_m(self) -> float:
+        """Return r: body radius plus safety clearance (eq. 2)."""
+        return self.body_radius_m + self.safety_clearance_m
+
+    @property
+    def rho_m(self) -> float:
+        """Return the partition constant rho (eq. 5)."""
+        return self.rho_factor * self.effective_radius_m
+
+    def validate(self) -> None:
+        """Raise ParameterError naming the first invalid parameter."""
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == 'strategy':
+                if value not in STRATEGIES:
+                    raise ParameterError(f.name, f'must be one of {", ".join(STRATEGIES)}, '
+                                                 f'got {value!r}')
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(f.name, f'must be a number, got {value!r}')
+            if not math.isfinite(value):
+                raise ParameterError(f.name, f'must be finite, got {value!r}')
+        positive = ('body_radius_m', 'exit_clearance_m', 'rho_factor', 'goal_tolerance_m',
+                    'subgoal_tolerance_m', 'max_linear_speed_mps', 'max_angular_speed_radps',
+                    'max_linear_accel_mps2', 'max_angular_accel_radps2',
+                    'heading_tolerance_rad')
+        for name in positive:
+            if getattr(self, name) <= 0.0:
+                raise ParameterError(name, f'must be > 0, got {getattr(self, name)!r}')
+        for name in ('safety_clearance_m', 'extra_range_uncertainty_m'):
+            if getattr(self, name) < 0.0:
+                raise ParameterError(name, f'must be >= 0, got {getattr(self, name)!r}')
+        if self.heading_tolerance_rad >= math.pi / 2:
+            raise ParameterError('heading_tolerance_rad', 'must be < pi/2')
+        if self.exit_clearance_m >= self.effective_radius_m:
+            raise ParameterError('exit_clearance_m',
+                                 'must be smaller than the effective radius r')
+
+    def with_changes(self, **changes) -> 'PlannerParams':
+        """Return a validated copy with some values changed; unknown names are refused."""
+        known = {f.name for f in fields(self)}
+        for name in changes:
+            if name not in known:
+                raise ParameterError(name, 'unknown parameter')
+        return replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        """Return the parameters as a plain dict."""
+        return asdict(self)
