@@ -1,0 +1,65 @@
+"""Left and right exits of obstacle points and boundaries (Sec. 5, Fig. 5-6).
+
+For the circle (O_i, R_i = r + u_i) seen from C at distance d, the tangent points lie at
++-asin(R_i / d) from the bearing of O_i (left = counter-clockwise); the exit is the tangent
+point pushed outward along the radius by epsilon: E = T + eps * (T - O_i) / R_i.
+
+The left exit of a boundary is the point exit with the most counter-clockwise bearing. The
+bearings are unwrapped along the boundary's counter-clockwise points, so that a boundary
+spanning more than half a turn around C still has a well-defined left-most exit.
+LeftObst / RightObst are the points that produce them, not necessarily the end points.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from nav_subgoal.boundaries import BoundaryField
+from nav_subgoal.obstacle_points import ObstaclePointField
+from nav_subgoal.params import PlannerParams
+
+LEFT = 1
+RIGHT = -1
+
+
+@dataclass(frozen=True)
+class Exit:
+    """An exit point and the obstacle point that produces it."""
+
+    exit_xy: np.ndarray     # E_L or E_R
+    obstacle_index: int     # index of LeftObst(b) / RightObst(b) in the OPF
+    bearing_rad: float      # bearing of C->E (unwrapped along the boundary)
+
+
+def tangent_angles(center_xy: np.ndarray, points_xy: np.ndarray,
+                   radii_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return (bearing of O_i, half-angle asin(R_i/d), tangent length) seen from C."""
+    v = points_xy - center_xy
+    d = np.hypot(v[:, 0], v[:, 1])
+    bearing = np.arctan2(v[:, 1], v[:, 0])
+    ratio = np.minimum(radii_m / np.maximum(d, 1e-12), 1.0)
+    return bearing, np.arcsin(ratio), np.sqrt(np.maximum(d * d - radii_m * radii_m, 0.0))
+
+
+def point_exits(center_xy: np.ndarray, points_xy: np.ndarray, radii_m: np.ndarray,
+                clearance_m: float, side: int) -> tuple[np.ndarray, np.ndarray]:
+    """Return the exits (M, 2) of each circle on one side, and their bearings (Fig. 5)."""
+    bearing, half, tangent = tangent_angles(center_xy, points_xy, radii_m)
+    phi = bearing + side * half
+    t = center_xy + tangent[:, None] * np.column_stack((np.cos(phi), np.sin(phi)))
+    outward = (t - points_xy) / np.maximum(radii_m, 1e-12)[:, None]
+    return t + clearance_m * outward, phi
+
+
+def boundary_exit(opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
+                  center_xy: np.ndarray, k: int, side: int) -> Exit:
+    """LeftExit(b) / RightExit(b) with LeftObst(b) / RightObst(b), for boundary k (Fig. 6)."""
+    idx = obf.members(k)
+    p = opf.points_xy[idx]
+    radii = opf.expanded_radius_m(params)[idx]
+    bearing, half, tangent = tangent_angles(center_xy, p, radii)
+    phi = np.unwrap(bearing) + side * half
+    j = int(np.argmax(side * phi))
+    exits, _ = point_exits(center_xy, p[j:j + 1], radii[j:j + 1], params.exit_clearance_m, side)
+    return Exit(exits[0], int(idx[j]), float(phi[j]))
