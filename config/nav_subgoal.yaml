@@ -1,0 +1,49 @@
+# Parameters of the nav_subgoal nodes. Load with:
+#   ros2 run nav_subgoal planner_node --ros-args --params-file config/nav_subgoal.yaml
+# Every value is a float where the parameter is a float (ROS parameters are typed: write 0.0).
+planner_node:
+  ros__parameters:
+    # Robot and planner (PlannerParams; the paper's defaults).
+    body_radius_m: 0.10
+    safety_clearance_m: 0.03
+    exit_clearance_m: 0.02
+    rho_factor: 2.0
+    extra_range_uncertainty_m: 0.0
+    goal_tolerance_m: 0.05
+    subgoal_tolerance_m: 0.03
+    max_linear_speed_mps: 0.4
+    max_angular_speed_radps: 1.5
+    max_linear_accel_mps2: 1.0
+    max_angular_accel_radps2: 4.0
+    heading_tolerance_rad: 0.05
+    strategy: left            # left | right | closer
+    # Laser mount: pose of the scan's frame in base_link.
+    laser_x_m: 0.0
+    laser_y_m: 0.0
+    laser_yaw_rad: 0.0
+    # Node.
+    scan_timeout_s: 0.2
+    odom_timeout_s: 0.2
+    watchdog_rate_hz: 50.0
+    odom_frame: odom
+    base_frame: base_link
+    laser_frame: ''           # '' accepts scans in any frame
+    use_stamped_cmd_vel: false
+    markers_rate_hz: 10.0
+    status_rate_hz: 5.0
+    path_spacing_m: 0.02
+    path_max_poses: 5000
+
+fake_laser_node:
+  ros__parameters:
+    mode: sim                 # sim | replay (replay: the bag tools)
+    world_file: ''            # '' = the default world (config/worlds/default.yaml)
+    seed: 0
+    scan_rate_hz: 40.0
+    odom_rate_hz: 50.0
+    cmd_vel_timeout_s: 0.5
+    use_stamped_cmd_vel: false
+    publish_clock: false
+    laser_frame: laser
+    odom_frame: odom
+    base_frame: base_link

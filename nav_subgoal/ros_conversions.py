@@ -1,0 +1,423 @@
+"""
+Pure conversions between ROS 2 messages and the planner core's types.
+
+Nothing here creates a node or touches DDS. Readers are duck-typed on field names, so the
+messages rosbags deserialises work as well as rclpy's. Writers import the message classes
+lazily and return rclpy messages.
+
+Frames (REP 105): poses, goals, markers and paths are in ``odom``; the scan is in the laser
+frame, mounted on ``base_link`` by the planner's ``laser_*`` parameters.
+"""
+from __future__ import annotations
+
+import array
+import json
+import math
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from nav_subgoal.types import LaserScan, Mode, NavigatorOutput, Pose2D, VelocityCommand
+
+#: Status ``outcome`` values, by navigator mode (``cancelled`` and ``stopped`` come from the node).
+OUTCOME_BY_MODE = {
+    Mode.IDLE: 'idle',
+    Mode.MOVING_TO_GOAL: 'active',
+    Mode.FOLLOWING_LEFT: 'active',
+    Mode.FOLLOWING_RIGHT: 'active',
+    Mode.CONTACT: 'active',
+    Mode.GOAL_REACHED: 'reached',
+    Mode.UNREACHABLE: 'unreachable',
+}
+
+#: Marker namespaces published on ``~/markers``, in drawing order.
+MARKER_NAMESPACES = ('robot', 'goal', 'obstacle_points', 'uncertainty', 'boundaries',
+                     'blocking_set', 'exits', 'subgoal', 'lane')
+
+
+class GoalFrameError(ValueError):
+    """A goal in a frame the planner does not accept, or one it cannot transform yet."""
+
+
+# --------------------------------------------------------------------------- time and angles
+
+
+def stamp_to_s(stamp) -> float:
+    """Return a builtin_interfaces/Time (or anything with sec/nanosec) in seconds."""
+    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
+
+
+def s_to_stamp(t_s: float):
+    """Return builtin_interfaces/Time for a time in seconds (>= 0)."""
+    from builtin_interfaces.msg import Time
+    t_s = max(0.0, float(t_s))
+    sec = int(math.floor(t_s))
+    nanosec = int(round((t_s - sec) * 1e9))
+    if nanosec >= 1_000_000_000:
+        sec, nanosec = sec + 1, nanosec - 1_000_000_000
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def yaw_from_quaternion(q) -> float:
+    """Return the yaw (rotation about z) of a geometry_msgs/Quaternion-like object."""
+    x, y, z, w = float(q.x), float(q.y), float(q.z), float(q.w)
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def quaternion_from_yaw(yaw_rad: float):
+    """Return a geometry_msgs/Quaternion rotating by yaw about z."""
+    from geometry_msgs.msg import Quaternion
+    return Quaternion(x=0.0, y=0.0, z=math.sin(0.5 * yaw_rad), w=math.cos(0.5 * yaw_rad))
+
+
+# --------------------------------------------------------------------------- inputs
+
+
+def scan_from_msg(msg) -> LaserScan:
+    """
+    Convert a sensor_msgs/LaserScan (rclpy or rosbags) to a validated core LaserScan.
+
+    Raises ValueError, naming the field, for: empty ranges; a range count that does not match
+    angle_min/angle_max/angle_increment; intensities of another length; a non-finite angle or
+    range limit; a zero or non-finite angle_increment; range_min > range_max or range_min < 0.
+    Range values themselves follow REP 117 (inf, -inf and NaN are kept for the core).
+    """
+    ranges = np.asarray(msg.ranges, dtype=float).reshape(-1)
+    n = ranges.size
+    if n == 0:
+        raise ValueError('scan: ranges is empty')
+    angle_min, angle_max = float(msg.angle_min), float(msg.angle_max)
+    inc = float(msg.angle_increment)
+    range_min, range_max = float(msg.range_min), float(msg.range_max)
+    for name, value in (('angle_min', angle_min), ('angle_max', angle_max),
+                        ('angle_increment', inc), ('range_min', range_min),
+                        ('range_max', range_max)):
+        if not math.isfinite(value):
+            raise ValueError(f'scan: {name} is not finite ({value!r})')
+    if inc == 0.0:
+        raise ValueError('scan: angle_increment is zero')
+    if range_min < 0.0:
+        raise ValueError(f'scan: range_min is negative ({range_min!r})')
+    if range_min > range_max:
+        raise ValueError(f'scan: range_min {range_min!r} > range_max {range_max!r}')
+    if abs(n * inc) > 2.0 * math.pi + abs(inc) + 1e-6:
+        raise ValueError(f'scan: {n} beams of {inc!r} rad span more than a full turn')
+    expected = (angle_max - angle_min) / inc + 1.0
+    # Drivers differ by one beam in how they round angle_max; more than that is a broken scan.
+    if n > 1 and abs(expected - n) > 1.5:
+        raise ValueError(f'scan: {n} ranges but angle_min/angle_max/angle_increment '
+                         f'give {expected:.1f} beams')
+    intensities = getattr(msg, 'intensities', None)
+    if intensities is not None and len(intensities) not in (0, n):
+        raise ValueError(f'scan: {len(intensities)} intensities for {n} ranges')
+    header = getattr(msg, 'header', None)
+    stamp_s = stamp_to_s(header.stamp) if header is not None else 0.0
+    frame_id = str(header.frame_id) if header is not None else ''
+    ranges.setflags(write=False)
+    return LaserScan(angle_min_rad=angle_min, angle_increment_rad=inc,
+                     range_min_m=range_min, range_max_m=range_max, ranges_m=ranges,
+                     stamp_s=stamp_s, frame_id=frame_id)
+
+
+def pose_from_odometry(msg) -> Pose2D:
+    """Return base_link's planar pose in odom from a nav_msgs/Odometry-like message."""
+    pose = msg.pose.pose
+    values = (float(pose.position.x), float(pose.position.y),
+              yaw_from_quaternion(pose.orientation))
+    if not all(math.isfinite(v) for v in values):
+        raise ValueError(f'odom: pose is not finite {values!r}')
+    return Pose2D(*values)
+
+
+def command_from_twist(msg) -> VelocityCommand:
+    """Return the command of a geometry_msgs/Twist or TwistStamped (non-finite -> ValueError)."""
+    twist = getattr(msg, 'twist', msg)
+    v, w = float(twist.linear.x), float(twist.angular.z)
+    if not (math.isfinite(v) and math.isfinite(w)):
+        raise ValueError(f'cmd_vel: not finite (linear.x={v!r}, angular.z={w!r})')
+    return VelocityCommand(v, w)
+
+
+def goal_from_pose_stamped(msg, robot_pose: Pose2D | None, *, odom_frame: str = 'odom',
+                           base_frame: str = 'base_link') -> tuple[float, float]:
+    """
+    Return the goal (x, y) in odom from a geometry_msgs/PoseStamped.
+
+    A goal in ``odom_frame`` is taken as is; one in ``base_frame`` is transformed with the
+    robot's pose at receipt. Any other frame, or a base_link goal before any odometry, raises
+    GoalFrameError with a message meant for the log.
+    """
+    frame = str(msg.header.frame_id).lstrip('/')
+    x, y = float(msg.pose.position.x), float(msg.pose.position.y)
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise GoalFrameError(f'goal refused: position ({x!r}, {y!r}) is not finite')
+    if frame == odom_frame:
+        return x, y
+    if frame == base_frame:
+        if robot_pose is None:
+            raise GoalFrameError(f"goal refused: frame '{frame}' needs the robot pose, "
+                                 'and no odometry has arrived yet')
+        p = robot_pose.compose(Pose2D(x, y, 0.0))
+        return p.x_m, p.y_m
+    raise GoalFrameError(f"goal refused: frame '{msg.header.frame_id}' is neither "
+                         f"'{odom_frame}' nor '{base_frame}' (no TF lookups here)")
+
+
+# --------------------------------------------------------------------------- outputs
+
+
+def twist_from_command(cmd: VelocityCommand):
+    """Return geometry_msgs/Twist for a command."""
+    from geometry_msgs.msg import Twist
+    msg = Twist()
+    msg.linear.x = float(cmd.linear_mps)
+    msg.angular.z = float(cmd.angular_radps)
+    return msg
+
+
+def twist_stamped_from_command(cmd: VelocityCommand, stamp, frame_id: str = 'base_link'):
+    """Return geometry_msgs/TwistStamped for a command (stamp: builtin_interfaces/Time)."""
+    from geometry_msgs.msg import TwistStamped
+    msg = TwistStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.twist = twist_from_command(cmd)
+    return msg
+
+
+def scan_to_msg(scan: LaserScan, stamp, frame_id: str, *, scan_time_s: float = 0.0):
+    """Return sensor_msgs/LaserScan for a core LaserScan."""
+    from sensor_msgs.msg import LaserScan as LaserScanMsg
+    n = len(scan.ranges_m)
+    msg = LaserScanMsg()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.angle_min = float(scan.angle_min_rad)
+    msg.angle_max = float(scan.angle_min_rad + scan.angle_increment_rad * (n - 1))
+    msg.angle_increment = float(scan.angle_increment_rad)
+    msg.scan_time = float(scan_time_s)
+    msg.time_increment = float(scan_time_s / n) if n and scan_time_s > 0.0 else 0.0
+    msg.range_min = float(scan.range_min_m)
+    msg.range_max = float(scan.range_max_m)
+    msg.ranges = array.array('f', np.asarray(scan.ranges_m, dtype=np.float32).tobytes())
+    return msg
+
+
+def odometry_msg(pose: Pose2D, command: VelocityCommand, stamp, *, odom_frame: str = 'odom',
+                 base_frame: str = 'base_link'):
+    """Return nav_msgs/Odometry of base_link in odom, with the body-frame twist."""
+    from nav_msgs.msg import Odometry
+    msg = Odometry()
+    msg.header.stamp = stamp
+    msg.header.frame_id = odom_frame
+    msg.child_frame_id = base_frame
+    msg.pose.pose.position.x = float(pose.x_m)
+    msg.pose.pose.position.y = float(pose.y_m)
+    msg.pose.pose.orientation = quaternion_from_yaw(pose.yaw_rad)
+    msg.twist.twist = twist_from_command(command)
+    return msg
+
+
+def _finite_or_none(value, digits: int = 3):
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        return None
+    return round(value, digits) if math.isfinite(value) else None
+
+
+def _xy_or_none(xy):
+    if xy is None:
+        return None
+    xy = np.asarray(xy, dtype=float).reshape(-1)
+    return [_finite_or_none(xy[0]), _finite_or_none(xy[1])]
+
+
+def status_dict(output: NavigatorOutput, *, outcome: str | None = None, reason: str | None = None,
+                goal_xy: Sequence[float] | None = None, stamp_s: float | None = None) -> dict:
+    """Return the status fields for one navigator output (see status_text)."""
+    mode = output.mode.value if isinstance(output.mode, Mode) else str(output.mode)
+    return {
+        'mode': mode,
+        'outcome': outcome or OUTCOME_BY_MODE.get(output.mode, 'active'),
+        'reason': output.reason if reason is None else reason,
+        'd_min_m': _finite_or_none(output.d_min_m),
+        'distance_to_goal_m': _finite_or_none(output.distance_to_goal_m),
+        'goal': _xy_or_none(goal_xy),
+        'subgoal': _xy_or_none(output.subgoal_xy),
+        'cmd': [_finite_or_none(output.command.linear_mps),
+                _finite_or_none(output.command.angular_radps)],
+        'stamp': _finite_or_none(stamp_s, 3) if stamp_s is not None else None,
+    }
+
+
+def status_text(output: NavigatorOutput, **kwargs) -> str:
+    """
+    Return the status as one compact JSON line (the std_msgs/String ``~/status`` payload).
+
+    Keys: mode, outcome (idle|active|reached|unreachable|cancelled|stopped), reason, d_min_m,
+    distance_to_goal_m, goal [x, y] in odom or null, subgoal [x, y] or null, cmd [v, w], stamp.
+    Non-finite numbers are written as null, so the line is strict JSON.
+    """
+    return json.dumps(status_dict(output, **kwargs), separators=(', ', ': '))
+
+
+def path_msg(poses_xy: Iterable[Sequence[float]], stamp, frame_id: str = 'odom'):
+    """Return nav_msgs/Path through the given (x, y) points, each oriented along the path."""
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path
+    pts = [(float(p[0]), float(p[1])) for p in poses_xy]
+    msg = Path()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    yaw = 0.0
+    for i, (x, y) in enumerate(pts):
+        if i + 1 < len(pts):
+            dx, dy = pts[i + 1][0] - x, pts[i + 1][1] - y
+            if dx or dy:
+                yaw = math.atan2(dy, dx)
+        ps = PoseStamped()
+        ps.header = msg.header
+        ps.pose.position.x, ps.pose.position.y = x, y
+        ps.pose.orientation = quaternion_from_yaw(yaw)
+        msg.poses.append(ps)
+    return msg
+
+
+# --------------------------------------------------------------------------- markers
+
+_PALETTE = ((0.90, 0.10, 0.29), (0.24, 0.71, 0.29), (0.26, 0.39, 0.85), (0.96, 0.51, 0.19),
+            (0.57, 0.12, 0.71), (0.27, 0.94, 0.94), (0.94, 0.20, 0.90), (0.74, 0.96, 0.05),
+            (0.98, 0.75, 0.83), (0.00, 0.50, 0.50), (0.60, 0.39, 0.16), (0.50, 0.00, 0.00))
+
+
+def boundary_colour(k: int) -> tuple[float, float, float]:
+    """Return the RGB colour of boundary k (a 12-colour cycle, distinct neighbours)."""
+    return _PALETTE[int(k) % len(_PALETTE)]
+
+
+def _marker(ns: str, mid: int, mtype: int, stamp, frame_id: str, rgba, scale) -> object:
+    from visualization_msgs.msg import Marker
+    m = Marker()
+    m.header.stamp = stamp
+    m.header.frame_id = frame_id
+    m.ns, m.id, m.type, m.action = ns, int(mid), int(mtype), Marker.ADD
+    m.pose.orientation.w = 1.0
+    m.scale.x, m.scale.y, m.scale.z = (float(s) for s in scale)
+    m.color.r, m.color.g, m.color.b, m.color.a = (float(c) for c in rgba)
+    return m
+
+
+def _point(x: float, y: float, z: float = 0.0):
+    from geometry_msgs.msg import Point
+    return Point(x=float(x), y=float(y), z=float(z))
+
+
+def _points(xy: np.ndarray, z: float = 0.0) -> list:
+    return [_point(x, y, z) for x, y in np.asarray(xy, dtype=float).reshape(-1, 2)]
+
+
+def _circle(cx: float, cy: float, r: float, n: int = 32) -> list:
+    t = np.linspace(0.0, 2.0 * math.pi, n + 1)
+    return _points(np.column_stack([cx + r * np.cos(t), cy + r * np.sin(t)]))
+
+
+def markers_from_output(output: NavigatorOutput, *, pose: Pose2D | None, radius_m: float,
+                        goal_xy: Sequence[float] | None, stamp, frame_id: str = 'odom'):
+    """
+    Return the visualization_msgs/MarkerArray drawing what one navigator step saw.
+
+    The array starts with a DELETEALL, then namespaces (all in ``frame_id``):
+    ``robot`` (disc of radius r), ``goal``, ``obstacle_points`` (POINTS, grey),
+    ``uncertainty`` (LINE_LIST: each point's +/- u_i interval along its beam), ``boundaries``
+    (one LINE_STRIP per boundary, id = boundary index, colour boundary_colour(id)),
+    ``blocking_set`` (LINE_STRIPs, red, thick), ``exits`` (id 0 left exit green, id 1 right
+    exit blue), ``subgoal`` (id 0 sphere at S, id 1 line to its obstacle point) and ``lane``
+    (LINE_STRIP outline of the 2 r wide lane C-S being checked).
+    """
+    from visualization_msgs.msg import Marker, MarkerArray
+    arr = MarkerArray()
+    clear = Marker()
+    clear.header.stamp, clear.header.frame_id, clear.action = stamp, frame_id, Marker.DELETEALL
+    arr.markers.append(clear)
+    if pose is not None:
+        m = _marker('robot', 0, Marker.LINE_STRIP, stamp, frame_id, (1.0, 1.0, 1.0, 0.9),
+                    (0.01, 0.0, 0.0))
+        m.points = _circle(pose.x_m, pose.y_m, radius_m)
+        m.points += [_point(pose.x_m, pose.y_m),
+                     _point(pose.x_m + radius_m * math.cos(pose.yaw_rad),
+                            pose.y_m + radius_m * math.sin(pose.yaw_rad))]
+        arr.markers.append(m)
+    if goal_xy is not None:
+        m = _marker('goal', 0, Marker.CYLINDER, stamp, frame_id, (1.0, 0.84, 0.0, 0.8),
+                    (0.15, 0.15, 0.05))
+        m.pose.position = _point(goal_xy[0], goal_xy[1])
+        arr.markers.append(m)
+    opf = output.opf
+    pts = np.asarray(getattr(opf, 'points_xy', np.zeros((0, 2))), dtype=float).reshape(-1, 2)
+    if len(pts):
+        m = _marker('obstacle_points', 0, Marker.POINTS, stamp, frame_id, (0.7, 0.7, 0.7, 1.0),
+                    (0.02, 0.02, 0.0))
+        m.points = _points(pts)
+        arr.markers.append(m)
+        u = np.asarray(getattr(opf, 'uncertainty_m', np.zeros(len(pts))), dtype=float)
+        centre = np.asarray(getattr(opf, 'center_xy', pts.mean(axis=0)), dtype=float)
+        d = pts - centre
+        norm = np.linalg.norm(d, axis=1, keepdims=True)
+        unit = np.divide(d, norm, out=np.zeros_like(d), where=norm > 0)
+        ends = np.empty((2 * len(pts), 2))
+        ends[0::2] = pts - unit * u[:, None]
+        ends[1::2] = pts + unit * u[:, None]
+        m = _marker('uncertainty', 0, Marker.LINE_LIST, stamp, frame_id, (1.0, 0.55, 0.0, 0.6),
+                    (0.005, 0.0, 0.0))
+        m.points = _points(ends)
+        arr.markers.append(m)
+    obf = output.obf
+    count = int(getattr(obf, 'count', 0) or 0)
+    blocking = {int(k) for k in output.blocking_set}
+    for k in range(count if len(pts) else 0):
+        idx = np.asarray(obf.members(k), dtype=int)
+        if idx.size == 0:
+            continue
+        m = _marker('boundaries', k, Marker.LINE_STRIP if idx.size > 1 else Marker.POINTS,
+                    stamp, frame_id, (*boundary_colour(k), 1.0), (0.02, 0.02, 0.0))
+        m.points = _points(pts[idx], 0.01)
+        arr.markers.append(m)
+        if k in blocking:
+            m = _marker('blocking_set', k, Marker.LINE_STRIP if idx.size > 1 else Marker.POINTS,
+                        stamp, frame_id, (1.0, 0.0, 0.0, 0.5), (0.06, 0.06, 0.0))
+            m.points = _points(pts[idx], 0.005)
+            arr.markers.append(m)
+    for mid, xy, rgb in ((0, output.left_exit_xy, (0.0, 0.9, 0.0)),
+                         (1, output.right_exit_xy, (0.1, 0.3, 1.0))):
+        if xy is not None:
+            m = _marker('exits', mid, Marker.SPHERE, stamp, frame_id, (*rgb, 0.9),
+                        (0.08, 0.08, 0.08))
+            m.pose.position = _point(*np.asarray(xy, dtype=float).reshape(-1)[:2])
+            arr.markers.append(m)
+    if output.subgoal_xy is not None:
+        s = np.asarray(output.subgoal_xy, dtype=float).reshape(-1)[:2]
+        m = _marker('subgoal', 0, Marker.SPHERE, stamp, frame_id, (1.0, 1.0, 0.0, 1.0),
+                    (0.07, 0.07, 0.07))
+        m.pose.position = _point(*s)
+        arr.markers.append(m)
+        if output.subgoal_obstacle_xy is not None:
+            o = np.asarray(output.subgoal_obstacle_xy, dtype=float).reshape(-1)[:2]
+            m = _marker('subgoal', 1, Marker.LINE_LIST, stamp, frame_id, (1.0, 1.0, 0.0, 0.7),
+                        (0.01, 0.0, 0.0))
+            m.points = _points(np.vstack([s, o]))
+            arr.markers.append(m)
+    if output.segment is not None:
+        seg = np.asarray(output.segment, dtype=float).reshape(2, 2)
+        c, s = seg
+        d = s - c
+        length = float(np.hypot(*d))
+        normal = np.array([-d[1], d[0]]) / length if length > 0 else np.array([0.0, 1.0])
+        outline = np.vstack([c + radius_m * normal, s + radius_m * normal,
+                             s - radius_m * normal, c - radius_m * normal,
+                             c + radius_m * normal])
+        m = _marker('lane', 0, Marker.LINE_STRIP, stamp, frame_id, (0.0, 1.0, 1.0, 0.8),
+                    (0.01, 0.0, 0.0))
+        m.points = _points(outline)
+        arr.markers.append(m)
+    return arr

@@ -1,0 +1,102 @@
+"""
+ROS 2 parameter declarations for the planner's tunables (PlannerParams) and for the nodes.
+
+The planner's parameters are declared from ``dataclasses.fields(PlannerParams)``, so a field
+added to the core is a ROS parameter at once; it only needs a line in FIELD_DOCS for its
+description and range.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+import math
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.node import Node
+
+from nav_subgoal.params import STRATEGIES, PlannerParams
+
+#: (description, (low, high) or None) per PlannerParams field.
+FIELD_DOCS: dict[str, tuple[str, tuple[float, float] | None]] = {
+    'body_radius_m': ('Radius of the robot body (disc), m.', (0.01, 5.0)),
+    'safety_clearance_m': ('Clearance added to the body radius: r = body + clearance, m.',
+                           (0.0, 2.0)),
+    'exit_clearance_m': ('Epsilon: how far past a boundary end an exit is placed, m '
+                         '(< r).', (0.0, 2.0)),
+    'rho_factor': ('rho = rho_factor * r, the gap below which points join one boundary '
+                   '(paper: 2).', (0.1, 20.0)),
+    'extra_range_uncertainty_m': ('Added to each point uncertainty u_i (0 = paper), m.',
+                                  (0.0, 2.0)),
+    'goal_tolerance_m': ('Distance at which the goal counts as reached, m.', (0.001, 10.0)),
+    'subgoal_tolerance_m': ('Distance at which a subgoal counts as reached, m.', (0.001, 5.0)),
+    'max_linear_speed_mps': ('Largest forward speed commanded, m/s.', (0.001, 10.0)),
+    'max_angular_speed_radps': ('Largest yaw rate commanded, rad/s.', (0.001, 20.0)),
+    'max_linear_accel_mps2': ('Largest change of forward speed, m/s^2.', (0.001, 100.0)),
+    'max_angular_accel_radps2': ('Largest change of yaw rate, rad/s^2.', (0.001, 200.0)),
+    'heading_tolerance_rad': ('Turn in place until the heading error is below this, rad.',
+                              (0.001, math.pi / 2)),
+    'strategy': ('Which way round a blocking obstacle: ' + ', '.join(STRATEGIES) + '.', None),
+    'laser_x_m': ('Laser mount: x of the laser frame in base_link, m.', (-10.0, 10.0)),
+    'laser_y_m': ('Laser mount: y of the laser frame in base_link, m.', (-10.0, 10.0)),
+    'laser_yaw_rad': ('Laser mount: yaw of the laser frame in base_link, rad.',
+                      (-math.pi, math.pi)),
+}
+
+
+@dataclass(frozen=True)
+class NodeParam:
+    """A node parameter that is not a planner tunable."""
+
+    name: str
+    default: object
+    description: str
+    range: tuple[float, float] | None = None
+    read_only: bool = False
+
+
+def descriptor(name: str, default: object, description: str,
+               value_range: tuple[float, float] | None = None,
+               read_only: bool = False, constraints: str = '') -> ParameterDescriptor:
+    """Return a ParameterDescriptor with a FloatingPointRange/IntegerRange where given."""
+    d = ParameterDescriptor(name=name, description=description, read_only=read_only,
+                            additional_constraints=constraints)
+    if value_range is not None and isinstance(default, float):
+        d.floating_point_range = [FloatingPointRange(from_value=float(value_range[0]),
+                                                     to_value=float(value_range[1]),
+                                                     step=0.0)]
+    elif value_range is not None and isinstance(default, int) and not isinstance(default, bool):
+        d.integer_range = [IntegerRange(from_value=int(value_range[0]),
+                                        to_value=int(value_range[1]), step=1)]
+    return d
+
+
+def planner_field_names() -> tuple[str, ...]:
+    """Return the names of the PlannerParams fields, in declaration order."""
+    return tuple(f.name for f in fields(PlannerParams))
+
+
+def declare_planner_params(node: Node) -> None:
+    """Declare one ROS parameter per PlannerParams field, with its default and range."""
+    defaults = PlannerParams()
+    for f in fields(PlannerParams):
+        default = getattr(defaults, f.name)
+        text, value_range = FIELD_DOCS.get(f.name, (f.name.replace('_', ' '), None))
+        constraints = ('one of ' + ', '.join(STRATEGIES)) if f.name == 'strategy' else ''
+        if isinstance(default, int) and not isinstance(default, bool):
+            default = float(default)
+        node.declare_parameter(f.name, default,
+                               descriptor(f.name, default, text, value_range,
+                                          constraints=constraints))
+
+
+def declare_node_params(node: Node, specs: tuple[NodeParam, ...]) -> None:
+    """Declare the node's own parameters from their specs."""
+    for spec in specs:
+        node.declare_parameter(spec.name, spec.default,
+                               descriptor(spec.name, spec.default, spec.description, spec.range,
+                                          spec.read_only))
+
+
+def planner_params_from_node(node: Node) -> PlannerParams:
+    """Build PlannerParams from the node's declared values (raises ParameterError)."""
+    return PlannerParams(**{name: node.get_parameter(name).value
+                            for name in planner_field_names()})

@@ -1,0 +1,144 @@
+"""
+Helpers for the ROS tests: node processes on private DDS domains, and a probe node.
+
+Each test gets its own ROS_DOMAIN_ID (from the worker pid and a counter, in 1..100) and
+ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, for its child processes and for its own rclpy
+context, so tests never hear each other or other programs on the machine.
+"""
+from __future__ import annotations
+
+from contextlib import contextmanager
+import itertools
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+REPO = Path(__file__).resolve().parents[1]
+CONFIG = REPO / 'config' / 'nav_subgoal.yaml'
+WORLDS = REPO / 'config' / 'worlds'
+
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+_counter = itertools.count()
+
+
+def new_domain_id() -> int:
+    """Return a domain id in 1..100 that no other test of this run uses at the same time."""
+    return 1 + (os.getpid() * 17 + next(_counter) * 29) % 100
+
+
+def ros_env(domain_id: int, extra: dict | None = None) -> dict:
+    """Return the environment for a child process on the given domain."""
+    env = dict(os.environ)
+    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
+    env.update(extra or {})
+    return env
+
+
+class NodeProcess:
+    """A node started as its own process; output goes to a log file, read with .output()."""
+
+    def __init__(self, command: list[str], domain_id: int, name: str = 'node',
+                 env: dict | None = None):
+        self.name = name
+        self._log = tempfile.NamedTemporaryFile(prefix=f'{name}-', suffix='.log', delete=False)
+        self.proc = subprocess.Popen(command, env=ros_env(domain_id, env), stdout=self._log,
+                                     stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                     start_new_session=True)
+
+    @classmethod
+    def module(cls, module: str, domain_id: int, ros_args: list[str] = (), **kwargs):
+        """Start ``python -m module --ros-args ...`` with this interpreter."""
+        command = [sys.executable, '-m', module]
+        if ros_args:
+            command += ['--ros-args', *ros_args]
+        return cls(command, domain_id, name=module.rsplit('.', 1)[-1], **kwargs)
+
+    def output(self) -> str:
+        """Return everything the process printed so far."""
+        return Path(self._log.name).read_text(errors='replace')
+
+    def alive(self) -> bool:
+        """Return True while the process runs."""
+        return self.proc.poll() is None
+
+    def stop(self, sig: int = signal.SIGINT, timeout_s: float = 5.0) -> int | None:
+        """Send sig, wait, then kill; return the exit code."""
+        if self.proc.poll() is None:
+            try:
+                self.proc.send_signal(sig)
+                self.proc.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5.0)
+        self._log.close()
+        return self.proc.returncode
+
+    def kill(self) -> None:
+        """Kill the process at once (SIGKILL): no clean-up of its own."""
+        self.stop(signal.SIGKILL)
+
+
+def planner_args(*params: str, params_file: Path = CONFIG) -> list[str]:
+    """Return --ros-args for planner_node: the shipped YAML and ``-p name:=value`` overrides."""
+    args = ['--params-file', str(params_file)]
+    for p in params:
+        args += ['-p', p]
+    return args
+
+
+class Probe:
+    """The test's own node on the test's domain, with helpers to wait for messages."""
+
+    def __init__(self, node, executor):
+        self.node = node
+        self.executor = executor
+
+    def spin_for(self, seconds: float) -> None:
+        """Process callbacks for a while."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=min(0.01, max(0.0, end - time.monotonic())))
+
+    def spin_until(self, predicate, timeout_s: float, step=None) -> bool:
+        """Process callbacks until predicate() is true (then True) or the timeout (False)."""
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            if predicate():
+                return True
+            if step is not None:
+                step()
+            self.executor.spin_once(timeout_sec=0.01)
+        return bool(predicate())
+
+    def collect(self, msg_type, topic: str, qos=10) -> list:
+        """Subscribe and return the list the messages are appended to, as (t_monotonic, msg)."""
+        received: list = []
+        self.node.create_subscription(msg_type, topic,
+                                      lambda m: received.append((time.monotonic(), m)), qos)
+        return received
+
+
+@contextmanager
+def probe(domain_id: int, name: str = 'test_probe'):
+    """Yield a Probe on the given domain; its context is shut down afterwards."""
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id,
+               signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node(name, context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        yield Probe(node, executor)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -1,0 +1,159 @@
+"""Unit tests of nav_subgoal.ros_conversions: messages <-> core types, no DDS."""
+import json
+import math
+from types import SimpleNamespace
+
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
+from sensor_msgs.msg import LaserScan as LaserScanMsg
+from visualization_msgs.msg import Marker
+
+from nav_subgoal import ros_conversions as conv
+from nav_subgoal.types import LaserScan, Mode, NavigatorOutput, Pose2D, VelocityCommand
+
+
+def make_scan_msg(n=360, inc=2 * math.pi / 360, rng=2.0, frame='laser'):
+    msg = LaserScanMsg()
+    msg.header.frame_id = frame
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 12, 500_000_000
+    msg.angle_min = -math.pi
+    msg.angle_increment = inc
+    msg.angle_max = -math.pi + inc * (n - 1)
+    msg.range_min, msg.range_max = 0.05, 10.0
+    msg.ranges = [rng] * n
+    return msg
+
+
+def test_scan_round_trip_keeps_geometry_and_rep117_values():
+    core = LaserScan(-1.0, 0.01, 0.05, 8.0, np.array([1.0, math.inf, -math.inf, math.nan]),
+                     stamp_s=3.25, frame_id='laser')
+    msg = conv.scan_to_msg(core, conv.s_to_stamp(3.25), 'laser', scan_time_s=0.025)
+    back = conv.scan_from_msg(msg)
+    assert back.angle_min_rad == pytest.approx(-1.0)
+    assert back.angle_increment_rad == pytest.approx(0.01)
+    assert back.stamp_s == pytest.approx(3.25)
+    assert back.frame_id == 'laser'
+    assert back.ranges_m[0] == pytest.approx(1.0)
+    assert math.isinf(back.ranges_m[1]) and back.ranges_m[1] > 0
+    assert math.isinf(back.ranges_m[2]) and back.ranges_m[2] < 0
+    assert math.isnan(back.ranges_m[3])
+    assert msg.angle_max == pytest.approx(-1.0 + 0.03)
+
+
+def test_scan_from_duck_typed_message_like_rosbags():
+    msg = SimpleNamespace(
+        header=SimpleNamespace(stamp=SimpleNamespace(sec=1, nanosec=0), frame_id='laser'),
+        angle_min=-math.pi / 2, angle_max=math.pi / 2, angle_increment=math.pi / 180,
+        range_min=0.0, range_max=30.0, ranges=np.full(181, 5.0, dtype=np.float32),
+        intensities=np.zeros(0, dtype=np.float32))
+    scan = conv.scan_from_msg(msg)
+    assert len(scan.ranges_m) == 181 and scan.stamp_s == 1.0
+
+
+@pytest.mark.parametrize('field, value, words', [
+    ('ranges', [], 'empty'),
+    ('angle_increment', 0.0, 'zero'),
+    ('angle_increment', math.nan, 'not finite'),
+    ('angle_min', math.inf, 'not finite'),
+    ('range_min', 20.0, 'range_min'),
+    ('range_min', -1.0, 'negative'),
+    ('angle_max', 0.0, 'give'),
+    ('intensities', [1.0, 2.0], 'intensities'),
+])
+def test_malformed_scan_raises_clear_value_error(field, value, words):
+    msg = make_scan_msg()
+    setattr(msg, field, value)
+    with pytest.raises(ValueError, match=words):
+        conv.scan_from_msg(msg)
+
+
+def test_odometry_to_pose_and_back():
+    msg = conv.odometry_msg(Pose2D(1.0, -2.0, 2.5), VelocityCommand(0.3, -0.2),
+                            conv.s_to_stamp(1.0))
+    assert isinstance(msg, Odometry)
+    assert (msg.header.frame_id, msg.child_frame_id) == ('odom', 'base_link')
+    pose = conv.pose_from_odometry(msg)
+    assert (pose.x_m, pose.y_m, pose.yaw_rad) == pytest.approx((1.0, -2.0, 2.5))
+    assert conv.command_from_twist(msg.twist) == VelocityCommand(0.3, -0.2)
+
+
+def goal(frame, x, y):
+    msg = PoseStamped()
+    msg.header.frame_id = frame
+    msg.pose.position.x, msg.pose.position.y = x, y
+    return msg
+
+
+def test_goal_frames():
+    robot = Pose2D(1.0, 1.0, math.pi / 2)
+    assert conv.goal_from_pose_stamped(goal('odom', 3.0, 4.0), None) == (3.0, 4.0)
+    x, y = conv.goal_from_pose_stamped(goal('base_link', 2.0, 0.0), robot)
+    assert (x, y) == pytest.approx((1.0, 3.0))
+    with pytest.raises(conv.GoalFrameError, match="frame 'map'"):
+        conv.goal_from_pose_stamped(goal('map', 1.0, 1.0), robot)
+    with pytest.raises(conv.GoalFrameError, match='no odometry'):
+        conv.goal_from_pose_stamped(goal('base_link', 1.0, 1.0), None)
+    with pytest.raises(conv.GoalFrameError, match='not finite'):
+        conv.goal_from_pose_stamped(goal('odom', math.nan, 1.0), robot)
+
+
+def test_commands():
+    cmd = VelocityCommand(0.25, -0.5)
+    tw = conv.twist_from_command(cmd)
+    assert (tw.linear.x, tw.angular.z) == (0.25, -0.5)
+    ts = conv.twist_stamped_from_command(cmd, conv.s_to_stamp(2.0))
+    assert ts.header.frame_id == 'base_link' and conv.command_from_twist(ts) == cmd
+    tw.linear.x = math.nan
+    with pytest.raises(ValueError, match='not finite'):
+        conv.command_from_twist(tw)
+
+
+def test_status_is_one_strict_json_line():
+    out = NavigatorOutput(Mode.GOAL_REACHED, VelocityCommand(), 'goal reached',
+                          d_min_m=math.nan, distance_to_goal_m=0.04)
+    text = conv.status_text(out, goal_xy=(1.0, 2.0), stamp_s=5.0)
+    assert '\n' not in text and 'NaN' not in text
+    data = json.loads(text)
+    assert data['mode'] == 'goal_reached' and data['outcome'] == 'reached'
+    assert data['d_min_m'] is None and data['distance_to_goal_m'] == 0.04
+    assert data['goal'] == [1.0, 2.0]
+    data = json.loads(conv.status_text(out, outcome='cancelled', reason='goal cancelled'))
+    assert (data['outcome'], data['reason']) == ('cancelled', 'goal cancelled')
+
+
+def test_markers_have_documented_namespaces():
+    pts = np.array([[1.0, 0.0], [1.0, 0.1], [1.0, 0.2], [0.0, 1.0], [0.1, 1.0]])
+    opf = SimpleNamespace(points_xy=pts, uncertainty_m=np.full(5, 0.01),
+                          center_xy=np.zeros(2))
+    members = {0: np.array([0, 1, 2]), 1: np.array([3, 4])}
+    obf = SimpleNamespace(count=2, members=lambda k: members[k])
+    out = NavigatorOutput(Mode.FOLLOWING_LEFT, VelocityCommand(0.1, 0.0), opf=opf, obf=obf,
+                          blocking_set=(0,), left_exit_xy=np.array([1.2, 0.4]),
+                          right_exit_xy=np.array([1.2, -0.2]),
+                          subgoal_xy=np.array([1.3, 0.4]),
+                          subgoal_obstacle_xy=np.array([1.0, 0.2]),
+                          segment=np.array([[0.0, 0.0], [1.3, 0.4]]))
+    arr = conv.markers_from_output(out, pose=Pose2D(), radius_m=0.13, goal_xy=(3.0, 0.0),
+                                   stamp=conv.s_to_stamp(1.0))
+    assert arr.markers[0].action == Marker.DELETEALL
+    by_ns = {}
+    for m in arr.markers[1:]:
+        assert m.header.frame_id == 'odom'
+        by_ns.setdefault(m.ns, []).append(m)
+    assert set(by_ns) == set(conv.MARKER_NAMESPACES)
+    assert len(by_ns['obstacle_points'][0].points) == 5
+    assert len(by_ns['uncertainty'][0].points) == 10
+    assert sorted(m.id for m in by_ns['boundaries']) == [0, 1]
+    colours = {(m.color.r, m.color.g, m.color.b) for m in by_ns['boundaries']}
+    assert len(colours) == 2
+    assert [m.id for m in by_ns['blocking_set']] == [0]
+    assert sorted(m.id for m in by_ns['exits']) == [0, 1]
+    assert len(by_ns['lane'][0].points) == 5
+
+
+def test_path_message():
+    path = conv.path_msg([(0.0, 0.0), (1.0, 0.0), (1.0, 1.0)], conv.s_to_stamp(0.0))
+    assert path.header.frame_id == 'odom' and len(path.poses) == 3
+    assert conv.yaw_from_quaternion(path.poses[1].pose.orientation) == pytest.approx(math.pi / 2)
