@@ -14,6 +14,7 @@ from nav_subgoal.params import PlannerParams
 from nav_subgoal.types import Pose2D, VelocityCommand, wrap_angle
 
 TURN_GAIN = 2.5      # 1/s, yaw rate per radian of heading error
+LOOKAHEAD_M = 0.25   # look-ahead along the segment while driving
 STOP = VelocityCommand(0.0, 0.0)
 
 
@@ -38,24 +39,36 @@ def limit(command: VelocityCommand, previous: VelocityCommand, params: PlannerPa
     return VelocityCommand(v, w)
 
 
-def track_segment(pose: Pose2D, target_xy: np.ndarray, params: PlannerParams,
-                  previous: VelocityCommand, dt_s: float, may_drive: bool = True,
-                  stop_at_target: bool = True) -> VelocityCommand:
-    """Turn in place towards the target, then drive to it and stop there.
+def track_segment(pose: Pose2D, start_xy: np.ndarray, target_xy: np.ndarray,
+                  params: PlannerParams, previous: VelocityCommand, dt_s: float,
+                  may_drive: bool = True) -> VelocityCommand:
+    """Turn in place towards the target, then drive along [start, target] and stop there.
 
-    ``may_drive`` False keeps the robot turning in place (the direction is not yet seen).
+    While driving, the robot steers toward a look-ahead point on the segment itself, so that a
+    small heading error does not carry it out of the checked lane. ``may_drive`` False keeps
+    the robot turning in place (the direction is not yet seen).
     """
-    dx, dy = float(target_xy[0] - pose.x_m), float(target_xy[1] - pose.y_m)
-    distance = math.hypot(dx, dy)
-    error = float(wrap_angle(math.atan2(dy, dx) - pose.yaw_rad)) if distance > 1e-9 else 0.0
+    c = pose.xy
+    to_target = np.asarray(target_xy, dtype=float) - c
+    distance = float(np.hypot(*to_target))
+    if distance < 1e-9:
+        return limit(STOP, previous, params, dt_s)
+    seg = np.asarray(target_xy, dtype=float) - start_xy
+    length = float(np.hypot(*seg))
+    aim = np.asarray(target_xy, dtype=float)
+    if length > 1e-9:
+        along = float(np.clip((c - start_xy) @ seg / length, 0.0, length))
+        ahead = min(along + max(LOOKAHEAD_M, 0.0), length)
+        aim = start_xy + seg * (ahead / length)
+    error = float(wrap_angle(math.atan2(aim[1] - c[1], aim[0] - c[0]) - pose.yaw_rad))
+    facing = float(wrap_angle(math.atan2(to_target[1], to_target[0]) - pose.yaw_rad))
     w = TURN_GAIN * error
-    if abs(error) > params.heading_tolerance_rad or not may_drive:
-        return limit(VelocityCommand(0.0, w), previous, params, dt_s)
+    if abs(facing) > params.heading_tolerance_rad or not may_drive:
+        return limit(VelocityCommand(0.0, TURN_GAIN * facing), previous, params, dt_s)
     # Drive, braking so as to stop at the target (v <= sqrt(2 a d)), and never further than
     # the target within one control period.
-    v = params.max_linear_speed_mps
-    if stop_at_target:
-        v = min(v, math.sqrt(2.0 * params.max_linear_accel_mps2 * distance))
-        if dt_s > 0.0:
-            v = min(v, distance / dt_s)
+    v = min(params.max_linear_speed_mps,
+            math.sqrt(2.0 * params.max_linear_accel_mps2 * distance))
+    if dt_s > 0.0:
+        v = min(v, distance / dt_s)
     return limit(VelocityCommand(v, w), previous, params, dt_s)

@@ -113,6 +113,7 @@ class Navigator:
         self._side: int | None = None
         self._plan: _Plan | None = None
         self._follow_start: np.ndarray | None = None
+        self._follow_heading = np.zeros(2)
         self._left_start = False
         self._resume_mode = mode
 
@@ -144,7 +145,10 @@ class Navigator:
         if following:
             away = float(np.hypot(*(c - self._follow_start)))
             self._left_start |= away > 3.0 * p.effective_radius_m
-            if self._left_start and away < p.effective_radius_m:
+            # Back at the start, travelling the way it left (not a turn-around in a pocket).
+            heading = np.array([math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)])
+            if self._left_start and away < p.effective_radius_m and \
+                    float(heading @ self._follow_heading) > 0.5 and self._command.linear_mps > 0:
                 return self._finish(Mode.UNREACHABLE, 'boundary following came back to where '
                                     'it began without getting closer than d_min', opf, obf, d)
         replanned = False
@@ -156,7 +160,7 @@ class Navigator:
             if plan is None:
                 return self._finish(Mode.UNREACHABLE, self._reason, opf, obf, d)
         heading = math.atan2(*(plan.subgoal_xy - c)[::-1])
-        command = track_segment(pose, plan.subgoal_xy, p, self._command, dt_s,
+        command = track_segment(pose, plan.start_xy, plan.subgoal_xy, p, self._command, dt_s,
                                 may_drive=opf.in_view(heading, VIEW_MARGIN_RAD))
         return self._output(command, opf, obf, d, replanned)
 
@@ -183,6 +187,8 @@ class Navigator:
                 self._side, self._d_min = chosen.side, d
                 self._mode = Mode.FOLLOWING_LEFT if chosen.side == LEFT else Mode.FOLLOWING_RIGHT
                 self._follow_start, self._left_start = c.copy(), False
+                self._follow_heading = (chosen.subgoal_xy - c) / max(
+                    float(np.hypot(*(chosen.subgoal_xy - c))), 1e-9)
             return self._set_plan(opf, c, pairs, chosen)
         # Following, Step 5: b* is the boundary that matches the OPAS of the last subgoal.
         previous = self._plan
