@@ -421,3 +421,63 @@ def markers_from_output(output: NavigatorOutput, *, pose: Pose2D | None, radius_
         m.points = _points(outline)
         arr.markers.append(m)
     return arr
+
+
+#: Namespaces of the world markers published by fake_laser_node on ``~/world``.
+WORLD_MARKER_NAMESPACES = ('bounds', 'obstacles', 'circles', 'grid', 'start', 'goal')
+MAX_GRID_CELLS = 200_000  # larger grids are drawn with every other cell (and so on)
+
+
+def world_markers(world, stamp, frame_id: str = 'odom'):
+    """
+    Return a visualization_msgs/MarkerArray of a simulated world (nav_subgoal.sim.world.World).
+
+    Namespaces: ``bounds`` (LINE_STRIP), ``obstacles`` (one closed LINE_STRIP per polygon),
+    ``circles`` (one CYLINDER per circle), ``grid`` (CUBE_LIST of occupied cells), ``start``
+    (ARROW) and ``goal`` (CYLINDER).
+    """
+    from visualization_msgs.msg import Marker, MarkerArray
+    arr = MarkerArray()
+    xmin, ymin, xmax, ymax = world.bounds
+    m = _marker('bounds', 0, Marker.LINE_STRIP, stamp, frame_id, (0.5, 0.5, 0.5, 1.0),
+                (0.02, 0.0, 0.0))
+    m.points = _points(np.array([[xmin, ymin], [xmax, ymin], [xmax, ymax], [xmin, ymax],
+                                 [xmin, ymin]]))
+    arr.markers.append(m)
+    for i, poly in enumerate(world.polygons):
+        poly = np.asarray(poly, dtype=float).reshape(-1, 2)
+        m = _marker('obstacles', i, Marker.LINE_STRIP, stamp, frame_id, (0.1, 0.1, 0.1, 1.0),
+                    (0.03, 0.0, 0.0))
+        m.points = _points(np.vstack([poly, poly[:1]]))
+        arr.markers.append(m)
+    for i, (cx, cy, r) in enumerate(np.asarray(world.circles, dtype=float).reshape(-1, 3)):
+        m = _marker('circles', i, Marker.CYLINDER, stamp, frame_id, (0.2, 0.2, 0.2, 1.0),
+                    (2 * r, 2 * r, 0.2))
+        m.pose.position = _point(cx, cy, 0.1)
+        arr.markers.append(m)
+    grid = getattr(world, 'grid', None)
+    if grid is not None:
+        rows, cols = np.nonzero(np.asarray(grid.occupied, dtype=bool))
+        stride = max(1, int(math.ceil(len(rows) / MAX_GRID_CELLS)))
+        rows, cols = rows[::stride], cols[::stride]
+        res = float(grid.resolution_m)
+        c, s = math.cos(grid.origin.yaw_rad), math.sin(grid.origin.yaw_rad)
+        lx, ly = (cols + 0.5) * res, (rows + 0.5) * res
+        xy = np.column_stack([grid.origin.x_m + c * lx - s * ly,
+                              grid.origin.y_m + s * lx + c * ly])
+        m = _marker('grid', 0, Marker.CUBE_LIST, stamp, frame_id, (0.0, 0.0, 0.0, 1.0),
+                    (res, res, 0.1))
+        m.points = _points(xy, 0.05)
+        arr.markers.append(m)
+    start = world.start
+    m = _marker('start', 0, Marker.ARROW, stamp, frame_id, (0.0, 0.6, 1.0, 1.0),
+                (0.3, 0.05, 0.05))
+    m.pose.position = _point(start.x_m, start.y_m)
+    m.pose.orientation = quaternion_from_yaw(start.yaw_rad)
+    arr.markers.append(m)
+    if world.goal is not None:
+        m = _marker('goal', 0, Marker.CYLINDER, stamp, frame_id, (1.0, 0.84, 0.0, 0.8),
+                    (0.15, 0.15, 0.05))
+        m.pose.position = _point(world.goal[0], world.goal[1])
+        arr.markers.append(m)
+    return arr
