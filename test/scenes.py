@@ -28,7 +28,7 @@ def cast(sensor: Pose2D, segments: np.ndarray, *, beams: int = 360, fov_rad: flo
         t = (w[..., 0] * -e[..., 1] + w[..., 1] * e[..., 0]) / den
         s = (d[..., 0] * w[..., 1] - d[..., 1] * w[..., 0]) / den
     hit = (den != 0) & (t > 0) & (s >= 0) & (s <= 1)
-    ranges = np.where(hit, t, np.inf).min(axis=1)
+    ranges = np.where(hit, t, np.inf).min(axis=1, initial=np.inf)
     ranges[ranges >= max_range_m] = np.inf
     return LaserScan(angle_min, inc, 0.02, max_range_m, ranges)
 

@@ -1,0 +1,206 @@
+"""Algorithm 3 and Fig. 7: the navigator driven through synthetic scan sequences."""
+import math
+
+import numpy as np
+import pytest
+from scenes import box, cast, drive, polyline
+
+from nav_subgoal.navigator import Navigator
+from nav_subgoal.params import ParameterError, PlannerParams
+from nav_subgoal.types import LaserScan, Mode, Pose2D
+
+WALL = polyline((1.5, -1.0), (1.5, 1.2))
+U_TRAP = polyline((0.0, -1.0), (2.0, -1.0), (2.0, 1.0), (0.0, 1.0))   # open toward -x
+SPIRAL = polyline((0.6, -0.6), (0.6, 0.6), (-0.6, 0.6), (-0.6, -1.0), (1.0, -1.0),
+                  (1.0, 1.0), (-1.0, 1.0))
+
+
+def run(segments, start, goal, strategy='left', **kw):
+    nav = Navigator(PlannerParams(strategy=strategy))
+    nav.set_goal(*goal)
+    return nav, drive(nav, segments, start, **kw)
+
+
+@pytest.mark.parametrize('strategy', ['left', 'right', 'closer'])
+def test_wall_across_the_goal_line_is_passed_and_the_goal_reached(strategy):
+    nav, r = run(WALL, Pose2D(), (3.0, 0.0), strategy)
+    assert r['final'] is Mode.GOAL_REACHED
+    assert np.hypot(*(r['pose'].xy - [3.0, 0.0])) <= nav.params.goal_tolerance_m
+    assert not r['contact']
+    assert r['min_clearance'] > nav.params.body_radius_m
+    first = next(o for o in r['outputs'] if o.subgoal_xy is not None)
+    side = {'left': 1, 'right': -1, 'closer': -1}[strategy]   # the wall is shorter below
+    assert np.sign(first.subgoal_xy[1]) == side
+    assert first.blocking_set and first.opf is not None and first.obf is not None
+
+
+def test_closer_strategy_takes_the_exit_nearer_the_goal():
+    wall = polyline((1.5, -0.4), (1.5, 2.0))     # much longer on the left
+    nav = Navigator(PlannerParams(strategy='closer'))
+    nav.set_goal(3.0, 0.0)
+    out = nav.step(cast(Pose2D(), wall), Pose2D(), 0.1)
+    assert out.left_exit_xy is not None and out.right_exit_xy is not None
+    d_left = np.hypot(*(out.left_exit_xy - [3.0, 0.0]))
+    d_right = np.hypot(*(out.right_exit_xy - [3.0, 0.0]))
+    assert d_right < d_left
+    np.testing.assert_allclose(out.subgoal_xy, out.right_exit_xy)
+
+
+@pytest.mark.parametrize('strategy,mode', [('left', Mode.FOLLOWING_LEFT),
+                                           ('right', Mode.FOLLOWING_RIGHT)])
+def test_u_trap_starts_boundary_following_records_d_min_and_escapes(strategy, mode):
+    start = Pose2D(0.8, 0.0, 0.0)
+    nav, r = run(U_TRAP, start, (3.5, 0.0), strategy)
+    assert r['final'] is Mode.GOAL_REACHED and not r['contact']
+    assert r['modes'][0] is mode       # every exit of the trap leads away from the goal
+    first = r['outputs'][0]
+    assert first.d_min_m == pytest.approx(np.hypot(3.5 - 0.8, 0.0))
+    # it leaves boundary following only once closer than d_min (Step 4(b))
+    i = next(k for k, m in enumerate(r['modes']) if m is Mode.MOVING_TO_GOAL)
+    assert r['outputs'][i].distance_to_goal_m < first.d_min_m
+    assert Mode.FOLLOWING_RIGHT if strategy == 'left' else Mode.FOLLOWING_LEFT \
+        not in r['mode_set']
+
+
+def test_direction_is_fixed_for_the_whole_following_episode():
+    _, r = run(SPIRAL, Pose2D(), (3.0, 0.0), 'left')
+    assert r['final'] is Mode.GOAL_REACHED
+    assert Mode.FOLLOWING_RIGHT not in r['mode_set']
+    d_mins = [o.d_min_m for o in r['outputs'] if o.mode is Mode.FOLLOWING_LEFT]
+    assert d_mins and all(d == d_mins[0] for d in d_mins)   # recorded once per episode
+
+
+@pytest.mark.parametrize('strategy', ['left', 'right', 'closer'])
+def test_enclosed_goal_is_reported_unreachable(strategy):
+    _, r = run(box(2.0, -1.0, 4.0, 1.0), Pose2D(), (3.0, 0.0), strategy)
+    assert r['final'] is Mode.UNREACHABLE
+    assert 'came back' in r['outputs'][-1].reason
+    assert not r['contact']
+
+
+def test_goal_inside_an_obstacles_expanded_circle_is_unreachable_at_once():
+    wall = polyline((2.0, -1.0), (2.0, 1.0))
+    nav = Navigator(PlannerParams())
+    nav.set_goal(2.05, 0.0)
+    out = nav.step(cast(Pose2D(), wall), Pose2D(), 0.1)
+    assert out.mode is Mode.UNREACHABLE and 'inside' in out.reason
+    assert out.command.is_zero
+
+
+def test_closed_blocking_set_is_unreachable():
+    ring = np.array([[(math.cos(a), math.sin(a)), (math.cos(b), math.sin(b))]
+                     for a, b in zip(np.linspace(0, 2 * math.pi, 60)[:-1],
+                                     np.linspace(0, 2 * math.pi, 60)[1:])]) * 0.5
+    nav = Navigator(PlannerParams())
+    nav.set_goal(3.0, 0.0)
+    out = nav.step(cast(Pose2D(), ring), Pose2D(), 0.1)
+    assert out.mode is Mode.UNREACHABLE and 'closed' in out.reason
+
+
+def test_reached_goal_stops_and_stays_stopped():
+    nav = Navigator(PlannerParams())
+    nav.set_goal(0.02, 0.0)
+    out = nav.step(cast(Pose2D(), WALL), Pose2D(), 0.1)
+    assert out.mode is Mode.GOAL_REACHED and out.command.is_zero
+    assert nav.step(cast(Pose2D(), WALL), Pose2D(), 0.1).mode is Mode.GOAL_REACHED
+
+
+def test_turns_in_place_before_driving_and_respects_limits():
+    nav = Navigator(PlannerParams())
+    nav.set_goal(-2.0, 0.0)                     # behind the robot
+    outs = [nav.step(cast(Pose2D(), WALL), Pose2D(), 0.1) for _ in range(3)]
+    assert all(o.command.linear_mps == 0.0 for o in outs)
+    assert 0 < abs(outs[0].command.angular_radps) <= nav.params.max_angular_accel_radps2 * 0.1
+    _, r = run(WALL, Pose2D(), (3.0, 0.0))
+    v = np.array([o.command.linear_mps for o in r['outputs']])
+    w = np.array([o.command.angular_radps for o in r['outputs']])
+    p = PlannerParams()
+    assert np.all(np.abs(v) <= p.max_linear_speed_mps + 1e-12)
+    assert np.all(np.abs(w) <= p.max_angular_speed_radps + 1e-12)
+    assert np.all(np.diff(np.abs(v)) <= p.max_linear_accel_mps2 * 0.1 + 1e-9)
+    assert np.all(v[np.abs(w) > 0.5] == 0.0)     # fast turns happen in place
+
+
+def test_limited_field_of_view_never_drives_into_the_unseen_sector():
+    nav = Navigator(PlannerParams())
+    nav.set_goal(-2.0, 0.5)                     # behind a 180 degree scanner
+    pose = Pose2D()
+    for _ in range(40):
+        out = nav.step(cast(pose, WALL, beams=361, fov_rad=math.pi), pose, 0.1)
+        heading_to_subgoal = math.atan2(*(out.subgoal_xy - pose.xy)[::-1])
+        if out.command.linear_mps > 0:
+            off = abs((heading_to_subgoal - pose.yaw_rad + math.pi) % (2 * math.pi) - math.pi)
+            assert off < math.pi / 2 - 0.2
+        pose = Pose2D(pose.x_m, pose.y_m, pose.yaw_rad + out.command.angular_radps * 0.1)
+    assert abs(pose.yaw_rad) > 2.0              # it turned round to look first
+
+
+@pytest.mark.parametrize('fov,beams', [(math.pi, 361), (1.5 * math.pi, 541)])
+def test_limited_field_of_view_reaches_the_goal_past_a_u_trap(fov, beams):
+    _, r = run(U_TRAP, Pose2D(0.8, 0.0, 0.0), (3.5, 0.0), 'left', fov_rad=fov, beams=beams)
+    assert r['final'] is Mode.GOAL_REACHED and not r['contact']
+
+
+def test_return_closer_than_r_makes_it_back_away_never_across_a_return():
+    wall = polyline((0.1, -1.0), (0.1, 1.0))   # 0.10 m ahead: inside r = 0.13
+    nav = Navigator(PlannerParams())
+    nav.set_goal(3.0, 0.0)
+    pose = Pose2D()
+    for _ in range(80):
+        out = nav.step(cast(pose, wall), pose, 0.1)
+        if out.mode is not Mode.CONTACT:
+            break
+        if out.command.linear_mps > 0:          # only ever drives away from the wall
+            assert math.cos(pose.yaw_rad) < -0.9
+        th = pose.yaw_rad + out.command.angular_radps * 0.1
+        v = out.command.linear_mps * 0.1
+        pose = Pose2D(pose.x_m + v * math.cos(th), pose.y_m + v * math.sin(th), th)
+    assert out.mode is not Mode.CONTACT
+    assert pose.x_m < 0.1 - nav.params.effective_radius_m + 1e-3
+
+
+def test_current_segment_is_rechecked_and_replanned_when_an_obstacle_appears():
+    nav = Navigator(PlannerParams())
+    nav.set_goal(3.0, 0.0)
+    first = nav.step(cast(Pose2D(), np.zeros((0, 2, 2))), Pose2D(), 0.1)
+    np.testing.assert_allclose(first.subgoal_xy, [3.0, 0.0])
+    again = nav.step(cast(Pose2D(), np.zeros((0, 2, 2))), Pose2D(), 0.1)
+    assert not again.replanned
+    blocked = nav.step(cast(Pose2D(), WALL), Pose2D(), 0.1)
+    assert blocked.replanned and blocked.subgoal_xy[0] < 1.5
+
+
+def test_params_change_at_run_time_and_invalid_values_are_refused():
+    nav = Navigator(PlannerParams())
+    nav.set_params(nav.params.with_changes(strategy='right'))
+    assert nav.params.strategy == 'right'
+    with pytest.raises(ParameterError, match='strategy'):
+        nav.params.with_changes(strategy='sideways')
+    with pytest.raises(ParameterError, match='body_radius_m'):
+        PlannerParams(body_radius_m=-0.1)
+    with pytest.raises(ParameterError, match='nonsense'):
+        nav.params.with_changes(nonsense=1.0)
+
+
+def test_cancel_goal_stops_and_idles():
+    nav = Navigator(PlannerParams())
+    nav.set_goal(3.0, 0.0)
+    nav.step(cast(Pose2D(), WALL), Pose2D(), 0.1)
+    nav.cancel_goal()
+    out = nav.step(cast(Pose2D(), WALL), Pose2D(), 0.1)
+    assert out.mode is Mode.IDLE and out.command.is_zero
+
+
+def test_same_inputs_give_the_same_outputs():
+    _, a = run(SPIRAL, Pose2D(), (3.0, 0.0), 'closer')
+    _, b = run(SPIRAL, Pose2D(), (3.0, 0.0), 'closer')
+    assert [(o.command.linear_mps, o.command.angular_radps) for o in a['outputs']] == \
+        [(o.command.linear_mps, o.command.angular_radps) for o in b['outputs']]
+
+
+def test_an_empty_scan_drives_straight_to_the_goal():
+    nav = Navigator(PlannerParams())
+    nav.set_goal(1.0, 0.0)
+    empty = LaserScan(-math.pi, 2 * math.pi / 360, 0.02, 8.0, np.full(360, np.inf))
+    out = nav.step(empty, Pose2D(), 0.1)
+    assert out.mode is Mode.MOVING_TO_GOAL and out.command.linear_mps > 0

@@ -1,0 +1,138 @@
+"""Algorithms 1 and 2: subgoal-obstacle pairs, step by step."""
+import math
+
+import numpy as np
+from scenes import cast, opf_from_points, polyline
+
+from nav_subgoal.boundaries import build_boundary_field
+from nav_subgoal.exits import LEFT, RIGHT, boundary_exit
+from nav_subgoal.obstacle_points import build_obstacle_point_field
+from nav_subgoal.params import PlannerParams
+from nav_subgoal.safety import blocking_boundary, hit_obstacle, segment_is_safe
+from nav_subgoal.subgoals import subgoal_pair
+from nav_subgoal.types import Pose2D
+
+P = PlannerParams()
+C = Pose2D(0.0, 0.0, 0.0)
+GOAL = np.array([3.0, 0.0])
+WALL = polyline((1.0, -0.5), (1.0, 0.5))
+
+
+def field(segments, pose=C, beams=720):
+    opf = build_obstacle_point_field(cast(pose, segments, beams=beams), pose, P)
+    return opf, build_boundary_field(opf, P)
+
+
+def test_steps_1_to_4_a_lone_wall_gives_its_left_and_right_exits():
+    opf, obf = field(WALL)
+    b_star, o_star = blocking_boundary(opf, obf, P, C.xy, GOAL)
+    left = subgoal_pair(opf, obf, P, C.xy, b_star, LEFT)
+    right = subgoal_pair(opf, obf, P, C.xy, b_star, RIGHT)
+    el = boundary_exit(opf, obf, P, C.xy, b_star, LEFT)
+    er = boundary_exit(opf, obf, P, C.xy, b_star, RIGHT)
+    np.testing.assert_allclose(left.subgoal_xy, el.exit_xy)
+    np.testing.assert_allclose(right.subgoal_xy, er.exit_xy)
+    assert left.obstacle_index == el.obstacle_index      # Step 12, ViewAhead false: O_L
+    assert not left.view_ahead and not right.view_ahead
+    assert left.blocking_set == (b_star,) and left.iterations == 1
+    assert left.subgoal_xy[1] > 0.5 and right.subgoal_xy[1] < -0.5
+    np.testing.assert_allclose(left.candidate_xy, er.exit_xy)   # Step 2: S_R candidate
+    for pair in (left, right):
+        assert segment_is_safe(opf, P, C.xy, pair.subgoal_xy)
+
+
+def test_steps_7_8_12_a_boundary_in_the_way_sends_the_subgoal_through_its_near_gap():
+    # A second wall crosses the way to the wall's left exit: S_L becomes its RIGHT exit,
+    # ViewAhead is set, and the OPAS is relocated to the first hit of [C S_L on B.
+    other = polyline((0.5, 0.5), (0.9, 0.8))
+    opf, obf = field(np.concatenate([WALL, other]))
+    b_star, _ = blocking_boundary(opf, obf, P, C.xy, GOAL)
+    first_left = boundary_exit(opf, obf, P, C.xy, b_star, LEFT)
+    b_bar = obf.labels[hit_obstacle(opf, P, C.xy, first_left.exit_xy,
+                                    subset=obf.labels != b_star)]
+    pair = subgoal_pair(opf, obf, P, C.xy, b_star, LEFT)
+    assert pair.view_ahead and not pair.closed
+    np.testing.assert_allclose(pair.subgoal_xy,
+                               boundary_exit(opf, obf, P, C.xy, b_bar, RIGHT).exit_xy)
+    assert pair.blocking_set == (b_star,)
+    relocated = hit_obstacle(opf, P, C.xy, pair.subgoal_xy, open_lane=True,
+                             subset=obf.labels == b_star)
+    assert pair.obstacle_index == relocated
+    assert obf.labels[pair.obstacle_index] == b_star
+    assert segment_is_safe(opf, P, C.xy, pair.subgoal_xy)
+
+
+def test_steps_9_to_11_a_gap_too_narrow_merges_the_boundary_into_the_blocking_set():
+    other = polyline((0.75, 0.65), (1.15, 0.95))
+    opf, obf = field(np.concatenate([WALL, other]))
+    assert obf.count == 2
+    b_star, _ = blocking_boundary(opf, obf, P, C.xy, GOAL)
+    pair = subgoal_pair(opf, obf, P, C.xy, b_star, LEFT)
+    b_bar = 1 - b_star
+    assert pair.blocking_set == (b_star, b_bar)
+    assert pair.iterations == 2 and pair.view_ahead
+    # Step 11 + 3: the new b* is b-bar, and S_L is its LEFT exit
+    np.testing.assert_allclose(pair.subgoal_xy,
+                               boundary_exit(opf, obf, P, C.xy, b_bar, LEFT).exit_xy)
+    assert segment_is_safe(opf, P, C.xy, pair.subgoal_xy)
+
+
+def test_steps_4_to_6_left_exit_blocked_by_b_falls_back_to_the_right_candidate():
+    # A boundary that spirals once around C (built point by point: one scan never sees
+    # this, but a blocking set of several boundaries can): its left exit lies behind its own
+    # inner turn, so Step 4 fails, Step 5 finds the right candidate safe and Step 6 takes it.
+    theta = np.arange(0.0, 2 * math.pi + 0.5, 0.04)
+    radius = 1.0 + 0.5 * theta / theta[-1]
+    pts = np.column_stack((radius * np.cos(theta), radius * np.sin(theta)))
+    opf = opf_from_points(pts, 0.0)
+    obf = build_boundary_field(opf, P)
+    assert obf.count == 1
+    first_left = boundary_exit(opf, obf, P, C.xy, 0, LEFT)
+    assert not segment_is_safe(opf, P, C.xy, first_left.exit_xy)
+    pair = subgoal_pair(opf, obf, P, C.xy, 0, LEFT)
+    right = boundary_exit(opf, obf, P, C.xy, 0, RIGHT)
+    assert pair.view_ahead and not pair.closed
+    np.testing.assert_allclose(pair.subgoal_xy, right.exit_xy)
+    # Step 12: the OPAS is the first hit of the open lane [C S_L on B: the outer turn
+    assert opf.distance_m[pair.obstacle_index] > 1.4
+
+
+def test_step_5_a_closed_blocking_set_stops_the_navigation():
+    ring = np.array([[(math.cos(a), math.sin(a)), (math.cos(b), math.sin(b))]
+                     for a, b in zip(np.linspace(0, 2 * math.pi, 40)[:-1],
+                                     np.linspace(0, 2 * math.pi, 40)[1:])]) * 0.6
+    opf, obf = field(ring)
+    b_star, _ = blocking_boundary(opf, obf, P, C.xy, GOAL)
+    for side in (LEFT, RIGHT):
+        pair = subgoal_pair(opf, obf, P, C.xy, b_star, side)
+        assert pair.closed and pair.subgoal_xy is None
+
+
+def test_alg2_is_alg1_mirrored():
+    other = polyline((0.5, -0.5), (0.9, -0.8))  # the Step 7-8 case reflected in the x axis
+    opf, obf = field(np.concatenate([WALL, other]))
+    mirror_opf, mirror_obf = field(np.concatenate([WALL, polyline((0.5, 0.5), (0.9, 0.8))]))
+    b_star, _ = blocking_boundary(opf, obf, P, C.xy, GOAL)
+    mb_star, _ = blocking_boundary(mirror_opf, mirror_obf, P, C.xy, GOAL)
+    right = subgoal_pair(opf, obf, P, C.xy, b_star, RIGHT)
+    left = subgoal_pair(mirror_opf, mirror_obf, P, C.xy, mb_star, LEFT)
+    assert right.view_ahead == left.view_ahead
+    np.testing.assert_allclose(right.subgoal_xy * [1, -1], left.subgoal_xy, atol=0.02)
+
+
+def test_the_loops_terminate_within_the_number_of_boundaries_in_heavy_clutter():
+    rng = np.random.default_rng(7)
+    for _ in range(30):
+        centers = rng.uniform([0.3, -1.5], [2.5, 1.5], size=(40, 2))
+        angles = rng.uniform(0, math.pi, 40)
+        half = 0.15 * np.column_stack((np.cos(angles), np.sin(angles)))
+        segments = np.stack((centers - half, centers + half), axis=1)
+        opf, obf = field(segments, beams=360)
+        blocked = blocking_boundary(opf, obf, P, C.xy, GOAL)
+        if blocked is None:
+            continue
+        for side in (LEFT, RIGHT):
+            pair = subgoal_pair(opf, obf, P, C.xy, blocked[0], side)
+            assert pair.iterations <= obf.count
+            if not pair.closed:
+                assert segment_is_safe(opf, P, C.xy, pair.subgoal_xy)
