@@ -1,0 +1,210 @@
+"""A SICK-like 2D laser scanner: vectorised ray casting against polygons, circles and grids.
+
+Beams run counter-clockwise from ``angle_min = -fov/2`` (Sec. 2: indices counter-clockwise).
+A 360 degree scanner uses the increment 2 pi / N so that its first and last beams do not
+coincide; a narrower one spreads N beams over [-fov/2, +fov/2]. Ranges follow REP 117:
++inf = no return within max range, -inf = closer than min range, NaN = dropout (invalid).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from nav_subgoal.types import LaserScan, Pose2D
+
+if TYPE_CHECKING:  # pragma: no cover
+    from nav_subgoal.sim.world import OccupancyGrid, World
+
+
+class LaserSettingsError(ValueError):
+    """An invalid laser setting; the message names it."""
+
+
+@dataclass(frozen=True)
+class LaserSettings:
+    """Scanner settings (Sec. 8: N_m beams per revolution, MAX_ECHO, an off-centre mount)."""
+
+    beams: int = 400
+    fov_deg: float = 360.0
+    max_range_m: float = 10.0
+    min_range_m: float = 0.05
+    noise_sigma_m: float = 0.0
+    dropout_prob: float = 0.0
+    mount_x_m: float = 0.0
+    mount_y_m: float = 0.0
+    mount_yaw_rad: float = 0.0
+
+    def __post_init__(self):
+        if isinstance(self.beams, bool) or int(self.beams) != self.beams or self.beams < 2:
+            raise LaserSettingsError(f'beams: must be an integer >= 2, got {self.beams!r}')
+        object.__setattr__(self, 'beams', int(self.beams))
+        for name in ('fov_deg', 'max_range_m', 'min_range_m', 'noise_sigma_m', 'dropout_prob',
+                     'mount_x_m', 'mount_y_m', 'mount_yaw_rad'):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                    not math.isfinite(value):
+                raise LaserSettingsError(f'{name}: must be a finite number, got {value!r}')
+        if not 0.0 < self.fov_deg <= 360.0:
+            raise LaserSettingsError(f'fov_deg: must be in (0, 360], got {self.fov_deg!r}')
+        if self.min_range_m < 0.0:
+            raise LaserSettingsError(f'min_range_m: must be >= 0, got {self.min_range_m!r}')
+        if self.max_range_m <= self.min_range_m:
+            raise LaserSettingsError(f'max_range_m: must be > min_range_m '
+                                     f'({self.min_range_m}), got {self.max_range_m!r}')
+        if self.noise_sigma_m < 0.0:
+            raise LaserSettingsError(f'noise_sigma_m: must be >= 0, got {self.noise_sigma_m!r}')
+        if not 0.0 <= self.dropout_prob < 1.0:
+            raise LaserSettingsError(f'dropout_prob: must be in [0, 1), got '
+                                     f'{self.dropout_prob!r}')
+
+    @property
+    def full_circle(self) -> bool:
+        """Return True for a 360 degree scanner."""
+        return self.fov_deg >= 360.0
+
+    @property
+    def angle_min_rad(self) -> float:
+        """Return the angle of the first beam in the sensor frame."""
+        return -math.radians(self.fov_deg) / 2.0
+
+    @property
+    def angle_increment_rad(self) -> float:
+        """Return the (positive, counter-clockwise) angle between consecutive beams."""
+        if self.full_circle:
+            return 2.0 * math.pi / self.beams
+        return math.radians(self.fov_deg) / (self.beams - 1)
+
+    @property
+    def angles_rad(self) -> np.ndarray:
+        """Return the beam angles in the sensor frame."""
+        return self.angle_min_rad + self.angle_increment_rad * np.arange(self.beams)
+
+    @property
+    def mount(self) -> Pose2D:
+        """Return the sensor pose in the robot frame (base_link)."""
+        return Pose2D(self.mount_x_m, self.mount_y_m, self.mount_yaw_rad)
+
+
+class LaserModel:
+    """Scan a world from a robot pose, with Gaussian range noise and dropouts (seeded)."""
+
+    def __init__(self, settings: LaserSettings | None = None, seed: int | None = 0):
+        self.settings = settings if settings is not None else LaserSettings()
+        self.rng = np.random.default_rng(seed)
+
+    def scan(self, world: 'World', robot_pose: Pose2D, stamp_s: float = 0.0) -> LaserScan:
+        """Return the scan seen from ``robot_pose`` (base_link in the world/odom frame)."""
+        st = self.settings
+        sensor = robot_pose.compose(st.mount)
+        true = cast_rays(world, sensor.xy, sensor.yaw_rad + st.angles_rad, st.max_range_m)
+        ranges = true.copy()
+        hit = np.isfinite(ranges)
+        if st.noise_sigma_m > 0.0:
+            noise = self.rng.normal(0.0, st.noise_sigma_m, size=ranges.shape)
+            ranges[hit] += noise[hit]
+        ranges[hit & (ranges > st.max_range_m)] = np.inf
+        ranges[hit & (ranges < st.min_range_m)] = -np.inf
+        if st.dropout_prob > 0.0:
+            ranges[self.rng.random(ranges.shape) < st.dropout_prob] = np.nan
+        return LaserScan(angle_min_rad=st.angle_min_rad,
+                         angle_increment_rad=st.angle_increment_rad,
+                         range_min_m=st.min_range_m, range_max_m=st.max_range_m,
+                         ranges_m=ranges, stamp_s=stamp_s, frame_id='laser')
+
+
+def cast_rays(world: 'World', origin_xy: np.ndarray, angles_rad: np.ndarray,
+              max_range_m: float) -> np.ndarray:
+    """Return the exact range along each ray to the first obstacle, +inf beyond max_range_m."""
+    origin = np.asarray(origin_xy, dtype=float).reshape(2)
+    angles = np.asarray(angles_rad, dtype=float).reshape(-1)
+    dirs = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    best = np.full(len(angles), np.inf)
+    seg_p, seg_q = world.segments
+    if len(seg_p):
+        best = np.minimum(best, cast_segments(origin, dirs, seg_p, seg_q))
+    if len(world.circles):
+        best = np.minimum(best, cast_circles(origin, dirs, world.circles))
+    if world.grid is not None:
+        best = np.minimum(best, cast_grid(world.grid, origin, dirs, max_range_m))
+    best[best > max_range_m] = np.inf
+    return best
+
+
+def cast_segments(origin: np.ndarray, dirs: np.ndarray, p: np.ndarray,
+                  q: np.ndarray) -> np.ndarray:
+    """Return, per ray (N unit directions from origin), the distance to the nearest of M segments.
+
+    Solves O + t D = P + s (Q - P) for all N x M pairs at once; +inf when no segment is hit.
+    """
+    e = q - p
+    wx = p[:, 0] - origin[0]
+    wy = p[:, 1] - origin[1]
+    dx = dirs[:, 0:1]
+    dy = dirs[:, 1:2]
+    denom = dx * e[None, :, 1] - dy * e[None, :, 0]
+    ok = np.abs(denom) > 1e-12
+    safe = np.where(ok, denom, 1.0)
+    t = (wx * e[:, 1] - wy * e[:, 0])[None, :] / safe
+    s = (wx[None, :] * dy - wy[None, :] * dx) / safe
+    valid = ok & (t >= 0.0) & (s >= 0.0) & (s <= 1.0)
+    return np.where(valid, t, np.inf).min(axis=1)
+
+
+def cast_circles(origin: np.ndarray, dirs: np.ndarray, circles: np.ndarray) -> np.ndarray:
+    """Return, per ray, the distance to the nearest of K circles (x, y, r); 0 from inside one."""
+    f = origin[None, :] - circles[:, :2]
+    c = np.einsum('ij,ij->i', f, f) - circles[:, 2] ** 2
+    b = dirs @ f.T
+    disc = b * b - c[None, :]
+    root = np.sqrt(np.maximum(disc, 0.0))
+    t = -b - root
+    t = np.where(c[None, :] < 0.0, 0.0, t)
+    valid = (disc >= 0.0) & (t >= 0.0)
+    return np.where(valid, t, np.inf).min(axis=1)
+
+
+def cast_grid(grid: 'OccupancyGrid', origin: np.ndarray, dirs: np.ndarray,
+              max_range_m: float) -> np.ndarray:
+    """Return, per ray, the distance to the first occupied cell: a DDA done for all beams at once.
+
+    Every cell a ray enters is entered across a vertical or a horizontal grid line. For each
+    family of lines, the crossings of all beams (N x J) are computed together, the cell entered
+    at each crossing is looked up, and the first occupied one gives the range; the answer is the
+    nearer of the two families. Cells outside the grid are free.
+    """
+    h, w = grid.shape
+    res = grid.resolution_m
+    o = grid.to_cells(origin)[0]
+    c, s = math.cos(grid.origin.yaw_rad), math.sin(grid.origin.yaw_rad)
+    d = np.stack([c * dirs[:, 0] + s * dirs[:, 1], -s * dirs[:, 0] + c * dirs[:, 1]], axis=1)
+    n = len(d)
+    ix0, iy0 = int(math.floor(o[0])), int(math.floor(o[1]))
+    if 0 <= ix0 < w and 0 <= iy0 < h and grid.occupied[iy0, ix0]:
+        return np.zeros(n)
+    corners = np.array([[0, 0], [w, 0], [w, h], [0, h]], dtype=float)
+    far = float(np.hypot(*(corners - o).T).max())
+    reach = min(max_range_m / res, far)
+    jj = np.arange(int(math.ceil(reach)) + 2, dtype=float)
+    best = np.full(n, np.inf)
+    for axis in (0, 1):
+        other = 1 - axis
+        da = d[:, axis]
+        forward = da > 0.0
+        base = math.floor(o[axis])
+        lines = np.where(forward, base + 1.0, float(base))[:, None] + \
+            np.where(forward, 1.0, -1.0)[:, None] * jj[None, :]
+        moving = da != 0.0
+        t = (lines - o[axis]) / np.where(moving, da, 1.0)[:, None]
+        valid = moving[:, None] & (t >= 0.0) & (t <= reach)
+        t = np.where(valid, t, 0.0)
+        cell_a = np.where(forward[:, None], lines, lines - 1.0)
+        cell_b = np.floor(o[other] + t * d[:, other][:, None])
+        ix, iy = (cell_a, cell_b) if axis == 0 else (cell_b, cell_a)
+        inside = valid & (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
+        occ = np.zeros(t.shape, dtype=bool)
+        occ[inside] = grid.occupied[iy[inside].astype(np.int64), ix[inside].astype(np.int64)]
+        best = np.minimum(best, np.where(occ, t, np.inf).min(axis=1))
+    return best * res
