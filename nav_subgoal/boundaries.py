@@ -1,7 +1,7 @@
 """Obstacle boundary field (OBF), eq. 4-6: the OPF partitioned into boundaries."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -11,20 +11,41 @@ from nav_subgoal.params import PlannerParams
 
 @dataclass(frozen=True)
 class BoundaryField:
-    """Lambda = {b_k}: each boundary is a run of counter-clockwise obstacle points (eq. 6)."""
+    """Lambda = {b_k}: each boundary is a run of counter-clockwise obstacle points (eq. 6).
 
-    labels: np.ndarray               # (N,) boundary index of each obstacle point
-    boundaries: tuple                # tuple of (m_k,) index arrays into the OPF, ccw order
-    closed: np.ndarray               # (n_B,) bool: the boundary is an unbroken ring
+    Boundary k holds the OPF points ``starts[k] .. stops[k] - 1``; a boundary that wraps
+    around the end of a full-circle scan (``wraps``, always boundary 0) holds the points from
+    ``starts[0]`` to the end followed by those from 0 to ``stops[0] - 1``.
+    """
+
+    labels: np.ndarray     # (N,) boundary index of each obstacle point
+    starts: np.ndarray     # (n_B,) first OPF index of each boundary
+    stops: np.ndarray      # (n_B,) one past the last OPF index
+    wraps: bool = False    # boundary 0 runs across the end of a full-circle scan
+    closed: bool = False   # a single unbroken ring of points around the robot
+    _cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def count(self) -> int:
         """Return n_B."""
-        return len(self.boundaries)
+        return int(self.starts.size)
 
     def members(self, k: int) -> np.ndarray:
         """Return the OPF indices of boundary k, counter-clockwise."""
-        return self.boundaries[k]
+        cached = self._cache.get(k)
+        if cached is None:
+            n = self.labels.size
+            if k == 0 and self.wraps:
+                cached = np.r_[self.starts[0]:n, 0:self.stops[0]]
+            else:
+                cached = np.arange(self.starts[k], self.stops[k])
+            self._cache[k] = cached
+        return cached
+
+    @property
+    def boundaries(self) -> tuple[np.ndarray, ...]:
+        """Return every boundary's OPF indices, counter-clockwise."""
+        return tuple(self.members(k) for k in range(self.count))
 
 
 def partition_thresholds(opf: ObstaclePointField, params: PlannerParams) -> np.ndarray:
@@ -37,26 +58,25 @@ def build_boundary_field(opf: ObstaclePointField, params: PlannerParams) -> Boun
     """Partition Omega into boundaries (eq. 4); a full-circle scan merges across the wrap."""
     n = opf.size
     if n == 0:
-        return BoundaryField(np.zeros(0, dtype=int), (), np.zeros(0, dtype=bool))
+        empty = np.zeros(0, dtype=int)
+        return BoundaryField(empty, empty, empty)
     p = opf.points_xy
-    gaps = np.hypot(*(np.roll(p, -1, axis=0) - p).T)  # |O_i O_(i+1)|, the last one wraps
+    step = np.empty_like(p)
+    step[:-1] = p[1:] - p[:-1]
+    step[-1] = p[0] - p[-1]                    # |O_n O_1|: the pair across the wrap
+    gaps = np.sqrt(np.einsum('ij,ij->i', step, step))
     joined = gaps < partition_thresholds(opf, params)  # eq. 4: adjacent points on one boundary
-    if not opf.full_circle:
-        joined[-1] = False  # the first and last beams of a partial scan are not adjacent
-    breaks = np.flatnonzero(~joined)  # boundary k ends at point breaks[k]
-    if breaks.size == 0:  # an unbroken ring around the robot
-        return BoundaryField(np.zeros(n, dtype=int), (np.arange(n),), np.ones(1, dtype=bool))
-    # Start at the point after the last break: across the wrap this merges the last and first
-    # runs of a full-circle scan into one boundary.
-    start = (breaks[-1] + 1) % n
-    order = np.roll(np.arange(n), -start)
-    ends = (breaks - start) % n  # positions of the breaks in `order`
-    ends.sort()
-    runs = tuple(np.split(order, ends[:-1] + 1))
-    labels = np.empty(n, dtype=int)
-    labels[order] = np.repeat(np.arange(len(runs)), [len(r) for r in runs])
-    # Number boundaries in beam order (the run holding the lowest index first).
-    first = np.array([r.min() for r in runs])
-    rank = np.argsort(np.argsort(first))
-    runs = tuple(runs[i] for i in np.argsort(first))
-    return BoundaryField(rank[labels], runs, np.zeros(len(runs), dtype=bool))
+    wrap_joined = bool(opf.full_circle and joined[-1])  # partial scans never wrap
+    cuts = np.flatnonzero(~joined[:-1]) + 1     # a new boundary starts at each cut
+    if cuts.size == 0 and wrap_joined:          # an unbroken ring around the robot
+        return BoundaryField(np.zeros(n, dtype=int), np.array([0]), np.array([n]),
+                             closed=True)
+    starts = np.concatenate(([0], cuts))
+    stops = np.concatenate((cuts, [n]))
+    labels = np.zeros(n, dtype=int)
+    labels[cuts] = 1
+    labels = np.cumsum(labels)
+    if wrap_joined:  # the last run continues into the first: merge it into boundary 0
+        labels[starts[-1]:] = 0
+        starts, stops = np.concatenate(([starts[-1]], starts[1:-1])), stops[:-1]
+    return BoundaryField(labels, starts, stops, wraps=wrap_joined)

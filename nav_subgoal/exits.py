@@ -32,6 +32,17 @@ class Exit:
     bearing_rad: float      # bearing of C->E (unwrapped along the boundary)
 
 
+def unwrap(bearing_rad: np.ndarray) -> np.ndarray:
+    """Unwrap bearings along a sequence so that consecutive ones differ by less than pi."""
+    step = np.diff(bearing_rad)
+    step = (step + np.pi) % (2 * np.pi) - np.pi
+    out = np.empty_like(bearing_rad)
+    out[0] = bearing_rad[0]
+    np.cumsum(step, out=out[1:])
+    out[1:] += bearing_rad[0]
+    return out
+
+
 def tangent_angles(center_xy: np.ndarray, points_xy: np.ndarray,
                    radii_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return (bearing of O_i, half-angle asin(R_i/d), tangent length) seen from C."""
@@ -59,7 +70,7 @@ def boundary_exit(opf: ObstaclePointField, obf: BoundaryField, params: PlannerPa
     p = opf.points_xy[idx]
     radii = opf.expanded_radius_m(params)[idx]
     bearing, half, tangent = tangent_angles(center_xy, p, radii)
-    phi = np.unwrap(bearing) + side * half
+    phi = unwrap(bearing) + side * half
     j = int(np.argmax(side * phi))
     exits, _ = point_exits(center_xy, p[j:j + 1], radii[j:j + 1], params.exit_clearance_m, side)
     return Exit(exits[0], int(idx[j]), float(phi[j]))

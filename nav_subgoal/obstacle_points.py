@@ -9,7 +9,7 @@ Readings of the paper (see ../shared/paper-notes.md):
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 
 import numpy as np
@@ -39,6 +39,7 @@ class ObstaclePointField:
     full_circle: bool           # the scan covers 360 degrees: first and last beams are adjacent
     beam_count: int
     invalid_count: int          # beams that are not obstacle points
+    _radius_cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def size(self) -> int:
@@ -47,7 +48,11 @@ class ObstaclePointField:
 
     def expanded_radius_m(self, params: PlannerParams) -> np.ndarray:
         """Return r + u_i for every point: the radius of its lane (Sec. 3)."""
-        return params.effective_radius_m + self.uncertainty_m
+        r = params.effective_radius_m
+        cached = self._radius_cache.get(r)
+        if cached is None:
+            cached = self._radius_cache[r] = r + self.uncertainty_m
+        return cached
 
     def in_view(self, direction_rad: float, margin_rad: float = 0.0) -> bool:
         """Return True if a bearing in the odom frame lies inside the scanned sector."""

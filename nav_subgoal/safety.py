@@ -26,8 +26,9 @@ def lane_distances(points_xy: np.ndarray, a_xy: np.ndarray, b_xy: np.ndarray,
         return np.hypot(ap[:, 0], ap[:, 1])
     t = (ap @ ab) / length2
     t = np.maximum(t, 0.0) if open_lane else np.clip(t, 0.0, 1.0)
-    d = ap - t[:, None] * ab
-    return np.hypot(d[:, 0], d[:, 1])
+    dx = ap[:, 0] - t * ab[0]
+    dy = ap[:, 1] - t * ab[1]
+    return np.sqrt(dx * dx + dy * dy)
 
 
 def unsafe_mask(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarray,
