@@ -30,28 +30,25 @@ values, else the simulator's defaults), ``robot_radius_m`` (else the world's
 from __future__ import annotations
 
 from dataclasses import fields
-import signal
 import sys
 import time
 
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException, ParameterUninitializedException
-from rclpy.executors import ExternalShutdownException
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan as LaserScanMsg
 from visualization_msgs.msg import MarkerArray
 
 from nav_subgoal import ros_conversions as conv
 from nav_subgoal.params import PlannerParams
-from nav_subgoal.ros_params import NodeParam, declare_node_params, descriptor
+from nav_subgoal.ros_common import (NodeParam, declare_node_params, descriptor,
+                                    run_node)
 from nav_subgoal.sim.laser import LaserModel, LaserSettings
 from nav_subgoal.sim.robot import DiffDriveRobot
 from nav_subgoal.sim.world import default_world_path, load_world
@@ -262,30 +259,9 @@ class FakeLaserNode(Node):
         self._command = VelocityCommand(0.0, 0.0)
 
 
-def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 def main(args=None) -> int:
     """Run fake_laser_node until Ctrl-C or SIGTERM."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
-    node = None
-    code = 0
-    try:
-        node = FakeLaserNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, ParameterException) as error:   # WorldError, LaserSettingsError, ...
-        print(f'fake_laser_node: {error}', file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            node.shutdown()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node(FakeLaserNode, 'fake_laser_node', args)
 
 
 if __name__ == '__main__':

@@ -32,19 +32,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-import signal
 import sys
 
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import SetParametersResult
-import rclpy
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import LaserScan as LaserScanMsg
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -53,8 +48,9 @@ from visualization_msgs.msg import MarkerArray
 from nav_subgoal import ros_conversions as conv
 from nav_subgoal.navigator import Navigator
 from nav_subgoal.params import ParameterError
-from nav_subgoal.ros_params import (
+from nav_subgoal.ros_common import (
     NodeParam,
+    run_node,
     declare_node_params,
     declare_planner_params,
     planner_field_names,
@@ -118,6 +114,7 @@ class PlannerNode(Node):
         self._pose: Pose2D | None = None
         self._odom_rx_ns: int | None = None
         self._scan_rx_ns: int | None = None
+        self._bad_scan: str | None = None             # why the newest scan was refused
         self._last_scan_stamp_s: float | None = None
         self._goal_xy: tuple[float, float] | None = None
         self._goal_active = False
@@ -170,6 +167,8 @@ class PlannerNode(Node):
 
     def _input_age_problem(self) -> str | None:
         """Return why the inputs are too old to drive on, or None when they are fresh."""
+        if self._bad_scan is not None:
+            return self._bad_scan
         now = self._now_ns()
         for name, rx, timeout in (('scan', self._scan_rx_ns, self._settings.scan_timeout_s),
                                   ('odom', self._odom_rx_ns, self._settings.odom_timeout_s)):
@@ -243,9 +242,10 @@ class PlannerNode(Node):
         except ValueError as error:
             self.get_logger().warning(f'scan refused, robot stopped: {error}',
                                       throttle_duration_sec=2.0)
-            self._scan_rx_ns = None            # a bad scan counts as no scan
-            self.stop_robot(f'bad scan: {error}', 'stopped')
+            self._bad_scan = f'bad scan: {error}'     # counts as no fresh scan
+            self.stop_robot(self._bad_scan, 'stopped')
             return
+        self._bad_scan = None
         dt_s = self._dt_s(scan.stamp_s, now)
         self._scan_rx_ns = now
         problem = self._input_age_problem()
@@ -261,7 +261,8 @@ class PlannerNode(Node):
         except ValueError as error:       # the core refuses this scan (e.g. beam geometry)
             self.get_logger().warning(f'navigator refused the scan, robot stopped: {error}',
                                       throttle_duration_sec=2.0)
-            self.stop_robot(f'bad scan: {error}', 'stopped')
+            self._bad_scan = f'bad scan: {error}'
+            self.stop_robot(self._bad_scan, 'stopped')
             return
         self._last_output = out
         if self._outcome_override == 'stopped':
@@ -363,31 +364,9 @@ class PlannerNode(Node):
             print(f'planner_node: could not send the final stop: {error}', file=sys.stderr)
 
 
-def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 def main(args=None) -> int:
     """Run planner_node until Ctrl-C or SIGTERM; the robot is stopped on the way out."""
-    # Our own handlers keep the context valid until the final zero command has gone out.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
-    node = None
-    code = 0
-    try:
-        node = PlannerNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ParameterError, ParameterException) as error:
-        print(f'planner_node: invalid parameter: {error}', file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            node.shutdown()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node(PlannerNode, 'planner_node', args)
 
 
 if __name__ == '__main__':

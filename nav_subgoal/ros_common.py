@@ -1,5 +1,7 @@
 """
-ROS 2 parameter declarations for the planner's tunables (PlannerParams) and for the nodes.
+What both nodes share: parameter declarations and the main() that spins a node.
+
+Parameters: the planner's tunables (PlannerParams) and each node's own settings.
 
 The planner's parameters are declared from ``dataclasses.fields(PlannerParams)``, so a field
 added to the core is a ROS parameter at once; it only needs a line in FIELD_DOCS for its
@@ -9,9 +11,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 import math
+import signal
+import sys
+from typing import Callable
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from nav_subgoal.params import STRATEGIES, PlannerParams
 
@@ -100,3 +109,37 @@ def planner_params_from_node(node: Node) -> PlannerParams:
     """Build PlannerParams from the node's declared values (raises ParameterError)."""
     return PlannerParams(**{name: node.get_parameter(name).value
                             for name in planner_field_names()})
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def run_node(factory: Callable[[], Node], name: str, args=None) -> int:
+    """
+    Create a node and spin it until Ctrl-C, SIGTERM or an external shutdown; return the code.
+
+    rclpy's own signal handlers are not installed: they would shut the context down before
+    the node's ``shutdown()`` (the final zero command) could publish. SIGINT and SIGTERM raise
+    KeyboardInterrupt instead. A bad parameter or file (ValueError, ParameterException) is one
+    line on stderr and exit code 2, never a traceback.
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, ParameterException) as error:
+        print(f'{name}: {error}', file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            node.shutdown()
+            node.destroy_node()
+        rclpy.try_shutdown()
+        signal.signal(signal.SIGTERM, previous)
+    return code

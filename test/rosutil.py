@@ -142,3 +142,73 @@ def probe(domain_id: int, name: str = 'test_probe'):
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+class SensorFeeder:
+    """Publishes scans (best effort, sensor-data QoS) and odometry from the probe node.
+
+    The scans are ray-cast by the simulator's laser model in ``world`` from ``pose``, which
+    stays where the test puts it (the robot does not move): the planner keeps commanding.
+    """
+
+    def __init__(self, probe: Probe, world, pose, *, scan_hz: float = 40.0,
+                 odom_hz: float = 50.0, beams: int = 360):
+        from nav_msgs.msg import Odometry
+        from rclpy.qos import qos_profile_sensor_data
+        from sensor_msgs.msg import LaserScan as LaserScanMsg
+
+        from nav_subgoal import ros_conversions as conv
+        from nav_subgoal.sim.laser import LaserModel, LaserSettings
+        self.conv = conv
+        self.node = probe.node
+        self.world, self.pose = world, pose
+        self.laser = LaserModel(LaserSettings(beams=beams), seed=0)
+        self.scan_pub = self.node.create_publisher(LaserScanMsg, 'scan', qos_profile_sensor_data)
+        self.odom_pub = self.node.create_publisher(Odometry, 'odom', 10)
+        self.scans_sent = 0
+        self.last_scan_t = None
+        self.mangle = None            # optional function(msg) -> msg, for malformed scans
+        self.scan_timer = self.node.create_timer(1.0 / scan_hz, self._scan)
+        self.odom_timer = self.node.create_timer(1.0 / odom_hz, self._odom)
+
+    def _scan(self) -> None:
+        stamp = self.node.get_clock().now().to_msg()
+        scan = self.laser.scan(self.world, self.pose, self.conv.stamp_to_s(stamp))
+        msg = self.conv.scan_to_msg(scan, stamp, 'laser')
+        if self.mangle is not None:
+            msg = self.mangle(msg)
+        self.scan_pub.publish(msg)
+        self.scans_sent += 1
+        self.last_scan_t = time.monotonic()
+
+    def _odom(self) -> None:
+        from nav_subgoal.types import VelocityCommand
+        stamp = self.node.get_clock().now().to_msg()
+        self.odom_pub.publish(self.conv.odometry_msg(self.pose, VelocityCommand(), stamp))
+
+    def stop_scans(self) -> None:
+        """Stop publishing scans (odometry goes on)."""
+        self.scan_timer.cancel()
+
+
+def goal_msg(x: float, y: float, frame: str = 'odom'):
+    """Return a PoseStamped goal."""
+    from geometry_msgs.msg import PoseStamped
+    msg = PoseStamped()
+    msg.header.frame_id = frame
+    msg.pose.position.x, msg.pose.position.y = float(x), float(y)
+    msg.pose.orientation.w = 1.0
+    return msg
+
+
+def publish_until(probe: Probe, publisher, msg, predicate, timeout_s: float = 10.0,
+                  period_s: float = 0.5) -> bool:
+    """Publish msg every period_s (once a subscriber matched) until predicate() holds."""
+    next_t = [0.0]
+
+    def step():
+        now = time.monotonic()
+        if publisher.get_subscription_count() and now >= next_t[0]:
+            publisher.publish(msg)
+            next_t[0] = now + period_s
+    return probe.spin_until(predicate, timeout_s, step=step)

@@ -1,0 +1,54 @@
+"""
+Start fake_laser_node and planner_node with config/nav_subgoal.yaml and a world.
+
+    ros2 launch nav_subgoal sim.launch.py
+    ros2 launch nav_subgoal sim.launch.py world:=/path/to/world.yaml namespace:=robot1
+
+fake_laser_node publishes the world's goal once (publish_goal), so the robot drives off at
+once; send other goals with RViz's 2D Goal Pose tool (fixed frame: odom).
+"""
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def generate_launch_description():
+    """Return the launch description: two nodes, one parameter file, one world."""
+    share = get_package_share_directory('nav_subgoal')
+    params_file = os.path.join(share, 'config', 'nav_subgoal.yaml')
+    default_world = os.path.join(share, 'config', 'worlds', 'default.yaml')
+    world = LaunchConfiguration('world')
+    namespace = LaunchConfiguration('namespace')
+    use_sim_time = LaunchConfiguration('use_sim_time')
+    return LaunchDescription([
+        DeclareLaunchArgument('world', default_value=default_world,
+                              description='world YAML or map_server map YAML'),
+        DeclareLaunchArgument('namespace', default_value='',
+                              description='namespace of both nodes and their topics'),
+        DeclareLaunchArgument('use_sim_time', default_value='false',
+                              description='fake_laser_node publishes /clock; both nodes use it'),
+        Node(
+            package='nav_subgoal',
+            executable='fake_laser_node',
+            name='fake_laser_node',
+            namespace=namespace,
+            output='screen',
+            parameters=[params_file, {'world_file': world, 'publish_goal': True,
+                                      'publish_clock': use_sim_time,
+                                      'use_sim_time': use_sim_time}],
+        ),
+        Node(
+            package='nav_subgoal',
+            executable='planner_node',
+            name='planner_node',
+            namespace=namespace,
+            output='screen',
+            parameters=[params_file, {'use_sim_time': use_sim_time}],
+            remappings=[('cmd_vel', 'cmd_vel'), ('scan', 'scan'), ('odom', 'odom'),
+                        ('goal_pose', 'goal_pose')],
+        ),
+    ])
