@@ -29,6 +29,7 @@ from nav_subgoal.controller import STOP, limit, track_segment
 from nav_subgoal.exits import LEFT, RIGHT
 from nav_subgoal.obstacle_points import ObstaclePointField, build_obstacle_point_field
 from nav_subgoal.params import PlannerParams
+from nav_subgoal.scan_memory import ScanMemory
 from nav_subgoal.safety import (
     blocking_boundary,
     hit_obstacle,
@@ -67,6 +68,8 @@ class Navigator:
         self._goal: np.ndarray | None = None
         self._reset_episode(Mode.IDLE, 'no goal')
         self._command = STOP
+        self._memory = ScanMemory()
+        self._clock_s = 0.0
 
     # -- goal and parameters -------------------------------------------------------------
     @property
@@ -123,7 +126,8 @@ class Navigator:
         p = self._params
         if self._goal is None or self._mode.is_final:
             return self.stop_output(self._reason)
-        opf = build_obstacle_point_field(scan, pose, p)
+        self._clock_s += max(dt_s, 0.0)
+        opf = self._memory.merge(build_obstacle_point_field(scan, pose, p), self._clock_s, p)
         obf = build_boundary_field(opf, p)
         c, g = pose.xy, self._goal
         d = float(np.hypot(*(g - c)))

@@ -36,9 +36,11 @@ class ObstaclePointField:
     angle_min_rad: float        # counter-clockwise scan, sensor frame
     angle_max_rad: float
     angular_resolution_rad: float  # delta = |angle_increment|
-    full_circle: bool           # the scan covers 360 degrees: first and last beams are adjacent
+    full_circle: bool           # the points go all round: the last and the first are adjacent
     beam_count: int
     invalid_count: int          # beams that are not obstacle points
+    range_max_m: float = math.inf
+    remembered_count: int = 0   # points from the scan memory, appended after the scan's own
     _radius_cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
@@ -54,9 +56,15 @@ class ObstaclePointField:
             cached = self._radius_cache[r] = r + self.uncertainty_m
         return cached
 
+    @property
+    def sees_all_round(self) -> bool:
+        """Return True if the scanner itself covers the full circle."""
+        delta = self.angular_resolution_rad
+        return self.angle_max_rad - self.angle_min_rad + delta >= 2 * math.pi - 0.5 * delta
+
     def in_view(self, direction_rad: float, margin_rad: float = 0.0) -> bool:
         """Return True if a bearing in the odom frame lies inside the scanned sector."""
-        if self.full_circle:
+        if self.sees_all_round:
             return True
         rel = (direction_rad - self.sensor_pose.yaw_rad - self.angle_min_rad) % (2 * math.pi)
         return margin_rad <= rel <= (self.angle_max_rad - self.angle_min_rad) - margin_rad
@@ -117,4 +125,5 @@ def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
         points_xy=points, beam_index=beam[valid], range_m=r_i, distance_m=distance,
         uncertainty_m=u, center_xy=center, sensor_pose=sensor, angle_min_rad=angle_min,
         angle_max_rad=angle_min + inc * max(n - 1, 0), angular_resolution_rad=delta,
-        full_circle=bool(full), beam_count=n, invalid_count=int(n - r_i.size))
+        full_circle=bool(full), beam_count=n, invalid_count=int(n - r_i.size),
+        range_max_m=float(scan.range_max_m))

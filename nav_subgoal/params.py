@@ -36,6 +36,8 @@ class PlannerParams:
     max_angular_accel_radps2: float = 4.0
     heading_tolerance_rad: float = 0.05     # turn in place until the heading error is below
     strategy: str = 'left'
+    # Seconds to remember returns in the sector a <360 degree scanner cannot see (0 = off).
+    scan_memory_s: float = 10.0
     # Mounting pose of the laser on the robot (base_link), as in Sec. 8 (off-centre sensor).
     laser_x_m: float = 0.0
     laser_y_m: float = 0.0
@@ -74,7 +76,7 @@ class PlannerParams:
         for name in positive:
             if getattr(self, name) <= 0.0:
                 raise ParameterError(name, f'must be > 0, got {getattr(self, name)!r}')
-        for name in ('safety_clearance_m', 'extra_range_uncertainty_m'):
+        for name in ('safety_clearance_m', 'extra_range_uncertainty_m', 'scan_memory_s'):
             if getattr(self, name) < 0.0:
                 raise ParameterError(name, f'must be >= 0, got {getattr(self, name)!r}')
         if self.heading_tolerance_rad >= math.pi / 2:
