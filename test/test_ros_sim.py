@@ -1,0 +1,184 @@
+"""fake_laser_node with planner_node, and the demo: real processes over real DDS."""
+import json
+import math
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+from nav_msgs.msg import Odometry
+import pytest
+from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import LaserScan
+from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
+
+from nav_subgoal import ros_conversions as conv
+from nav_subgoal.demo import planner_overrides
+from nav_subgoal.sim.world import load_world
+import rosutil
+
+DEMO_WORLDS = ('default.yaml', 'passage_wide.yaml')
+
+
+def _demo(world: Path, png: Path, domain: int, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, '-m', 'nav_subgoal.cli', 'demo', '--world',
+                             str(world), '--png', str(png), '--domain-id', str(domain), *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=rosutil.ros_env(domain), start_new_session=True)
+
+
+def _children_of(pid: int) -> list[int]:
+    out = subprocess.run(['ps', '-eo', 'pid=,ppid=,args='], capture_output=True,
+                         text=True).stdout
+    return [int(f[0]) for f in (line.split(None, 2) for line in out.splitlines())
+            if len(f) == 3 and int(f[1]) == pid and '-m nav_subgoal.' in f[2]]
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    stat = Path(f'/proc/{pid}/stat')
+    return not (stat.exists() and stat.read_text().split()[2] == 'Z')
+
+
+def test_demo_reaches_the_goal_in_two_shipped_worlds(tmp_path):
+    """The planner and the fake laser, as separate processes, drive two worlds to the goal."""
+    runs = []
+    for name in DEMO_WORLDS:
+        runs.append((name, _demo(rosutil.WORLDS / name, tmp_path / f'{name}.png',
+                                 rosutil.new_domain_id())))
+    try:
+        time.sleep(3.0)
+        children = [pid for _name, proc in runs for pid in _children_of(proc.pid)]
+        assert len(children) == 2 * len(runs)
+        for name, proc in runs:
+            out, _ = proc.communicate(timeout=150)
+            assert proc.returncode == 0, out
+            assert 'outcome: reached' in out, out
+            assert 'mode=' in out and 'distance to goal=' in out
+            assert (tmp_path / f'{name}.png').stat().st_size > 10_000
+        assert not [pid for pid in children if _alive(pid)]
+    finally:
+        for _name, proc in runs:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+
+
+def test_demo_interrupted_leaves_no_node_processes(tmp_path):
+    proc = _demo(rosutil.WORLDS / 'default.yaml', tmp_path / 'x.png', rosutil.new_domain_id())
+    try:
+        deadline = time.monotonic() + 30
+        while len(_children_of(proc.pid)) < 2 and time.monotonic() < deadline:
+            time.sleep(0.2)
+        children = _children_of(proc.pid)
+        assert len(children) == 2
+        time.sleep(2.0)
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=20)
+        assert proc.returncode == 130, out
+        assert 'Traceback' not in out
+        assert not [pid for pid in children if _alive(pid)]
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def test_planner_killed_then_fake_laser_stops_the_robot():
+    domain = rosutil.new_domain_id()
+    world_file = rosutil.WORLDS / 'default.yaml'
+    world = load_world(world_file)
+    laser = rosutil.NodeProcess.module(
+        'nav_subgoal.fake_laser_node', domain,
+        ['--params-file', str(rosutil.CONFIG), '-p', f'world_file:={world_file}',
+         '-p', 'publish_goal:=true', '-p', 'cmd_vel_timeout_s:=0.5'])
+    planner = rosutil.NodeProcess.module('nav_subgoal.planner_node', domain,
+                                         rosutil.planner_args(*planner_overrides(world)))
+    try:
+        with rosutil.probe(domain) as probe:
+            odom = probe.collect(Odometry, 'odom', 50)
+
+            def speed(msg):
+                return abs(msg.twist.twist.linear.x) + abs(msg.twist.twist.angular.z)
+            assert probe.spin_until(lambda: odom and speed(odom[-1][1]) > 0.05, 20.0), \
+                laser.output() + planner.output()
+            planner.kill()                      # SIGKILL: no final zero from the planner
+            t_kill = time.monotonic()
+            assert probe.spin_until(lambda: speed(odom[-1][1]) == 0.0, 2.0)
+            t_stop = next(t for t, m in odom if t > t_kill and speed(m) == 0.0)
+            assert t_stop - t_kill < 0.5 + 0.3, t_stop - t_kill
+            p0 = odom[-1][1].pose.pose.position
+            probe.spin_for(0.5)
+            p1 = odom[-1][1].pose.pose.position
+            assert (p0.x, p0.y) == (p1.x, p1.y)
+            assert 'cmd_vel older than 0.5 s: robot stopped' in laser.output()
+    finally:
+        planner.stop()
+        laser.stop()
+
+
+def test_fake_laser_topics_qos_frames_stamps_world_markers_and_clock():
+    domain = rosutil.new_domain_id()
+    laser = rosutil.NodeProcess.module(
+        'nav_subgoal.fake_laser_node', domain,
+        ['--params-file', str(rosutil.CONFIG), '-p', 'beams:=1080', '-p', 'fov_deg:=270.0'])
+    try:
+        with rosutil.probe(domain) as probe:
+            scans = probe.collect(LaserScan, 'scan', qos_profile_sensor_data)
+            odom = probe.collect(Odometry, 'odom', 10)
+            assert probe.spin_until(lambda: len(scans) > 5 and odom, 15.0), laser.output()
+            pubs = probe.node.get_publishers_info_by_topic('/scan')
+            assert [p.qos_profile.reliability for p in pubs] == [ReliabilityPolicy.BEST_EFFORT]
+            msg = scans[-1][1]
+            assert msg.header.frame_id == 'laser' and len(msg.ranges) == 1080
+            assert msg.angle_max - msg.angle_min == \
+                pytest.approx(msg.angle_increment * 1079, rel=1e-5)
+            assert msg.angle_max - msg.angle_min == pytest.approx(math.radians(270.0), rel=1e-5)
+            assert abs(conv.stamp_to_s(msg.header.stamp) - time.time()) < 1.0  # real stamps
+            assert conv.scan_from_msg(msg).frame_id == 'laser'
+            o = odom[-1][1]
+            assert (o.header.frame_id, o.child_frame_id) == ('odom', 'base_link')
+            # A late subscriber still gets the world (transient local).
+            latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            world = probe.collect(MarkerArray, 'fake_laser_node/world', latched)
+            assert probe.spin_until(lambda: world, 5.0)
+            namespaces = {m.ns for m in world[-1][1].markers}
+            assert {'bounds', 'obstacles', 'circles', 'start', 'goal'} <= namespaces
+    finally:
+        laser.stop()
+    domain = rosutil.new_domain_id()
+    laser = rosutil.NodeProcess.module(
+        'nav_subgoal.fake_laser_node', domain,
+        ['--params-file', str(rosutil.CONFIG), '-p', 'publish_clock:=true'])
+    try:
+        with rosutil.probe(domain) as probe:
+            clock = probe.collect(Clock, '/clock', 10)
+            scans = probe.collect(LaserScan, 'scan', qos_profile_sensor_data)
+            assert probe.spin_until(lambda: len(clock) > 10 and len(scans) > 3, 15.0)
+            t_clock = conv.stamp_to_s(clock[-1][1].clock)
+            t_scan = conv.stamp_to_s(scans[-1][1].header.stamp)
+            assert 0.0 < t_clock < 60.0 and abs(t_scan - t_clock) < 0.5   # simulated time
+    finally:
+        laser.stop()
+
+
+def test_status_line_is_json_a_user_can_read():
+    domain = rosutil.new_domain_id()
+    planner = rosutil.NodeProcess.module('nav_subgoal.planner_node', domain,
+                                         rosutil.planner_args())
+    try:
+        with rosutil.probe(domain) as probe:
+            status = probe.collect(String, 'planner_node/status', 10)
+            assert probe.spin_until(lambda: status, 10.0)
+            data = json.loads(status[-1][1].data)
+            assert data['outcome'] == 'idle' and data['reason'] == 'no scan yet'
+            assert data['goal'] is None and data['mode'] == 'idle'
+    finally:
+        planner.stop()
