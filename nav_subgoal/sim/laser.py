@@ -167,13 +167,15 @@ def cast_circles(origin: np.ndarray, dirs: np.ndarray, circles: np.ndarray) -> n
 
 
 def cast_grid(grid: 'OccupancyGrid', origin: np.ndarray, dirs: np.ndarray,
-              max_range_m: float) -> np.ndarray:
+              max_range_m: float, chunk_cells: int = 8) -> np.ndarray:
     """Return, per ray, the distance to the first occupied cell: a DDA done for all beams at once.
 
-    Every cell a ray enters is entered across a vertical or a horizontal grid line. For each
-    family of lines, the crossings of all beams (N x J) are computed together, the cell entered
-    at each crossing is looked up, and the first occupied one gives the range; the answer is the
-    nearer of the two families. Cells outside the grid are free.
+    Every cell a ray enters is entered across a vertical or a horizontal grid line. The rays are
+    marched in passes; in each pass every unresolved beam first skips ahead by a lower bound of
+    its free distance (from the grid's distance transform), then the crossings of all those
+    beams with both families of lines over the next ``chunk_cells`` (doubling each pass) are
+    computed together (beams x crossings arrays), the cell entered at each crossing is looked up,
+    and the nearest occupied one ends the beam. Cells outside the grid are free.
     """
     h, w = grid.shape
     res = grid.resolution_m
@@ -185,26 +187,72 @@ def cast_grid(grid: 'OccupancyGrid', origin: np.ndarray, dirs: np.ndarray,
     if 0 <= ix0 < w and 0 <= iy0 < h and grid.occupied[iy0, ix0]:
         return np.zeros(n)
     corners = np.array([[0, 0], [w, 0], [w, h], [0, h]], dtype=float)
-    far = float(np.hypot(*(corners - o).T).max())
-    reach = min(max_range_m / res, far)
-    jj = np.arange(int(math.ceil(reach)) + 2, dtype=float)
+    reach = min(max_range_m / res, float(np.hypot(*(corners - o).T).max()))
+    flat = grid.padded_flat
+    edt = grid.edt_cells
     best = np.full(n, np.inf)
-    for axis in (0, 1):
-        other = 1 - axis
-        da = d[:, axis]
-        forward = da > 0.0
-        base = math.floor(o[axis])
-        lines = np.where(forward, base + 1.0, float(base))[:, None] + \
-            np.where(forward, 1.0, -1.0)[:, None] * jj[None, :]
-        moving = da != 0.0
-        t = (lines - o[axis]) / np.where(moving, da, 1.0)[:, None]
-        valid = moving[:, None] & (t >= 0.0) & (t <= reach)
-        t = np.where(valid, t, 0.0)
-        cell_a = np.where(forward[:, None], lines, lines - 1.0)
-        cell_b = np.floor(o[other] + t * d[:, other][:, None])
-        ix, iy = (cell_a, cell_b) if axis == 0 else (cell_b, cell_a)
-        inside = valid & (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
-        occ = np.zeros(t.shape, dtype=bool)
-        occ[inside] = grid.occupied[iy[inside].astype(np.int64), ix[inside].astype(np.int64)]
-        best = np.minimum(best, np.where(occ, t, np.inf).min(axis=1))
+    t0 = np.zeros(n)
+    todo = np.arange(n)
+    chunk = float(chunk_cells)
+    while len(todo):
+        dt = d[todo]
+        p = o[None, :] + t0[todo, None] * dt
+        t0[todo] += _free_distance_cells(edt, p)
+        todo = todo[t0[todo] < reach]
+        if not len(todo):
+            break
+        dt = d[todo]
+        ot = o[None, :] + t0[todo, None] * dt
+        span = np.minimum(chunk, reach - t0[todo])
+        jj = np.arange(int(math.ceil(span.max())) + 2, dtype=float)
+        hit = np.full(len(todo), np.inf)
+        for axis in (0, 1):
+            hit = np.minimum(hit, _first_crossing_hit(flat, w, h, ot, dt, axis, span, jj))
+        found = np.isfinite(hit)
+        best[todo[found]] = t0[todo[found]] + hit[found]
+        t0[todo] += span
+        todo = todo[~found & (t0[todo] < reach)]
+        chunk *= 2.0  # the beams still going are few: longer chunks, fewer passes
     return best * res
+
+
+def _free_distance_cells(edt: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Return a lower bound, in cells, of the distance from points p to any occupied cell.
+
+    That is the centre-to-centre distance transform less one cell diagonal (p in cell coords).
+    """
+    h, w = edt.shape
+    ix = np.floor(p[:, 0]).astype(np.int64)
+    iy = np.floor(p[:, 1]).astype(np.int64)
+    inside = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
+    out = np.hypot(np.maximum(np.maximum(-p[:, 0], p[:, 0] - w), 0.0),
+                   np.maximum(np.maximum(-p[:, 1], p[:, 1] - h), 0.0))
+    dist = np.where(inside, edt[np.clip(iy, 0, h - 1), np.clip(ix, 0, w - 1)] - 1.415, out - 1.0)
+    return np.maximum(dist, 0.0)
+
+
+def _first_crossing_hit(flat: np.ndarray, w: int, h: int, o: np.ndarray, d: np.ndarray,
+                        axis: int, span: np.ndarray, jj: np.ndarray) -> np.ndarray:
+    """Return, per ray, the first crossing (within its span) that enters an occupied cell.
+
+    The lines crossed are x = k (axis 0) or y = k (axis 1); rays start at o (N, 2) and run along
+    d (N, 2), in cell units; +inf where no crossing within the span enters an occupied cell.
+    """
+    other = 1 - axis
+    da = d[:, axis]
+    oa = o[:, axis]
+    forward = da > 0.0
+    base = np.floor(oa)
+    step = np.where(forward, 1.0, -1.0)
+    lines = (base + forward)[:, None] + step[:, None] * jj[None, :]
+    moving = da != 0.0
+    t = (lines - oa[:, None]) / np.where(moving, da, 1.0)[:, None]
+    valid = moving[:, None] & (t >= 0.0) & (t <= span[:, None])
+    t = np.where(valid, t, 0.0)
+    cell_a = lines - (~forward)[:, None]
+    cell_b = np.floor(o[:, other][:, None] + t * d[:, other][:, None])
+    ix, iy = (cell_a, cell_b) if axis == 0 else (cell_b, cell_a)
+    ix = np.clip(ix + 1.0, 0.0, w + 1.0).astype(np.int64)
+    iy = np.clip(iy + 1.0, 0.0, h + 1.0).astype(np.int64)
+    occ = valid & flat[iy * (w + 2) + ix]
+    return np.where(occ, t, np.inf).min(axis=1)

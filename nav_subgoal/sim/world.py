@@ -70,6 +70,7 @@ class OccupancyGrid:
     unknown: np.ndarray | None = None
     source: Path | None = None
     _edt_cells: np.ndarray | None = field(default=None, init=False, repr=False)
+    _padded_flat: np.ndarray | None = field(default=None, init=False, repr=False)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -91,6 +92,14 @@ class OccupancyGrid:
         c, s = math.cos(self.origin.yaw_rad), math.sin(self.origin.yaw_rad)
         rot = np.array([[c, -s], [s, c]])
         return local @ rot.T + self.origin.xy
+
+    @property
+    def padded_flat(self) -> np.ndarray:
+        """Return ``occupied`` with a free border of one cell, flattened (for ray casting)."""
+        if self._padded_flat is None or self._padded_flat.size != \
+                (self.shape[0] + 2) * (self.shape[1] + 2):
+            self._padded_flat = np.pad(self.occupied, 1).ravel()
+        return self._padded_flat
 
     @property
     def edt_cells(self) -> np.ndarray:
