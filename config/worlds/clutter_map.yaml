@@ -9,7 +9,7 @@ origin:
 - 0.0
 negate: 0
 occupied_thresh: 0.65
-free_thresh: 0.25
+free_thresh: 0.196
 start:
 - 0.8
 - 0.8

@@ -41,10 +41,10 @@ def rasterise(world: World, resolution_m: float, origin_xy, size_m, unknown_outs
 def write_map(name: str, img: np.ndarray, resolution_m: float, origin_xyz, start, goal,
               comment: str, suffix: str = '.pgm') -> None:
     """Write NAME.pgm/png and NAME.yaml (map_server keys plus start and goal)."""
-    Image.fromarray(img, mode='L').save(HERE / f'{name}{suffix}')
+    Image.fromarray(img).save(HERE / f'{name}{suffix}')
     meta = {'image': f'{name}{suffix}', 'mode': 'trinary', 'resolution': resolution_m,
             'origin': list(origin_xyz), 'negate': 0, 'occupied_thresh': 0.65,
-            'free_thresh': 0.25, 'start': list(start), 'goal': list(goal)}
+            'free_thresh': 0.196, 'start': list(start), 'goal': list(goal)}
     text = ''.join(f'# {line}\n' for line in comment.splitlines())
     (HERE / f'{name}.yaml').write_text(text + yaml.safe_dump(meta, sort_keys=False))
 
