@@ -11,7 +11,10 @@ Topics (relative, so ``__ns`` and remappings work):
   Pose tool sends it), in ``odom_frame`` or ``base_frame``; a base_frame goal is transformed
   into odom with the pose at receipt; any other frame is refused with an error log and a
   status whose reason starts with ``goal refused``;
-- publishes ``cmd_vel`` (geometry_msgs/Twist, or TwistStamped when ``use_stamped_cmd_vel``);
+- publishes ``cmd_vel`` (geometry_msgs/Twist, or TwistStamped when ``use_stamped_cmd_vel``,
+  stamped with the header stamp of the scan it answers, frame ``base_frame``; stops sent by
+  the watchdog, the cancel service and shutdown carry the current time), one per scan while
+  a goal is active, and a zero command whenever the robot is to stop;
 - publishes ``~/markers`` (visualization_msgs/MarkerArray, in odom): see
   nav_subgoal.ros_conversions.markers_from_output for the namespaces;
 - publishes ``~/path`` (nav_msgs/Path, in odom): the travelled path, then the active subgoal
@@ -70,16 +73,19 @@ NODE_PARAMS = (
     NodeParam('laser_frame', '', "Expected scan frame_id; '' accepts any."),
     NodeParam('use_stamped_cmd_vel', False, 'Publish cmd_vel as TwistStamped, not Twist.',
               read_only=True),
-    NodeParam('markers_rate_hz', 10.0, 'Rate of ~/markers and ~/path, Hz (0 = off).',
-              (0.0, 100.0)),
+    NodeParam('markers_rate_hz', 2.0, 'Rate of ~/markers and ~/path when subscribed, Hz '
+              '(0 = off).', (0.0, 100.0)),
+    NodeParam('markers_max_points', 360, 'Obstacle points drawn per marker, at most (0 = all).',
+              (0, 100000)),
     NodeParam('status_rate_hz', 5.0, 'Rate of ~/status when nothing changes, Hz.',
               (0.1, 100.0)),
-    NodeParam('path_spacing_m', 0.02, 'Spacing of the recorded travelled path, m.',
+    NodeParam('path_spacing_m', 0.05, 'Spacing of the recorded travelled path, m.',
               (0.0, 10.0)),
-    NodeParam('path_max_poses', 5000, 'Longest travelled path kept (oldest dropped).',
+    NodeParam('path_max_poses', 2000, 'Longest travelled path kept (oldest dropped).',
               (2, 1000000)),
 )
 _NODE_PARAM_NAMES = {p.name for p in NODE_PARAMS}
+PATH_POSES_PUBLISHED = 500   # ~/path is thinned to about this many poses (rclpy cost)
 
 
 @dataclass
@@ -94,6 +100,7 @@ class _Settings:
     laser_frame: str
     use_stamped_cmd_vel: bool
     markers_rate_hz: float
+    markers_max_points: int
     status_rate_hz: float
     path_spacing_m: float
     path_max_poses: int
@@ -149,10 +156,12 @@ class PlannerNode(Node):
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
-    def _publish_command(self, cmd: VelocityCommand) -> None:
+    def _publish_command(self, cmd: VelocityCommand, stamp=None) -> None:
+        """Publish cmd_vel; a TwistStamped carries the stamp of the scan it answers."""
         if self._settings.use_stamped_cmd_vel:
-            msg = conv.twist_stamped_from_command(cmd, self.get_clock().now().to_msg(),
-                                                  self._settings.base_frame)
+            msg = conv.twist_stamped_from_command(
+                cmd, stamp if stamp is not None else self.get_clock().now().to_msg(),
+                self._settings.base_frame)
         else:
             msg = conv.twist_from_command(cmd)
         self._cmd_pub.publish(msg)
@@ -212,9 +221,11 @@ class PlannerNode(Node):
         if self._markers_pub.get_subscription_count():
             self._markers_pub.publish(conv.markers_from_output(
                 out, pose=self._pose, radius_m=self._navigator.params.effective_radius_m,
-                goal_xy=self._goal_xy, stamp=stamp, frame_id=frame))
+                goal_xy=self._goal_xy, stamp=stamp, frame_id=frame,
+                max_points=self._settings.markers_max_points))
         if self._path_pub.get_subscription_count():
-            points = list(self._path)
+            stride = max(1, math.ceil(len(self._path) / PATH_POSES_PUBLISHED))
+            points = self._path[::stride] + ([self._path[-1]] if stride > 1 else [])
             if self._goal_active and out.subgoal_xy is not None:
                 points.append(tuple(float(v) for v in out.subgoal_xy[:2]))
             self._path_pub.publish(conv.path_msg(points, stamp, frame))
@@ -270,11 +281,11 @@ class PlannerNode(Node):
         if self._goal_active:
             if out.mode.is_final:
                 self._goal_active = False
-                self._publish_command(VelocityCommand(0.0, 0.0))
+                self._publish_command(VelocityCommand(0.0, 0.0), msg.header.stamp)
                 self.get_logger().info(
                     f'goal {conv.OUTCOME_BY_MODE[out.mode]}: {out.reason or out.mode.value}')
             else:
-                self._publish_command(out.command)
+                self._publish_command(out.command, msg.header.stamp)
         elif not self._stopped_sent:
             self._publish_command(VelocityCommand(0.0, 0.0))
         self._publish_status()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 import math
+import os
 import signal
 import sys
 from typing import Callable
@@ -19,6 +20,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
@@ -130,7 +132,16 @@ def run_node(factory: Callable[[], Node], name: str, args=None) -> int:
     code = 0
     try:
         node = factory()
-        rclpy.spin(node)
+        if os.environ.get('NAV_SUBGOAL_EXECUTOR', 'events') == 'events':
+            # rclpy's EventsExecutor (experimental in Jazzy): a C++ event loop, far less
+            # overhead per message than the SingleThreadedExecutor. It does not see Python
+            # signals while it blocks, so spin in short slices.
+            executor = EventsExecutor(context=node.context)
+            executor.add_node(node)
+            while node.context.ok():
+                executor.spin_once(timeout_sec=0.1)
+        else:
+            rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as error:

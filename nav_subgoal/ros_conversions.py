@@ -314,7 +314,17 @@ def _point(x: float, y: float, z: float = 0.0):
 
 
 def _points(xy: np.ndarray, z: float = 0.0) -> list:
-    return [_point(x, y, z) for x, y in np.asarray(xy, dtype=float).reshape(-1, 2)]
+    from geometry_msgs.msg import Point
+    z = float(z)
+    return [Point(x=x, y=y, z=z) for x, y in np.asarray(xy, dtype=float).reshape(-1, 2).tolist()]
+
+
+def _thin(idx: np.ndarray, stride: int) -> np.ndarray:
+    """Return every stride-th of idx, always with its last element (a polyline's end)."""
+    if stride <= 1 or idx.size <= 2:
+        return idx
+    kept = idx[::stride]
+    return kept if kept[-1] == idx[-1] else np.append(kept, idx[-1])
 
 
 def _circle(cx: float, cy: float, r: float, n: int = 32) -> list:
@@ -323,7 +333,8 @@ def _circle(cx: float, cy: float, r: float, n: int = 32) -> list:
 
 
 def markers_from_output(output: NavigatorOutput, *, pose: Pose2D | None, radius_m: float,
-                        goal_xy: Sequence[float] | None, stamp, frame_id: str = 'odom'):
+                        goal_xy: Sequence[float] | None, stamp, frame_id: str = 'odom',
+                        max_points: int = 0):
     """
     Return the visualization_msgs/MarkerArray drawing what one navigator step saw.
 
@@ -334,6 +345,11 @@ def markers_from_output(output: NavigatorOutput, *, pose: Pose2D | None, radius_
     ``blocking_set`` (LINE_STRIPs, red, thick), ``exits`` (id 0 left exit green, id 1 right
     exit blue), ``subgoal`` (id 0 sphere at S, id 1 line to its obstacle point) and ``lane``
     (LINE_STRIP outline of the 2 r wide lane C-S being checked).
+
+    ``max_points`` > 0 draws only every k-th obstacle point (k = ceil(N / max_points)) in the
+    point, uncertainty and boundary markers, boundary ends always included: rclpy converts
+    each geometry_msgs/Point one by one (about 10 us each), so a full 1080-beam picture costs
+    tens of milliseconds.
     """
     from visualization_msgs.msg import Marker, MarkerArray
     arr = MarkerArray()
@@ -355,19 +371,21 @@ def markers_from_output(output: NavigatorOutput, *, pose: Pose2D | None, radius_
         arr.markers.append(m)
     opf = output.opf
     pts = np.asarray(getattr(opf, 'points_xy', np.zeros((0, 2))), dtype=float).reshape(-1, 2)
+    stride = max(1, math.ceil(len(pts) / max_points)) if max_points > 0 else 1
     if len(pts):
+        shown = np.arange(0, len(pts), stride)
         m = _marker('obstacle_points', 0, Marker.POINTS, stamp, frame_id, (0.7, 0.7, 0.7, 1.0),
                     (0.02, 0.02, 0.0))
-        m.points = _points(pts)
+        m.points = _points(pts[shown])
         arr.markers.append(m)
-        u = np.asarray(getattr(opf, 'uncertainty_m', np.zeros(len(pts))), dtype=float)
+        u = np.asarray(getattr(opf, 'uncertainty_m', np.zeros(len(pts))), dtype=float)[shown]
         centre = np.asarray(getattr(opf, 'center_xy', pts.mean(axis=0)), dtype=float)
-        d = pts - centre
+        d = pts[shown] - centre
         norm = np.linalg.norm(d, axis=1, keepdims=True)
         unit = np.divide(d, norm, out=np.zeros_like(d), where=norm > 0)
-        ends = np.empty((2 * len(pts), 2))
-        ends[0::2] = pts - unit * u[:, None]
-        ends[1::2] = pts + unit * u[:, None]
+        ends = np.empty((2 * len(shown), 2))
+        ends[0::2] = pts[shown] - unit * u[:, None]
+        ends[1::2] = pts[shown] + unit * u[:, None]
         m = _marker('uncertainty', 0, Marker.LINE_LIST, stamp, frame_id, (1.0, 0.55, 0.0, 0.6),
                     (0.005, 0.0, 0.0))
         m.points = _points(ends)
@@ -376,7 +394,7 @@ def markers_from_output(output: NavigatorOutput, *, pose: Pose2D | None, radius_
     count = int(getattr(obf, 'count', 0) or 0)
     blocking = {int(k) for k in output.blocking_set}
     for k in range(count if len(pts) else 0):
-        idx = np.asarray(obf.members(k), dtype=int)
+        idx = _thin(np.asarray(obf.members(k), dtype=int), stride)
         if idx.size == 0:
             continue
         m = _marker('boundaries', k, Marker.LINE_STRIP if idx.size > 1 else Marker.POINTS,
