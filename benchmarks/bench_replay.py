@@ -1,0 +1,81 @@
+"""
+Offline replay speed, as a multiple of real time, for a 1080-beam, 40 Hz bag.
+
+A closed-loop run of the default world is recorded first (1080 beams over 360 degrees, 40 Hz,
+odometry at 40 Hz, the goal on /goal_pose), into a temporary directory. Then
+``nav_subgoal.bag.offline.replay`` runs the planner over every scan, with the output bag
+written (cmd_vel, status every scan, markers at 10 Hz, zstd) and without, best of
+``--repeat`` runs. Targets: >= 100x real time with output, >= 200x without.
+
+    .venv/bin/python benchmarks/bench_replay.py [--repeat 3] [--json FILE]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+import sys
+import tempfile
+import time
+
+from nav_subgoal.bag.offline import replay
+from nav_subgoal.bag.recorder import record_sim_run
+from nav_subgoal.sim.runner import laser_for_world, params_for_world
+from nav_subgoal.sim.world import default_world_path, load_world
+
+TARGET_WITH_OUTPUT = 100.0
+TARGET_WITHOUT_OUTPUT = 200.0
+
+
+def make_bag(path: Path, beams: int = 1080, rate_hz: float = 40.0,
+             max_time_s: float = 60.0) -> float:
+    """Record the benchmark bag; return its duration in seconds."""
+    world = load_world(default_world_path())
+    rec = record_sim_run(world, params_for_world(world), laser_for_world(world, beams=beams),
+                         path, control_period_s=1.0 / rate_hz, max_time_s=max_time_s,
+                         markers_rate_hz=0.0)
+    return rec.time_s
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark and print the figures."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--repeat', type=int, default=3, help='runs of each case (best kept)')
+    parser.add_argument('--json', default=None, help='also write the figures to this file')
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix='bench_replay-') as tmp:
+        bag = Path(tmp) / 'bench_1080_40hz'
+        tic = time.perf_counter()
+        duration = make_bag(bag)
+        print(f'recorded {bag.name}: {duration:.1f} s of 1080-beam scans at 40 Hz '
+              f'({time.perf_counter() - tic:.1f} s)', file=sys.stderr)
+        figures = {}
+        for label, with_out in (('with_output', True), ('without_output', False)):
+            best = None
+            for i in range(max(1, args.repeat)):
+                out = Path(tmp) / f'out_{label}_{i}' if with_out else None
+                s = replay(bag, out=out)
+                if best is None or s.wall_s < best.wall_s:
+                    best = s
+            figures[label] = {'speed_x_real_time': round(best.speed_x_real_time, 1),
+                              'wall_s': round(best.wall_s, 3), 'scans': best.scans_processed,
+                              'bag_duration_s': round(best.duration_s, 3),
+                              'planner_ms_median': round(best.planner_ms_median, 3),
+                              'planner_ms_p99': round(best.planner_ms_p99, 3),
+                              'scan_period_ms': 25.0,
+                              'ms_per_scan': round(1e3 * best.wall_s / best.scans_processed,
+                                                   3)}
+    targets = {'with_output': TARGET_WITH_OUTPUT, 'without_output': TARGET_WITHOUT_OUTPUT}
+    print(f'{"case":<16} {"x real time":>12} {"target":>8} {"ms/scan":>9} '
+          f'{"planner ms p50/p99":>20}')
+    for label, f in figures.items():
+        print(f'{label:<16} {f["speed_x_real_time"]:>11.1f}x {targets[label]:>7.0f}x '
+              f'{f["ms_per_scan"]:>9.3f} {f["planner_ms_median"]:>9.3f}/'
+              f'{f["planner_ms_p99"]:.3f}')
+    if args.json:
+        Path(args.json).write_text(json.dumps(figures, indent=2) + '\n')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,417 @@
+"""
+Offline replay: the planner core over every scan of a bag, with no DDS, as fast as it can.
+
+The planner is fed the recorded messages in log-time order, as planner_node would receive
+them (:class:`PlannerFeed` is the one place that turns messages into navigator steps; the
+bag recorder of sim runs uses it too, so a recorded run replays bit for bit):
+
+- the pose of a scan is the newest odometry logged before it; a bag with no odometry topic
+  has the robot standing still at the origin;
+- the goal is ``goal`` when given, else each goal_pose message of the bag as it comes (odom
+  or base_link frame, as planner_node accepts them);
+- dt is the difference of header stamps, else of log times, clamped to 0.5 s (planner_node's
+  rule); a gap longer than ``gap_s`` counts in ``gaps``, a zero cmd_vel is written 0.2 s after
+  the last scan (planner_node's watchdog would have stopped the robot) and the navigator's
+  command memory is reset to zero;
+- a scan that does not convert (bad geometry, mismatched counts) or that the core refuses is
+  counted in ``scans_rejected`` and answered with a zero command, never a traceback.
+
+Scans may have any beam count and field of view, ranges at the scanner's maximum may be +inf
+or the max value itself (the core treats both as no return).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+import math
+from pathlib import Path
+import struct
+import time
+from typing import Callable, Sequence
+
+import numpy as np
+
+from nav_subgoal.bag.io import ODOMETRY, POSE_STAMPED, BagError, open_bag
+from nav_subgoal.bag.recorder import (CMD_VEL_TOPIC, MARKER_ARRAY, MARKERS_TOPIC, STATUS_TOPIC,
+                                      STRING, TWIST, BagWriter, params_custom_data,
+                                      params_from_custom_data)
+from nav_subgoal.bag.markers import markers_cdr
+from nav_subgoal.boundaries import build_boundary_field
+from nav_subgoal.navigator import Navigator
+from nav_subgoal.obstacle_points import build_obstacle_point_field
+from nav_subgoal.params import PlannerParams
+from nav_subgoal.ros_conversions import (GoalFrameError, goal_from_pose_stamped,
+                                         pose_from_odometry, scan_from_msg, status_dict)
+from nav_subgoal.types import LaserScan, NavigatorOutput, Pose2D, VelocityCommand
+
+ORIGIN = Pose2D(0.0, 0.0, 0.0)
+DEFAULT_DT_S = 0.025      # planner_node's dt for the first scan
+MAX_DT_S = 0.5            # planner_node's clamp
+STOP_AFTER_S = 0.2        # planner_node's scan_timeout_s: when the watchdog stops the robot
+CDR_LE = b'\x00\x01\x00\x00'
+
+
+@dataclass
+class Step:
+    """One scan through the planner: the decision and what it saw."""
+
+    output: NavigatorOutput
+    pose: Pose2D
+    scan: LaserScan | None
+    planner_ms: float = 0.0
+    rejected: str | None = None     # why the scan was refused (robot stopped), else None
+    gap_s: float = 0.0              # time since the previous scan when it exceeded gap_s
+    boundaries: int = 0
+    invalid_returns: int = 0
+    no_returns: int = 0
+
+
+class PlannerFeed:
+    """Drive a Navigator from ROS messages (rclpy or rosbags), deterministically."""
+
+    def __init__(self, params: PlannerParams, *, goal_xy: Sequence[float] | None = None,
+                 odom_expected: bool = False, gap_s: float = 1.0,
+                 odom_frame: str = 'odom', base_frame: str = 'base_link'):
+        self.navigator = Navigator(params)
+        self.params = params
+        self.odom_expected = odom_expected
+        self.gap_s = float(gap_s)
+        self.odom_frame, self.base_frame = odom_frame, base_frame
+        self.pose: Pose2D | None = None
+        self.goal_xy: tuple[float, float] | None = None
+        self.fixed_goal = goal_xy is not None
+        self.goals_refused: list[str] = []
+        self.odom_rejected = 0
+        self._last_stamp_s: float | None = None
+        self._last_log_ns: int | None = None
+        if goal_xy is not None:
+            self.set_goal(float(goal_xy[0]), float(goal_xy[1]))
+
+    def set_goal(self, x_m: float, y_m: float) -> None:
+        """Start a run toward (x, y) in odom."""
+        self.navigator.set_goal(x_m, y_m)
+        self.goal_xy = (x_m, y_m)
+
+    def odom(self, msg) -> bool:
+        """Take a nav_msgs/Odometry; False (and counted) when it is not usable."""
+        try:
+            self.pose = pose_from_odometry(msg)
+        except (ValueError, AttributeError):
+            self.odom_rejected += 1
+            return False
+        return True
+
+    def goal(self, msg) -> str | None:
+        """Take a geometry_msgs/PoseStamped goal; return why it was refused, or None."""
+        if self.fixed_goal:
+            return 'ignored: a goal was given'
+        try:
+            x, y = goal_from_pose_stamped(msg, self.pose, odom_frame=self.odom_frame,
+                                          base_frame=self.base_frame)
+        except GoalFrameError as error:
+            self.goals_refused.append(str(error))
+            return str(error)
+        self.set_goal(x, y)
+        return None
+
+    def _dt(self, stamp_s: float, log_ns: int | None) -> tuple[float, float]:
+        """Return (dt for the navigator, raw time since the previous scan)."""
+        raw = None
+        if stamp_s > 0.0 and self._last_stamp_s is not None:
+            raw = stamp_s - self._last_stamp_s
+        if (raw is None or not raw > 0.0) and log_ns is not None and \
+                self._last_log_ns is not None:
+            raw = (log_ns - self._last_log_ns) * 1e-9
+        self._last_stamp_s = stamp_s if stamp_s > 0.0 else None
+        self._last_log_ns = log_ns
+        if raw is None or not math.isfinite(raw) or raw <= 0.0:
+            return DEFAULT_DT_S, 0.0
+        return min(raw, MAX_DT_S), raw
+
+    def scan(self, msg, log_time_ns: int | None = None) -> Step:
+        """Run one navigator step on a sensor_msgs/LaserScan; never raises on a bad scan."""
+        nav = self.navigator
+        try:
+            scan = scan_from_msg(msg)
+        except (ValueError, TypeError, AttributeError) as error:
+            return self._reject(f'bad scan: {error}', None)
+        dt, raw = self._dt(scan.stamp_s, log_time_ns)
+        gap = raw if raw > self.gap_s else 0.0
+        if gap:
+            nav.stop_output(f'gap of {raw:.1f} s in the scans')   # the watchdog stopped it
+        pose = self.pose if self.pose is not None else (None if self.odom_expected else ORIGIN)
+        if pose is None:
+            return Step(nav.stop_output('no odom yet'), ORIGIN, scan, gap_s=gap)
+        tic = time.perf_counter()
+        try:
+            out = nav.step(scan, pose, dt)
+        except ValueError as error:           # the core refuses this scan's geometry
+            return self._reject(f'bad scan: {error}', scan)
+        ms = 1e3 * (time.perf_counter() - tic)
+        return Step(out, pose, scan, ms, None, gap)
+
+    def _reject(self, reason: str, scan: LaserScan | None) -> Step:
+        out = self.navigator.stop_output(reason)
+        return Step(out, self.pose or ORIGIN, scan, rejected=reason)
+
+    def seen(self, step: Step) -> Step:
+        """Fill in what the step saw (boundaries, invalid returns), building the OPF if needed."""
+        scan = step.scan
+        if scan is None:
+            return step
+        r = scan.ranges_m
+        with np.errstate(invalid='ignore'):
+            finite = np.isfinite(r)
+            no_return = int(np.count_nonzero(r == np.inf)
+                            + np.count_nonzero(finite & (r >= scan.range_max_m)))
+            invalid = int(r.size - np.count_nonzero(finite & (r >= scan.range_min_m)
+                                                    & (r < scan.range_max_m))) - no_return
+        step.invalid_returns, step.no_returns = invalid, no_return
+        out = step.output
+        if out.obf is None and step.rejected is None:
+            try:
+                opf = build_obstacle_point_field(scan, step.pose, self.params)
+                obf = build_boundary_field(opf, self.params)
+            except ValueError:
+                return step
+            step.output = replace(out, opf=opf, obf=obf)
+        obf = step.output.obf
+        step.boundaries = int(obf.count) if obf is not None else 0
+        return step
+
+
+def twist_cdr(command: VelocityCommand) -> bytes:
+    """Return the CDR payload of geometry_msgs/Twist for a command (linear.x, angular.z)."""
+    return CDR_LE + struct.pack('<6d', float(command.linear_mps), 0.0, 0.0, 0.0, 0.0,
+                                float(command.angular_radps))
+
+
+def string_cdr(text: str) -> bytes:
+    """Return the CDR payload of std_msgs/String."""
+    data = text.encode('utf-8') + b'\x00'
+    return CDR_LE + struct.pack('<I', len(data)) + data
+
+
+@dataclass
+class ReplaySummary:
+    """The figures of one offline replay (the JSON of ``nav-subgoal replay``)."""
+
+    bag: str
+    output: str | None
+    scan_topic: str
+    odom_topic: str | None
+    scans_processed: int = 0        # scans the planner ran on
+    scans_rejected: int = 0         # scans refused (bad geometry): robot stopped for them
+    scans_without_odom: int = 0     # scans before the first odometry (robot stopped)
+    invalid_returns: int = 0        # NaN, -inf or below range_min, over all scans (REP 117)
+    no_returns: int = 0             # +inf or at/over range_max (the scanner's "no echo")
+    boundaries_per_scan_median: float = 0.0
+    planner_ms_median: float = 0.0
+    planner_ms_p99: float = 0.0
+    modes: dict = field(default_factory=dict)        # scans per navigator mode
+    mode_changes: list = field(default_factory=list)  # [t_s from bag start, mode]
+    final_mode: str = ''
+    outcome: str = ''
+    reason: str = ''
+    goal: list | None = None
+    goals_refused: list = field(default_factory=list)
+    gaps: int = 0
+    max_gap_s: float = 0.0
+    beams: list = field(default_factory=list)         # distinct beam counts
+    fov_deg: list = field(default_factory=list)       # distinct fields of view
+    commands: int = 0
+    duration_s: float = 0.0
+    wall_s: float = 0.0
+    speed_x_real_time: float = 0.0
+    rejections: list = field(default_factory=list)    # the first reasons, for the log
+
+    def to_dict(self) -> dict:
+        """Return the summary as a JSON-ready dict (non-finite numbers as null)."""
+        out = dict(self.__dict__)
+        for key, value in out.items():
+            if isinstance(value, float):
+                out[key] = round(value, 6) if math.isfinite(value) else None
+        return out
+
+    def summary_line(self) -> str:
+        """Return a one-line account of the replay."""
+        return (f'{self.bag}: {self.scans_processed} scans replayed '
+                f'({self.scans_rejected} rejected) over {self.duration_s:.1f} s in '
+                f'{self.wall_s:.2f} s ({self.speed_x_real_time:.0f}x real time); final mode '
+                f'{self.final_mode or "none"}; planner {self.planner_ms_median:.2f}/'
+                f'{self.planner_ms_p99:.2f} ms (median/p99); boundaries/scan '
+                f'{self.boundaries_per_scan_median:g}'
+                + (f'; output {self.output}' if self.output else ''))
+
+
+def default_output_path(bag: Path) -> Path:
+    """Return ``BAG_replay`` beside the input (``NAME_replay`` for ``NAME.mcap``)."""
+    bag = Path(bag)
+    stem = bag.stem if bag.suffix == '.mcap' else bag.name
+    return bag.parent / f'{stem}_replay'
+
+
+def replay(bag_path: Path | str, *, scan_topic: str = '/scan', odom_topic: str | None = '/odom',
+           goal_topic: str = '/goal_pose', goal: Sequence[float] | None = None,
+           params: PlannerParams | None = None, param_overrides: dict | None = None,
+           out: Path | str | None = None, overwrite: bool = False,
+           markers_rate_hz: float = 10.0, compress: bool = True, gap_s: float = 1.0,
+           progress: Callable[[str], None] | None = None) -> ReplaySummary:
+    """
+    Run the planner over every scan of a bag; write the outputs to ``out`` when given.
+
+    The output bag holds the scan, odometry and goal topics copied from the input and the
+    planner's /cmd_vel (every scan), /planner_node/status (every scan) and
+    /planner_node/markers (at ``markers_rate_hz`` of bag time; 0 = none), logged at the
+    scan's log time. ``params``: default the parameters recorded in the bag (our bags), else
+    PlannerParams(); ``param_overrides`` are applied on top. Raises BagError for a bag that
+    cannot be read; the output is then removed.
+    """
+    wall0 = time.perf_counter()
+    path = Path(bag_path)
+    with open_bag(path) as bag:
+        scan_topic = bag.scan_topic(scan_topic)
+        if odom_topic and odom_topic in bag.topics and bag.topics[odom_topic].msgtype != ODOMETRY:
+            raise BagError(path, f"topic '{odom_topic}' is a {bag.topics[odom_topic].msgtype}, "
+                                 f'not a {ODOMETRY}')
+        odom = odom_topic if odom_topic in bag.topics else None
+        goals = goal_topic if (goal is None and goal_topic in bag.topics and
+                               bag.topics[goal_topic].msgtype == POSE_STAMPED) else None
+        try:
+            base = params if params is not None else params_from_custom_data(bag.custom_data)
+        except ValueError as error:
+            raise BagError(path, str(error)) from None
+        params = base.with_changes(**param_overrides) if param_overrides else base
+        feed = PlannerFeed(params, goal_xy=goal, odom_expected=odom is not None, gap_s=gap_s)
+        summary = ReplaySummary(str(path), str(out) if out is not None else None, scan_topic,
+                                odom)
+        writer = None
+        if out is not None:
+            if Path(out).resolve() == path.resolve():
+                raise BagError(path, 'the output would overwrite the input bag')
+            writer = BagWriter(out, overwrite=overwrite, compress=compress,
+                               custom_data={**params_custom_data(params),
+                                            'nav_subgoal.replayed_from': str(path)})
+        try:
+            _run(bag, feed, summary, writer, [t for t in (goals, odom, scan_topic) if t],
+                 markers_rate_hz, progress)
+        except BaseException:
+            if writer is not None:
+                writer.abort()
+            raise
+        if writer is not None:
+            writer.close()
+        summary.wall_s = time.perf_counter() - wall0
+        summary.speed_x_real_time = (summary.duration_s / summary.wall_s
+                                     if summary.wall_s > 0 else 0.0)
+        return summary
+
+
+def _run(bag, feed: PlannerFeed, summary: ReplaySummary, writer: BagWriter | None,
+         topics: list[str], markers_rate_hz: float, progress) -> None:
+    """Run the replay loop (see replay)."""
+    scan_topic = summary.scan_topic
+    if writer is not None:
+        for topic in topics:
+            info = bag.topics[topic]
+            writer.add_topic(topic, info.msgtype, msgdef=info.msgdef, digest=info.digest,
+                             offered_qos=info.qos)
+        writer.add_topic(CMD_VEL_TOPIC if CMD_VEL_TOPIC not in topics else '/replay/cmd_vel',
+                         TWIST)
+        writer.add_topic(STATUS_TOPIC, STRING)
+        if markers_rate_hz > 0:
+            writer.add_topic(MARKERS_TOPIC, MARKER_ARRAY)
+    cmd_topic = CMD_VEL_TOPIC if CMD_VEL_TOPIC not in topics else '/replay/cmd_vel'
+    planner_ms: list[float] = []
+    boundaries: list[int] = []
+    modes: dict[str, int] = {}
+    beams: set[int] = set()
+    fovs: set[float] = set()
+    last_mode = None
+    last_status = None
+    first_ns = last_ns = None
+    next_markers_ns = 0
+    next_progress = time.monotonic() + 2.0
+    decode = bag.decode
+    for m in bag.messages(topics):
+        if first_ns is None:
+            first_ns = m.log_time_ns
+        last_ns = m.log_time_ns
+        if writer is not None:
+            writer.write(m.topic, m.log_time_ns, m.data)
+        if m.topic != scan_topic:
+            msg = decode(m)
+            if m.msgtype == ODOMETRY:
+                feed.odom(msg)
+            else:
+                feed.goal(msg)
+            continue
+        step = feed.seen(feed.scan(decode(m), m.log_time_ns))
+        out = step.output
+        if step.gap_s:
+            summary.gaps += 1
+            summary.max_gap_s = max(summary.max_gap_s, step.gap_s)
+            if writer is not None:
+                writer.write(cmd_topic, m.log_time_ns - int((step.gap_s - STOP_AFTER_S) * 1e9),
+                             twist_cdr(VelocityCommand()))
+        if step.rejected is not None:
+            summary.scans_rejected += 1
+            if len(summary.rejections) < 10:
+                summary.rejections.append(f'scan {m.index}: {step.rejected}')
+        elif step.scan is not None and out.reason == 'no odom yet':
+            summary.scans_without_odom += 1
+        else:
+            summary.scans_processed += 1
+            if step.planner_ms:
+                planner_ms.append(step.planner_ms)
+            boundaries.append(step.boundaries)
+        if step.scan is not None:
+            n = len(step.scan.ranges_m)
+            beams.add(n)
+            fovs.add(round(math.degrees(abs(step.scan.angle_increment_rad) * (n - 1)), 3))
+        summary.invalid_returns += step.invalid_returns
+        summary.no_returns += step.no_returns
+        mode = out.mode.value
+        modes[mode] = modes.get(mode, 0) + 1
+        if mode != last_mode:
+            last_mode = mode
+            if len(summary.mode_changes) < 1000:
+                summary.mode_changes.append([round((m.log_time_ns - first_ns) * 1e-9, 6),
+                                             mode])
+        summary.commands += 1
+        if writer is not None:
+            writer.write(cmd_topic, m.log_time_ns, twist_cdr(out.command))
+            last_status = status_dict(out, goal_xy=feed.goal_xy,
+                                      stamp_s=step.scan.stamp_s if step.scan else None)
+            writer.write(STATUS_TOPIC, m.log_time_ns, string_cdr(_json(last_status)))
+            if markers_rate_hz > 0 and m.log_time_ns >= next_markers_ns:
+                next_markers_ns = m.log_time_ns + int(1e9 / markers_rate_hz) - 1000
+                writer.write(MARKERS_TOPIC, m.log_time_ns, markers_cdr(
+                    out, pose=step.pose, radius_m=feed.params.effective_radius_m,
+                    goal_xy=feed.goal_xy, stamp_ns=m.log_time_ns))
+        summary.final_mode, summary.reason = mode, out.reason
+        if progress is not None and time.monotonic() >= next_progress:
+            next_progress += 2.0
+            progress(f'{summary.scans_processed + summary.scans_rejected} scans, '
+                     f't = {(m.log_time_ns - first_ns) * 1e-9:.1f} s, mode {mode}')
+    if summary.scans_processed + summary.scans_rejected + summary.scans_without_odom == 0:
+        raise BagError(bag.path, f"no messages on the scan topic '{scan_topic}'")
+    summary.duration_s = max(0, (last_ns or 0) - (first_ns or 0)) * 1e-9
+    ms = np.asarray(planner_ms) if planner_ms else np.zeros(1)
+    summary.planner_ms_median = float(np.median(ms))
+    summary.planner_ms_p99 = float(np.percentile(ms, 99))
+    summary.boundaries_per_scan_median = float(np.median(boundaries)) if boundaries else 0.0
+    summary.modes = modes
+    summary.beams = sorted(beams)
+    summary.fov_deg = sorted(fovs)
+    summary.goals_refused = feed.goals_refused[:10]
+    if feed.goal_xy is not None:
+        summary.goal = [float(feed.goal_xy[0]), float(feed.goal_xy[1])]
+    from nav_subgoal.ros_conversions import OUTCOME_BY_MODE
+    from nav_subgoal.types import Mode
+    summary.outcome = OUTCOME_BY_MODE.get(Mode(summary.final_mode), 'active') \
+        if summary.final_mode else ''
+
+
+def _json(d: dict) -> str:
+    import json
+    return json.dumps(d, separators=(', ', ': '))

@@ -1,0 +1,439 @@
+"""
+Writing rosbag2 bags as ``ros2 bag record -s mcap`` would.
+
+A bag is a directory with metadata.yaml and one .mcap file, with the Jazzy message
+definitions (and their RIHS01 hashes) embedded, the offered QoS of every topic recorded, and
+CDR payloads from ``rclpy.serialization.serialize_message``.
+
+Output is written into a hidden sibling directory (``.NAME.partial-PID``) and renamed into place
+only when complete, so an interrupted run never leaves a bag that looks whole.
+
+- :class:`BagWriter`: topics and raw or rclpy messages in, a finished bag out.
+- :class:`RunRecorder`: the recording of one navigation run (sim runner, demo): scan, odom,
+  cmd_vel, goal_pose, the planner's status and markers, stamped with sim time.
+- :func:`record_sim_run`: a closed-loop simulator run recorded to a bag, in which the planner
+  sees exactly what the bag holds (float32 ranges, ns stamps, quaternion yaw), so that
+  ``nav-subgoal replay`` reproduces its cmd_vel sequence exactly.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+import json
+import math
+import os
+from pathlib import Path
+import shutil
+from typing import Sequence
+
+import numpy as np
+
+from nav_subgoal.bag.io import LASER_SCAN, ODOMETRY, POSE_STAMPED, BagError, typestore
+from nav_subgoal.params import PlannerParams
+from nav_subgoal.types import LaserScan, NavigatorOutput, Pose2D, VelocityCommand
+
+TWIST = 'geometry_msgs/msg/Twist'
+STRING = 'std_msgs/msg/String'
+MARKER_ARRAY = 'visualization_msgs/msg/MarkerArray'
+
+#: Topic names, as planner_node and fake_laser_node use them in the root namespace.
+SCAN_TOPIC = '/scan'
+ODOM_TOPIC = '/odom'
+CMD_VEL_TOPIC = '/cmd_vel'
+GOAL_TOPIC = '/goal_pose'
+STATUS_TOPIC = '/planner_node/status'
+MARKERS_TOPIC = '/planner_node/markers'
+WORLD_TOPIC = '/fake_laser_node/world'
+
+#: custom_data key holding the planner parameters of the run (JSON), read back by replay.
+PARAMS_KEY = 'nav_subgoal.params'
+
+#: Offered QoS by kind: sensor data (best effort), reliable, and latched (transient local).
+QOS_KINDS = ('sensor', 'reliable', 'latched')
+DEFAULT_QOS = {SCAN_TOPIC: 'sensor', WORLD_TOPIC: 'latched'}
+
+
+def _qos(kind: str):
+    from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
+                                    QosReliability, QosTime)
+    if kind not in QOS_KINDS:
+        raise ValueError(f'qos: must be one of {", ".join(QOS_KINDS)}, got {kind!r}')
+    zero = QosTime(0, 0)
+    return Qos(QosHistory.KEEP_LAST, 5 if kind == 'sensor' else (1 if kind == 'latched' else 10),
+               QosReliability.BEST_EFFORT if kind == 'sensor' else QosReliability.RELIABLE,
+               QosDurability.TRANSIENT_LOCAL if kind == 'latched' else QosDurability.VOLATILE,
+               zero, zero, QosLiveliness.AUTOMATIC, zero, False)
+
+
+def s_to_ns(t_s: float) -> int:
+    """Return a time in seconds as integer nanoseconds (>= 0), rounded as s_to_stamp does."""
+    return max(0, int(round(float(t_s) * 1e9)))
+
+
+def _stamp_ns(t_ns: int):
+    from builtin_interfaces.msg import Time
+    return Time(sec=int(t_ns // 1_000_000_000), nanosec=int(t_ns % 1_000_000_000))
+
+
+class _Atomic:
+    """As a context manager: close() on success, abort() on an exception."""
+
+    def close(self):  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def abort(self):  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+
+class BagWriter(_Atomic):
+    """
+    Write a rosbag2 MCAP bag at ``path`` (a directory), atomically.
+
+    ``add_topic`` first, then ``write`` (CDR bytes) or ``write_msg`` (an rclpy message), then
+    ``close()`` renames the finished bag into place and returns its path. On an exception
+    inside ``with BagWriter(...)``, or on ``abort()``, nothing is left at ``path``.
+    ``compress`` uses zstd chunk compression inside the .mcap (as rosbag2's ``zstd_fast``
+    storage preset does), which ROS tools and rosbags read transparently.
+    """
+
+    def __init__(self, path: Path | str, *, overwrite: bool = False, compress: bool = True,
+                 custom_data: dict[str, str] | None = None):
+        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+        self.path = Path(path)
+        if self.path.exists() and not overwrite:
+            raise BagError(self.path, 'exists already; not overwriting (remove it or choose '
+                                      'another output)')
+        if self.path.exists() and not self.path.is_dir():
+            raise BagError(self.path, 'exists and is not a bag directory; not overwriting')
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._tmp = self.path.parent / f'.{self.path.name}.partial-{os.getpid()}'
+        if self._tmp.exists():
+            shutil.rmtree(self._tmp)
+        self._writer = Writer(self._tmp, version=9, storage_plugin=StoragePlugin.MCAP)
+        if compress:
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        for key, value in (custom_data or {}).items():
+            self._writer.set_custom_data(key, str(value))
+        self._writer.open()
+        self._connections: dict[str, object] = {}
+        self._serialize = None
+        self.counts: dict[str, int] = {}
+        self.closed = False
+
+    def add_topic(self, topic: str, msgtype: str, *, qos: str | None = None,
+                  msgdef: str | None = None, digest: str | None = None,
+                  offered_qos: Sequence = ()) -> None:
+        """
+        Add a topic; its definition comes from the Jazzy type store unless given.
+
+        ``qos`` is one of 'sensor', 'reliable', 'latched' (default: by topic name);
+        ``offered_qos`` (rosbags Qos values, e.g. copied from another bag) wins over it.
+        """
+        if topic in self._connections:
+            return
+        profiles = list(offered_qos) or [_qos(qos or DEFAULT_QOS.get(topic, 'reliable'))]
+        store = typestore()
+        if not (msgdef and digest):
+            msgdef, digest = None, None
+        self._connections[topic] = self._writer.add_connection(
+            topic, msgtype, typestore=store, msgdef=msgdef, rihs01=digest,
+            offered_qos_profiles=profiles)
+        self.counts[topic] = 0
+
+    def write(self, topic: str, log_time_ns: int, data: bytes | memoryview) -> None:
+        """Write one CDR payload on an added topic at a log time (ns)."""
+        self._writer.write(self._connections[topic], int(log_time_ns), data)
+        self.counts[topic] += 1
+
+    def write_msg(self, topic: str, log_time_ns: int, msg) -> bytes:
+        """Serialise an rclpy message with rclpy.serialization, write it, return the bytes."""
+        if self._serialize is None:
+            from rclpy.serialization import serialize_message
+            self._serialize = serialize_message
+        data = self._serialize(msg)
+        self.write(topic, log_time_ns, data)
+        return data
+
+    def close(self) -> Path:
+        """Finish the bag and move it into place; return its path."""
+        if self.closed:
+            return self.path
+        self._writer.close()
+        final_name = f'{self.path.name}_0.mcap'
+        (self._tmp / f'{self._tmp.name}.mcap').rename(self._tmp / final_name)
+        _fix_metadata(self._tmp / 'metadata.yaml', final_name)
+        if self.path.exists():
+            shutil.rmtree(self.path)
+        self._tmp.rename(self.path)
+        self.closed = True
+        return self.path
+
+    def abort(self) -> None:
+        """Drop everything written so far; nothing is left at the destination."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self._writer.abort()
+        finally:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+
+
+
+def _fix_metadata(path: Path, file_name: str) -> None:
+    """Point metadata.yaml at the renamed .mcap and mark the bag as Jazzy's."""
+    import yaml
+    meta = yaml.safe_load(path.read_text())
+    info = meta['rosbag2_bagfile_information']
+    info['relative_file_paths'] = [file_name]
+    for entry in info.get('files', []):
+        entry['path'] = file_name
+    info['ros_distro'] = 'jazzy'
+    tmp = path.with_suffix('.yaml.tmp')
+    tmp.write_text(yaml.safe_dump(meta, sort_keys=False))
+    tmp.replace(path)
+
+
+def params_custom_data(params: PlannerParams) -> dict[str, str]:
+    """Return the custom_data entry recording the planner parameters of a run."""
+    return {PARAMS_KEY: json.dumps(params.as_dict(), sort_keys=True)}
+
+
+def params_from_custom_data(custom: dict, base: PlannerParams | None = None) -> PlannerParams:
+    """Return the planner parameters recorded in a bag's custom_data, else ``base``/defaults."""
+    base = base if base is not None else PlannerParams()
+    text = custom.get(PARAMS_KEY)
+    if not text:
+        return base
+    try:
+        values = json.loads(text)
+        known = {k: v for k, v in values.items() if k in base.as_dict()}
+        return base.with_changes(**known)
+    except (ValueError, TypeError) as error:
+        raise ValueError(f'custom_data {PARAMS_KEY}: {error}') from None
+
+
+class RunRecorder(_Atomic):
+    """
+    Record one navigation run: the inputs and the planner's outputs, stamped with sim time.
+
+    Topics: /scan (sensor QoS), /odom, /cmd_vel, /goal_pose, /planner_node/status (the
+    status JSON line), /planner_node/markers (at ``markers_rate_hz`` of sim time; 0 = off)
+    and, when ``world`` is given, /fake_laser_node/world (latched). Times are in seconds of
+    sim time; each message is logged at its own stamp. ``close()`` returns the bag's path.
+    """
+
+    def __init__(self, path: Path | str, *, params: PlannerParams | None = None,
+                 world=None, markers_rate_hz: float = 2.0, laser_frame: str = 'laser',
+                 odom_frame: str = 'odom', base_frame: str = 'base_link',
+                 overwrite: bool = False, compress: bool = True):
+        self.params = params if params is not None else PlannerParams()
+        self._writer = BagWriter(path, overwrite=overwrite, compress=compress,
+                                 custom_data=params_custom_data(self.params))
+        for topic, msgtype in ((SCAN_TOPIC, LASER_SCAN), (ODOM_TOPIC, ODOMETRY),
+                               (CMD_VEL_TOPIC, TWIST), (GOAL_TOPIC, POSE_STAMPED),
+                               (STATUS_TOPIC, STRING), (MARKERS_TOPIC, MARKER_ARRAY)):
+            self._writer.add_topic(topic, msgtype)
+        self.laser_frame, self.odom_frame, self.base_frame = laser_frame, odom_frame, base_frame
+        self.markers_rate_hz = float(markers_rate_hz)
+        self._next_markers_ns = 0
+        self._goal_xy: tuple[float, float] | None = None
+        self._pose: Pose2D | None = None
+        if world is not None:
+            self.world(0.0, world)
+
+    @property
+    def path(self) -> Path:
+        """Return the bag's destination."""
+        return self._writer.path
+
+    def scan(self, t_s: float, scan: LaserScan, *, scan_time_s: float = 0.0,
+             log_time_s: float | None = None):
+        """Record a scan stamped ``t_s`` (logged at ``log_time_s``, default the same).
+
+        Return the sensor_msgs/LaserScan as the bag holds it.
+        """
+        from nav_subgoal.ros_conversions import scan_to_msg
+        t_ns = s_to_ns(t_s)
+        msg = scan_to_msg(scan, _stamp_ns(t_ns), scan.frame_id or self.laser_frame,
+                          scan_time_s=scan_time_s)
+        return self._as_recorded(msg, self._writer.write_msg(
+            SCAN_TOPIC, t_ns if log_time_s is None else s_to_ns(log_time_s), msg))
+
+    @staticmethod
+    def _as_recorded(msg, data: bytes):
+        """Return the message as the bag holds it (float32 fields rounded, and so on)."""
+        from rclpy.serialization import deserialize_message
+        return deserialize_message(data, type(msg))
+
+    def odom(self, t_s: float, pose: Pose2D, twist: VelocityCommand | None = None):
+        """Record odometry of base_link in odom at ``t_s``; return it as the bag holds it."""
+        from nav_subgoal.ros_conversions import odometry_msg
+        t_ns = s_to_ns(t_s)
+        msg = odometry_msg(pose, twist or VelocityCommand(), _stamp_ns(t_ns),
+                           odom_frame=self.odom_frame, base_frame=self.base_frame)
+        self._pose = pose
+        return self._as_recorded(msg, self._writer.write_msg(ODOM_TOPIC, t_ns, msg))
+
+    def cmd_vel(self, t_s: float, command: VelocityCommand) -> None:
+        """Record a velocity command (geometry_msgs/Twist) at ``t_s``."""
+        from nav_subgoal.ros_conversions import twist_from_command
+        self._writer.write_msg(CMD_VEL_TOPIC, s_to_ns(t_s), twist_from_command(command))
+
+    def goal(self, t_s: float, xy: Sequence[float]):
+        """Record a goal (geometry_msgs/PoseStamped in odom) at ``t_s``; return it as recorded."""
+        from geometry_msgs.msg import PoseStamped
+        t_ns = s_to_ns(t_s)
+        msg = PoseStamped()
+        msg.header.stamp = _stamp_ns(t_ns)
+        msg.header.frame_id = self.odom_frame
+        msg.pose.position.x, msg.pose.position.y = float(xy[0]), float(xy[1])
+        msg.pose.orientation.w = 1.0
+        self._goal_xy = (float(xy[0]), float(xy[1]))
+        return self._as_recorded(msg, self._writer.write_msg(GOAL_TOPIC, t_ns, msg))
+
+    def planner_output(self, t_s: float, output: NavigatorOutput, *,
+                       pose: Pose2D | None = None, outcome: str | None = None,
+                       reason: str | None = None) -> None:
+        """Record the status line and (rate-limited) the markers of one planner step."""
+        from std_msgs.msg import String
+
+        from nav_subgoal.bag.markers import markers_cdr
+        from nav_subgoal.ros_conversions import status_text
+        t_ns = s_to_ns(t_s)
+        self._writer.write_msg(STATUS_TOPIC, t_ns, String(data=status_text(
+            output, outcome=outcome, reason=reason, goal_xy=self._goal_xy, stamp_s=t_s)))
+        if self.markers_rate_hz > 0.0 and t_ns >= self._next_markers_ns:
+            self._next_markers_ns = t_ns + int(1e9 / self.markers_rate_hz) - 1000
+            self._writer.write(MARKERS_TOPIC, t_ns, markers_cdr(
+                output, pose=pose or self._pose, radius_m=self.params.effective_radius_m,
+                goal_xy=self._goal_xy, stamp_ns=t_ns, frame_id=self.odom_frame))
+
+    def world(self, t_s: float, world) -> None:
+        """Record the world's markers once, on a latched topic (as fake_laser_node does)."""
+        from nav_subgoal.ros_conversions import world_markers
+        self._writer.add_topic(WORLD_TOPIC, MARKER_ARRAY, qos='latched')
+        t_ns = s_to_ns(t_s)
+        self._writer.write_msg(WORLD_TOPIC, t_ns, world_markers(world, _stamp_ns(t_ns),
+                                                                self.odom_frame))
+
+    def close(self) -> Path:
+        """Finish the bag and move it into place; return its path."""
+        return self._writer.close()
+
+    def abort(self) -> None:
+        """Drop the recording."""
+        self._writer.abort()
+
+
+@dataclass
+class SimRecording:
+    """What :func:`record_sim_run` did: the outcome of the run and where the bag is."""
+
+    path: Path
+    outcome: str          # reached | unreachable | collision | timeout
+    reason: str
+    time_s: float
+    cycles: int
+    contacts: int
+    commands: list        # (v, w) of every cmd_vel written, in order
+
+    def to_dict(self) -> dict:
+        """Return the JSON-friendly summary."""
+        return {'bag': str(self.path), 'outcome': self.outcome, 'reason': self.reason,
+                'time_s': round(self.time_s, 6), 'cycles': self.cycles,
+                'contacts': self.contacts}
+
+
+def record_sim_run(world, params: PlannerParams, laser_settings, path: Path | str, *,
+                   max_time_s: float = 120.0, seed: int | None = 0,
+                   start: Pose2D | None = None, goal: Sequence[float] | None = None,
+                   control_period_s: float = 0.1, markers_rate_hz: float = 2.0,
+                   scan_delay_s: float = 0.001, max_as_value: bool = False,
+                   overwrite: bool = False, compress: bool = True) -> SimRecording:
+    """
+    Run the navigator closed loop in a simulated world and record the run to a bag.
+
+    Each cycle at sim time t: odometry at t, the scan taken at t (stamped t, logged
+    ``scan_delay_s`` later, as a recorder receives it), the planner's cmd_vel, status and
+    markers (logged with the scan), then the robot drives the command for one period. The
+    planner is fed the very messages written (through :class:`nav_subgoal.bag.offline.
+    PlannerFeed`, the same code the offline replay runs), so replaying the bag reproduces
+    the cmd_vel sequence bit for bit. ``max_as_value`` reports no return as range_max instead
+    of +inf, as some drivers do. The laser's mount is taken into the parameters, as the
+    sim runner does. Stops at the goal, when unreachable, on contact, or at ``max_time_s``.
+    """
+    from nav_subgoal.bag.offline import PlannerFeed
+    from nav_subgoal.sim.laser import LaserModel
+    from nav_subgoal.sim.robot import DiffDriveRobot
+    start = start if start is not None else world.start
+    goal = goal if goal is not None else world.goal
+    if goal is None:
+        raise ValueError(f'{world.source}: the world has no goal: give one')
+    params = params.with_changes(laser_x_m=laser_settings.mount_x_m,
+                                 laser_y_m=laser_settings.mount_y_m,
+                                 laser_yaw_rad=laser_settings.mount_yaw_rad)
+    laser = LaserModel(laser_settings, seed=seed)
+    robot = DiffDriveRobot(params.body_radius_m, start)
+    feed = PlannerFeed(params, odom_expected=True)
+    commands: list[tuple[float, float]] = []
+    outcome, reason = 'timeout', f'no outcome within {max_time_s:g} s'
+    command = VelocityCommand()
+    n_max = int(math.ceil(max_time_s / control_period_s - 1e-9))
+    cycle = 0
+    t = 0.0
+    with RunRecorder(path, params=params, world=world, markers_rate_hz=markers_rate_hz,
+                     overwrite=overwrite, compress=compress) as rec:
+        feed.goal(rec.goal(0.0, goal))
+        for cycle in range(n_max + 1):
+            t = cycle * control_period_s
+            t_scan = t + scan_delay_s
+            feed.odom(rec.odom(t, robot.pose, command))
+            scan = laser.scan(world, robot.pose, stamp_s=t)
+            if max_as_value:
+                scan = replace(scan, ranges_m=np.where(scan.ranges_m == np.inf,
+                                                       scan.range_max_m, scan.ranges_m))
+            msg = rec.scan(t, scan, scan_time_s=control_period_s, log_time_s=t_scan)
+            step = feed.scan(msg, s_to_ns(t_scan))
+            command = step.output.command
+            rec.cmd_vel(t_scan, command)
+            commands.append((command.linear_mps, command.angular_radps))
+            rec.planner_output(t_scan, step.output, pose=step.pose)
+            if step.output.mode.is_final:
+                outcome = 'reached' if step.output.mode.value == 'goal_reached' \
+                    else 'unreachable'
+                reason = step.output.reason
+                break
+            if cycle == n_max:
+                break
+            if robot.step(command, control_period_s, world):
+                outcome = 'collision'
+                reason = f'the robot touched an obstacle at {robot.pose}'
+                break
+    return SimRecording(Path(path), outcome, reason, t, cycle + 1, robot.contacts, commands)
+
+
+def synthetic_scan(beams: int = 360, fov_deg: float = 360.0, *, max_range_m: float = 10.0,
+                   wall_x_m: float | None = 2.0, max_as_inf: bool = True,
+                   stamp_s: float = 0.0) -> LaserScan:
+    """Return a scan of a straight wall ``wall_x_m`` ahead (no return elsewhere), for tests."""
+    fov = math.radians(fov_deg)
+    inc = fov / beams if fov_deg >= 360.0 else fov / (beams - 1)
+    angle_min = -math.pi if fov_deg >= 360.0 else -fov / 2.0
+    angles = angle_min + inc * np.arange(beams)
+    with np.errstate(divide='ignore'):
+        r = np.where(np.cos(angles) > 1e-6, (wall_x_m or 0.0) / np.cos(angles), np.inf)
+    if wall_x_m is None:
+        r = np.full(beams, np.inf)
+    r = np.where(r < max_range_m, r, np.inf if max_as_inf else max_range_m)
+    return LaserScan(angle_min, inc, 0.05, max_range_m, r.astype(np.float32).astype(float),
+                     stamp_s=stamp_s)

@@ -1,0 +1,106 @@
+"""
+``nav-subgoal replay BAG``: run the planner offline over a recorded bag, and write its outputs.
+
+BAG is a rosbag2 directory (metadata.yaml + .mcap) or a single .mcap file, from any writer,
+with a sensor_msgs/msg/LaserScan topic. The planner (the core, no DDS) runs on every scan as
+fast as it can; a new bag (default BAG_replay beside the input) holds the scan, odom and goal
+topics copied from the input and the planner's /cmd_vel, /planner_node/status and
+/planner_node/markers. A summary goes to stdout (``--json -``: only the JSON). A bad bag is
+one line on stderr naming the file and the problem, exit code 2, and no output is left.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+import sys
+
+from nav_subgoal.bag.io import BagError, open_bag
+from nav_subgoal.bag.offline import default_output_path, replay
+from nav_subgoal.params import PlannerParams
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the replay options."""
+    parser.add_argument('bag', type=Path, help='rosbag2 directory or .mcap file')
+    parser.add_argument('--scan-topic', default='/scan',
+                        help='LaserScan topic (default /scan; the only LaserScan topic of the '
+                             'bag when it has no /scan)')
+    parser.add_argument('--odom-topic', default='/odom',
+                        help='nav_msgs/Odometry topic (default /odom); without one the robot '
+                             'stands at the origin')
+    parser.add_argument('--goal-topic', default='/goal_pose',
+                        help='PoseStamped goal topic used when --goal is not given')
+    parser.add_argument('--goal', nargs=2, type=float, metavar=('X', 'Y'), default=None,
+                        help='goal in odom (default: the goals recorded in the bag)')
+    parser.add_argument('--out', type=Path, default=None,
+                        help='output bag directory (default: BAG_replay beside the input)')
+    parser.add_argument('--no-out', action='store_true', help='write no output bag')
+    parser.add_argument('--overwrite', action='store_true',
+                        help='replace the output bag when it exists')
+    parser.add_argument('--json', metavar='FILE|-', default=None,
+                        help="write the summary as JSON to FILE, or to stdout with '-' "
+                             '(then stdout holds only the JSON)')
+    parser.add_argument('-p', '--param', action='append', default=[], metavar='NAME:=VALUE',
+                        help='planner parameter, e.g. -p strategy:=right (default: the '
+                             "bag's recorded parameters, else the defaults)")
+    parser.add_argument('--markers-rate', type=float, default=10.0, metavar='HZ',
+                        help='markers per second of bag time in the output (0 = none; '
+                             'default 10, as planner_node)')
+    parser.add_argument('--gap', type=float, default=1.0, metavar='S',
+                        help='a pause between scans longer than this counts as a gap (robot '
+                             'stopped; default 1 s)')
+    parser.add_argument('--no-compress', action='store_true',
+                        help='write the output .mcap without zstd chunk compression')
+    parser.add_argument('--info', action='store_true',
+                        help='only print what the bag holds (like ros2 bag info) and exit')
+
+
+def parse_params(items: list[str]) -> dict:
+    """Parse ``NAME:=VALUE`` (or NAME=VALUE) planner parameters; ValueError names the bad one."""
+    known = PlannerParams().as_dict()
+    out = {}
+    for item in items:
+        name, sep, value = item.partition(':=')
+        if not sep:
+            name, sep, value = item.partition('=')
+        name = name.strip()
+        if not sep or name not in known:
+            raise ValueError(f'-p {item}: expected NAME:=VALUE with NAME one of the planner '
+                             f'parameters ({", ".join(known)})')
+        if isinstance(known[name], str):
+            out[name] = value
+            continue
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise ValueError(f'-p {item}: {name} must be a number') from None
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the replay; return the exit code (2 for bad input)."""
+    quiet = args.json == '-'
+    try:
+        if args.info:
+            with open_bag(args.bag) as bag:
+                print(bag.describe())
+            return 0
+        out = None if args.no_out else (args.out or default_output_path(args.bag))
+        summary = replay(args.bag, scan_topic=args.scan_topic, odom_topic=args.odom_topic,
+                         goal_topic=args.goal_topic, goal=args.goal,
+                         param_overrides=parse_params(args.param), out=out,
+                         overwrite=args.overwrite, markers_rate_hz=args.markers_rate,
+                         compress=not args.no_compress, gap_s=args.gap,
+                         progress=None if quiet else (lambda s: print(s, file=sys.stderr)))
+    except BagError as error:
+        print(f'nav-subgoal replay: error: {error}', file=sys.stderr)
+        return 2
+    text = json.dumps(summary.to_dict(), indent=2)
+    if args.json == '-':
+        print(text)
+    else:
+        if args.json:
+            Path(args.json).write_text(text + '\n')
+        print(summary.summary_line())
+    return 0

@@ -1,0 +1,174 @@
+"""Offline replay: determinism, bags of other writers and scanners, gaps, rejected scans, CLI."""
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from visualization_msgs.msg import MarkerArray
+
+from bagutil import BAGS, scan_dict, sim_bag, tmp_dir, wall_ranges, write_mcap_ros2
+from nav_subgoal.bag.io import read_messages
+from nav_subgoal.bag.markers import markers_cdr
+from nav_subgoal.bag.offline import replay, string_cdr, twist_cdr
+from nav_subgoal.bag.recorder import s_to_ns
+from nav_subgoal.ros_conversions import markers_from_output, s_to_stamp
+from nav_subgoal.sim.runner import laser_for_world, params_for_world, run_closed_loop
+from nav_subgoal.sim.world import load_world
+from nav_subgoal.types import VelocityCommand
+
+KEYS = ('scans_processed', 'scans_rejected', 'invalid_returns', 'boundaries_per_scan_median',
+        'planner_ms_median', 'planner_ms_p99', 'modes')
+
+
+def commands(bag, topic='/cmd_vel'):
+    return [(m.linear.x, m.angular.z) for _, _, m in read_messages(bag, [topic])]
+
+
+@pytest.mark.parametrize('bag', ['sim', 'default_world', 'u_trap_sick180.mcap'])
+def test_replay_reproduces_the_recorded_cmd_vel_exactly(bag):
+    src = sim_bag() if bag == 'sim' else BAGS / bag
+    out = tmp_dir() / 'replayed'
+    summary = replay(src, out=out)
+    recorded, replayed = commands(src), commands(out)
+    assert len(recorded) > 100
+    assert replayed == recorded            # bit for bit, every scan
+    assert summary.scans_processed == len(recorded) and summary.scans_rejected == 0
+    assert any(v > 0 for v, _ in recorded)
+    # The outputs sit beside the copied inputs.
+    topics = {t for t, _, _ in read_messages(out, None, decode=False)}
+    assert {'/scan', '/odom', '/goal_pose', '/cmd_vel', '/planner_node/status',
+            '/planner_node/markers'} <= topics
+
+
+def test_sim_recording_agrees_with_the_sim_runner():
+    """The recorded run is the runner's run, up to float32 ranges: same outcome, close path."""
+    world = load_world(BAGS.parent / 'config' / 'worlds' / 'default.yaml')
+    run = run_closed_loop(world, params_for_world(world), laser_for_world(world),
+                          max_time_s=60.0)
+    summary = replay(BAGS / 'default_world')
+    assert run.outcome == 'reached' and summary.final_mode == 'goal_reached'
+    assert abs(run.cycles - summary.scans_processed) <= 3
+
+
+def _mcap_scans(path, n, *, beams=361, fov_deg=180.0, wall_x=2.0, range_max=4.0,
+                max_as_inf=True, times=None, odom=False):
+    fov = math.radians(fov_deg)
+    inc = fov / (beams - 1)
+    times = times if times is not None else [0.1 * k for k in range(n)]
+    scans = [(t, scan_dict(t, wall_ranges(beams, -fov / 2, inc, wall_x, range_max, max_as_inf),
+                           -fov / 2, inc, range_max)) for t in times]
+    return write_mcap_ros2(path, scans)
+
+
+@pytest.mark.parametrize('max_as_inf', [True, False])
+def test_sick_180_degree_scans_from_minus_90_with_max_range_readings(max_as_inf):
+    d = tmp_dir()
+    bag = _mcap_scans(d / 'sick.mcap', 20, max_as_inf=max_as_inf)
+    s = replay(bag, goal=(3.0, 0.0), out=d / 'out')
+    assert s.scans_processed == 20 and s.scans_rejected == 0
+    assert s.beams == [361] and s.fov_deg == [180.0]
+    assert s.odom_topic is None                       # standing still at the origin
+    assert s.no_returns > 0 and s.invalid_returns == 0
+    assert s.boundaries_per_scan_median == 1.0        # the wall, one boundary
+    assert set(s.modes) <= {'moving_to_goal', 'following_boundary_left'}
+    cmds = commands(d / 'out')
+    assert len(cmds) == 20 and all(math.isfinite(v) and math.isfinite(w) for v, w in cmds)
+
+
+def test_inf_and_max_value_readings_give_the_same_commands():
+    d = tmp_dir()
+    a = _mcap_scans(d / 'inf.mcap', 15, max_as_inf=True)
+    b = _mcap_scans(d / 'max.mcap', 15, max_as_inf=False)
+    replay(a, goal=(3.0, 1.0), out=d / 'a')
+    replay(b, goal=(3.0, 1.0), out=d / 'b')
+    assert commands(d / 'a') == commands(d / 'b')
+
+
+def test_gap_of_many_seconds_between_scans():
+    d = tmp_dir()
+    times = [0.1 * k for k in range(10)] + [30.0 + 0.1 * k for k in range(10)]
+    bag = _mcap_scans(d / 'gap.mcap', 0, beams=720, fov_deg=360.0, wall_x=3.0,
+                      range_max=10.0, times=times)
+    s = replay(bag, goal=(5.0, 0.5), out=d / 'out')
+    assert s.scans_processed == 20 and s.scans_rejected == 0
+    assert s.gaps == 1 and s.max_gap_s == pytest.approx(29.1, abs=1e-6)
+    assert s.duration_s == pytest.approx(30.9, abs=1e-6)
+    # A zero command is written when planner_node's watchdog would have stopped the robot.
+    stamped = [(t, m.linear.x, m.angular.z)
+               for _, t, m in read_messages(d / 'out', ['/cmd_vel'])]
+    assert (s_to_ns(0.9 + 0.2), 0.0, 0.0) in stamped
+
+
+def test_a_bad_scan_is_rejected_and_the_robot_stopped():
+    d = tmp_dir()
+    inc = math.radians(0.5)
+    good = wall_ranges(361, -math.pi / 2, inc, 2.0, 4.0, True)
+    scans = [(0.1 * k, scan_dict(0.1 * k, good, -math.pi / 2, inc, 4.0)) for k in range(6)]
+    broken = scan_dict(0.6, good[:100], -math.pi / 2, inc, 4.0)
+    broken['angle_max'] = math.pi / 2                     # 100 ranges for 361 beams
+    nan_limits = scan_dict(0.7, good, -math.pi / 2, inc, 4.0)
+    nan_limits['range_max'] = float('nan')
+    scans += [(0.6, broken), (0.7, nan_limits)]
+    scans += [(0.1 * k, scan_dict(0.1 * k, good, -math.pi / 2, inc, 4.0)) for k in range(8, 12)]
+    bag = write_mcap_ros2(d / 'bad_scans.mcap', scans)
+    s = replay(bag, goal=(1.0, 1.5), out=d / 'out')
+    assert s.scans_rejected == 2 and s.scans_processed == 10
+    assert len(s.rejections) == 2 and 'bad scan' in s.rejections[0]
+    cmds = commands(d / 'out')
+    assert cmds[6] == (0.0, 0.0) and cmds[7] == (0.0, 0.0)
+    assert len(cmds) == 12
+
+
+def test_cli_json_to_stdout_only(tmp_path):
+    out = tmp_path / 'o'
+    result = subprocess.run(
+        [sys.executable, '-m', 'nav_subgoal.cli', 'replay', str(BAGS / 'u_trap_sick180.mcap'),
+         '--out', str(out), '--json', '-'], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    for key in KEYS:
+        assert key in summary
+    assert summary['scans_processed'] > 100 and summary['final_mode'] == 'goal_reached'
+    assert (out / 'metadata.yaml').exists()
+    again = subprocess.run(
+        [sys.executable, '-m', 'nav_subgoal.cli', 'replay', str(BAGS / 'u_trap_sick180.mcap'),
+         '--out', str(out)], capture_output=True, text=True, timeout=120)
+    assert again.returncode == 2 and 'exists already' in again.stderr
+    info = subprocess.run([sys.executable, '-m', 'nav_subgoal.cli', 'replay',
+                           str(BAGS / 'default_world'), '--info'],
+                          capture_output=True, text=True, timeout=60)
+    assert info.returncode == 0 and 'sensor_msgs/msg/LaserScan' in info.stdout
+
+
+def test_goal_option_and_parameters(tmp_path):
+    s = replay(BAGS / 'default_world', goal=(1.0, 1.0), param_overrides={'strategy': 'right'})
+    assert s.goal == [1.0, 1.0]
+    with pytest.raises(ValueError, match='strategy'):
+        replay(BAGS / 'default_world', param_overrides={'strategy': 'sideways'})
+
+
+def test_fast_encoders_match_rclpy():
+    from geometry_msgs.msg import Twist
+    from std_msgs.msg import String
+    cmd = VelocityCommand(0.25, -1.0 / 3.0)
+    twist = deserialize_message(twist_cdr(cmd), Twist)
+    assert (twist.linear.x, twist.angular.z) == (0.25, -1.0 / 3.0)
+    assert deserialize_message(string_cdr('{"mode": "é"}'), String).data == '{"mode": "é"}'
+    world = load_world(BAGS.parent / 'config' / 'worlds' / 'u_trap.yaml')
+    run = run_closed_loop(world, params_for_world(world), laser_for_world(world, beams=1080),
+                          max_time_s=20.0)
+    assert 'first_blocked' in run.snapshots
+    for snap in run.snapshots.values():
+        for goal in (None, (8.5, 4.0)):
+            ours = markers_cdr(snap.output, pose=snap.pose, radius_m=0.13, goal_xy=goal,
+                               stamp_ns=12_345_678_901)
+            theirs = serialize_message(markers_from_output(
+                snap.output, pose=snap.pose, radius_m=0.13, goal_xy=goal,
+                stamp=s_to_stamp(12.345678901)))
+            assert len(ours) == len(theirs)
+            assert deserialize_message(ours, MarkerArray) == \
+                deserialize_message(theirs, MarkerArray)
+    assert np.isfinite(run.planner_ms_median)
