@@ -44,7 +44,9 @@ fake_laser_node:
     odom_rate_hz: 50.0
     cmd_vel_timeout_s: 0.5
     use_stamped_cmd_vel: false
-    publish_clock: false
+    publish_clock: false      # true: simulated /clock (run the planner with use_sim_time)
+    publish_goal: false       # true: send the world's goal on goal_pose once
+    publish_tf: true          # /tf and /tf_static, when tf2_msgs is installed
     laser_frame: laser
     odom_frame: odom
     base_frame: base_link

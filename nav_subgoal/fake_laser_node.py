@@ -25,7 +25,9 @@ YAML or a map_server map YAML; '' = the default world), ``seed``, the scanner se
 ``mount_x_m``, ``mount_y_m``, ``mount_yaw_rad``: when not given, the world file's ``laser:``
 values, else the simulator's defaults), ``robot_radius_m`` (else the world's
 ``robot.body_radius_m``), ``scan_rate_hz``, ``odom_rate_hz``, ``cmd_vel_timeout_s``, the frames,
-``publish_clock`` and ``publish_goal``.
+``publish_clock``, ``publish_goal`` and ``publish_tf`` (/tf odom -> base_link and /tf_static
+base_link -> laser, for RViz, when tf2_msgs is installed: a full ROS install has it, the PyPI
+wheels do not).
 """
 from __future__ import annotations
 
@@ -54,6 +56,11 @@ from nav_subgoal.sim.robot import DiffDriveRobot
 from nav_subgoal.sim.world import default_world_path, load_world
 from nav_subgoal.types import Pose2D, VelocityCommand
 
+try:  # tf2_msgs comes with a full ROS install (geometry2), not with the PyPI wheels
+    from tf2_msgs.msg import TFMessage
+except ImportError:  # pragma: no cover - depends on the installation
+    TFMessage = None
+
 MODES = ('sim', 'replay')
 
 NODE_PARAMS = (
@@ -74,6 +81,8 @@ NODE_PARAMS = (
               read_only=True),
     NodeParam('publish_goal', False, "Publish the world's goal once on goal_pose.",
               read_only=True),
+    NodeParam('publish_tf', True, 'Publish /tf (odom -> base_link) and /tf_static '
+              '(base_link -> laser) when tf2_msgs is installed.', read_only=True),
     NodeParam('laser_frame', 'laser', 'frame_id of the scans.', read_only=True),
     NodeParam('odom_frame', 'odom', 'Frame of odometry and of the world markers.',
               read_only=True),
@@ -168,6 +177,18 @@ class FakeLaserNode(Node):
         self.create_timer(scan_period, self.scan_callback, clock=self._steady)
         self._world_pub.publish(conv.world_markers(self._world, self._stamp(),
                                                    self._odom_frame))
+        self._tf_pub = None
+        if self.get_parameter('publish_tf').value:
+            if TFMessage is None:
+                self.get_logger().info('tf2_msgs is not installed: no /tf, /tf_static')
+            else:
+                latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+                static = self.create_publisher(TFMessage, '/tf_static', latched)
+                static.publish(TFMessage(transforms=[conv.transform_stamped(
+                    self._laser_settings.mount, self._stamp(), self._base_frame,
+                    self._laser_frame)]))
+                self._tf_static_pub = static
+                self._tf_pub = self.create_publisher(TFMessage, '/tf', QoSProfile(depth=100))
         self._goal_pub = None
         if self.get_parameter('publish_goal').value and self._world.goal is not None:
             self._goal_pub = self.create_publisher(PoseStamped, 'goal_pose', QoSProfile(depth=1))
@@ -215,9 +236,13 @@ class FakeLaserNode(Node):
         if self._clock_pub is not None:
             self._clock_pub.publish(ClockMsg(clock=conv.s_to_stamp(self._sim_time_s)))
         moving = VelocityCommand(0.0, 0.0) if self._robot.in_contact else self._command
-        self._odom_pub.publish(conv.odometry_msg(self._robot.pose, moving, self._stamp(),
+        stamp = self._stamp()
+        self._odom_pub.publish(conv.odometry_msg(self._robot.pose, moving, stamp,
                                                  odom_frame=self._odom_frame,
                                                  base_frame=self._base_frame))
+        if self._tf_pub is not None:
+            self._tf_pub.publish(TFMessage(transforms=[conv.transform_stamped(
+                self._robot.pose, stamp, self._odom_frame, self._base_frame)]))
 
     def scan_callback(self) -> None:
         """Publish one scan from the robot's current pose."""

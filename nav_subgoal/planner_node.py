@@ -275,6 +275,12 @@ class PlannerNode(Node):
             self._bad_scan = f'bad scan: {error}'
             self.stop_robot(self._bad_scan, 'stopped')
             return
+        except Exception as error:  # noqa: BLE001 - a planner bug must stop the robot, not the node
+            self.get_logger().error(f'planner error, robot stopped: {type(error).__name__}: '
+                                    f'{error}', throttle_duration_sec=2.0)
+            self._bad_scan = f'planner error: {type(error).__name__}: {error}'
+            self.stop_robot(self._bad_scan, 'stopped')
+            return
         self._last_output = out
         if self._outcome_override == 'stopped':
             self._outcome_override = self._reason_override = None

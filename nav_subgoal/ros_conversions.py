@@ -218,6 +218,19 @@ def odometry_msg(pose: Pose2D, command: VelocityCommand, stamp, *, odom_frame: s
     return msg
 
 
+def transform_stamped(pose: Pose2D, stamp, parent_frame: str, child_frame: str):
+    """Return geometry_msgs/TransformStamped placing child_frame at pose in parent_frame."""
+    from geometry_msgs.msg import TransformStamped
+    msg = TransformStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = parent_frame
+    msg.child_frame_id = child_frame
+    msg.transform.translation.x = float(pose.x_m)
+    msg.transform.translation.y = float(pose.y_m)
+    msg.transform.rotation = quaternion_from_yaw(pose.yaw_rad)
+    return msg
+
+
 def _finite_or_none(value, digits: int = 3):
     try:
         value = float(value)

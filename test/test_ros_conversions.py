@@ -157,3 +157,11 @@ def test_path_message():
     path = conv.path_msg([(0.0, 0.0), (1.0, 0.0), (1.0, 1.0)], conv.s_to_stamp(0.0))
     assert path.header.frame_id == 'odom' and len(path.poses) == 3
     assert conv.yaw_from_quaternion(path.poses[1].pose.orientation) == pytest.approx(math.pi / 2)
+
+
+def test_transform_stamped_for_tf():
+    tf = conv.transform_stamped(Pose2D(0.06, 0.0, 0.5), conv.s_to_stamp(1.0), 'base_link',
+                                'laser')
+    assert (tf.header.frame_id, tf.child_frame_id) == ('base_link', 'laser')
+    assert tf.transform.translation.x == 0.06
+    assert conv.yaw_from_quaternion(tf.transform.rotation) == pytest.approx(0.5)
