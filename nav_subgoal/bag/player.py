@@ -5,7 +5,8 @@ Replay of a bag through DDS, like ``ros2 bag play``: recorded payloads with thei
 thread: each message at its log time (relative to the bag's start, scaled by ``rate``), as
 the recorded CDR bytes, so header stamps are the recorded ones. Options: rate factor, loop,
 start offset, ``/clock`` (rosgraph_msgs/Clock with the bag time, for nodes with
-use_sim_time), the topics to take, and waiting for subscribers before the first message.
+use_sim_time), the topics to take (and ``remap`` of their names, e.g. ``{'/scan': 'scan'}``
+for a node's namespace), and waiting for subscribers before the first message.
 QoS: LaserScan topics use sensor-data QoS; topics recorded as transient local are latched;
 the others are reliable, depth 10.
 
@@ -49,7 +50,7 @@ class BagPlayer:
     def __init__(self, node, bag_path: Path | str, *, rate: float = 1.0, loop: bool = False,
                  start_offset_s: float = 0.0, publish_clock: bool = False,
                  topics: Sequence[str] = DEFAULT_TOPICS, clock_rate_hz: float = 100.0,
-                 wait_for_subscribers_s: float = 0.0):
+                 wait_for_subscribers_s: float = 0.0, remap: dict[str, str] | None = None):
         from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
         if not rate > 0:
             raise ValueError(f'rate: must be > 0, got {rate!r}')
@@ -77,8 +78,9 @@ class BagPlayer:
                 qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
             else:
                 qos = QoSProfile(depth=10)
+            name = (remap or {}).get(topic, topic)
             self._publishers[topic] = node.create_publisher(message_class(info.msgtype),
-                                                            topic, qos)
+                                                            name, qos)
         self._clock_pub = None
         if publish_clock:
             from rosgraph_msgs.msg import Clock
