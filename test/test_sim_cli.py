@@ -1,0 +1,112 @@
+"""``nav-subgoal sim``: JSON output, exit codes, progress on stderr, plots."""
+import json
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+import pytest
+import yaml
+
+from nav_subgoal.cli import main
+from nav_subgoal.sim.plot import plot_run, plot_world
+from nav_subgoal.sim.runner import JSON_KEYS, laser_for_world, params_for_world, run_closed_loop
+from nav_subgoal.sim.world import load_world
+
+WORLDS = Path(__file__).resolve().parents[1] / 'config' / 'worlds'
+
+
+def test_json_to_stdout_is_only_json(capsys):
+    code = main(['sim', str(WORLDS / 'default.yaml'), '--json', '-', '--period', '0.2',
+                 '--max-time', '120'])
+    out, err = capsys.readouterr()
+    assert code == 0
+    summary = json.loads(out)                    # nothing but the JSON on stdout
+    assert set(JSON_KEYS) <= set(summary)
+    assert summary['outcome'] == 'reached' and summary['contacts'] == 0
+    assert summary['strategy'] == 'left' and summary['world'] == 'default'
+    assert 'default [left]: reached' in err      # the one-line summary goes to stderr here
+    assert 't=  10.0 s' in err                   # progress lines
+
+
+def test_options_reach_the_run(tmp_path, capsys):
+    out_json = tmp_path / 'r.json'
+    code = main(['sim', str(WORLDS / 'passage_wide.yaml'), '--strategy', 'right',
+                 '--radius', '0.08', '--max-range', '3', '--beams', '200', '--fov', '270',
+                 '--noise', '0.0', '--dropout', '0.0', '--seed', '3', '--start', '1', '1', '0',
+                 '--goal', '6', '4', '--goal-tolerance', '0.1', '--max-time', '200',
+                 '--period', '0.2', '--json', str(out_json), '--quiet'])
+    out, err = capsys.readouterr()
+    assert code == 0 and err == ''
+    summary = json.loads(out_json.read_text())
+    assert summary['strategy'] == 'right'
+    assert summary['start'] == [1.0, 1.0, 0.0] and summary['goal'] == [6.0, 4.0]
+    assert summary['outcome'] == 'reached'
+    assert np.hypot(summary['final_pose'][0] - 6, summary['final_pose'][1] - 4) <= 0.1
+    assert out.startswith('passage_wide [right]: reached')
+
+
+def test_outcome_other_than_reached_still_exits_0(capsys):
+    code = main(['sim', str(WORLDS / 'passage_narrow_closed.yaml'), '--json', '-',
+                 '--period', '0.2'])
+    out, _ = capsys.readouterr()
+    assert code == 0 and json.loads(out)['outcome'] == 'unreachable'
+    code = main(['sim', str(WORLDS / 'spiral.yaml'), '--json', '-', '--max-time', '2'])
+    assert code == 0 and json.loads(capsys.readouterr()[0])['outcome'] == 'timeout'
+
+
+@pytest.mark.parametrize('args, message', [
+    (['missing.yaml'], 'no such world file'),
+    (['{w}', '--noise', '-1'], '--noise'),
+    (['{w}', '--radius', '0'], '--radius'),
+    (['{w}', '--beams', '1'], '--beams'),
+    (['{w}', '--fov', '400'], 'fov_deg'),
+    (['{w}', '--dropout', '1.5'], 'dropout_prob'),
+    (['{w}', '--start', '3.6', '3.4', '0'], 'start: a robot of radius'),
+    (['{w}', '--goal', '99', '0'], 'goal'),
+    (['{w}', '--max-time', 'nan'], '--max-time'),
+])
+def test_bad_input_exits_2_with_one_line(args, message, capsys):
+    args = [a.format(w=WORLDS / 'default.yaml') for a in args]
+    assert main(['sim', *args]) == 2
+    out, err = capsys.readouterr()
+    assert out == '' and err.startswith('nav-subgoal sim: error: ') and message in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_a_world_without_goal_needs_one(tmp_path, capsys):
+    data = yaml.safe_load((WORLDS / 'default.yaml').read_text())
+    data['goal'] = None
+    path = tmp_path / 'nogoal.yaml'
+    path.write_text(yaml.safe_dump(data))
+    assert main(['sim', str(path)]) == 2
+    assert 'give one (--goal X Y)' in capsys.readouterr()[1]
+
+
+def _png_size(path: Path):
+    assert path.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    with Image.open(path) as img:
+        return img.size
+
+
+def test_plot_option_writes_a_png(tmp_path, capsys):
+    png = tmp_path / 'sub' / 'run.png'
+    code = main(['sim', str(WORLDS / 'paper_fig8.yaml'), '--max-range', '1', '--plot', str(png),
+                 '--period', '0.2', '--quiet'])
+    assert code == 0 and 'wrote' in capsys.readouterr()[1]
+    width, height = _png_size(png)
+    assert width > 1.8 * height           # two panels: the path and the chosen cycle
+    png2 = tmp_path / 'cycle.png'
+    assert main(['sim', str(WORLDS / 'default.yaml'), '--plot', str(png2), '--plot-cycle', '5',
+                 '--period', '0.2', '--quiet']) == 0
+    assert _png_size(png2)[0] > 1.8 * _png_size(png2)[1]
+
+
+def test_plots_of_grid_worlds_and_of_a_bare_world(tmp_path):
+    w = load_world(WORLDS / 'maze.yaml')
+    result = run_closed_loop(w, params_for_world(w, strategy='closer'), laser_for_world(w),
+                             max_time_s=5.0, control_period_s=0.2)
+    path = plot_run(w, result, tmp_path / 'maze.png', radius_m=0.13)
+    assert path.is_file() and _png_size(path)[0] > 500
+    assert plot_world(w, tmp_path / 'world.png').is_file()
+    w = load_world(WORLDS / 'rooms.yaml')
+    assert plot_world(w, tmp_path / 'rooms.png').is_file()

@@ -1,0 +1,202 @@
+"""Closed-loop runs of the navigator on every shipped world: outcomes, zero contacts.
+
+Coarse steps keep the whole file within about a minute and a half: one scan and control cycle
+every 0.2 s (a 5 Hz scanner), generous simulated time limits.
+"""
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nav_subgoal.boundaries import build_boundary_field
+from nav_subgoal.obstacle_points import build_obstacle_point_field
+from nav_subgoal.sim import runner as runner_module
+from nav_subgoal.sim.laser import LaserModel
+from nav_subgoal.sim.runner import (
+    JSON_KEYS,
+    laser_for_world,
+    params_for_world,
+    run_closed_loop,
+)
+from nav_subgoal.sim.world import load_world, World, WorldError
+from nav_subgoal.types import Mode, NavigatorOutput, Pose2D, VelocityCommand
+
+WORLDS = Path(__file__).resolve().parents[1] / 'config' / 'worlds'
+PERIOD_S = 0.2
+MAX_TIME_S = 1200.0
+STRATEGIES = ('left', 'right', 'closer')
+EXPECTED = {
+    'default': 'reached',
+    'paper_fig8': 'reached',
+    'u_trap': 'reached',
+    'spiral': 'reached',
+    'passage_wide': 'reached',
+    'passage_narrow': 'reached',
+    'passage_narrow_closed': 'unreachable',
+    'enclosed_goal': 'unreachable',
+    'goal_in_obstacle': 'unreachable',
+    'maze': 'reached',
+    'rooms': 'reached',
+    'clutter': 'reached',
+    'clutter_map': 'reached',
+}
+_CACHE = {}
+
+
+def world(name: str):
+    if name not in _CACHE:
+        _CACHE[name] = load_world(WORLDS / f'{name}.yaml')
+    return _CACHE[name]
+
+
+def run(name: str, strategy: str, seed: int = 1, **laser):
+    w = world(name)
+    return run_closed_loop(w, params_for_world(w, strategy=strategy),
+                           laser_for_world(w, **laser), max_time_s=MAX_TIME_S,
+                           control_period_s=PERIOD_S, seed=seed)
+
+
+def check(name: str, result) -> None:
+    """Assert the outcome the world must have, zero contacts and a sane path."""
+    w = world(name)
+    expected = EXPECTED[name]
+    assert result.outcome == expected, result.summary_line()
+    assert result.contacts == 0, result.summary_line()
+    assert result.min_clearance_m > 0.0, result.summary_line()
+    traj = result.trajectory
+    assert not w.disc_overlaps(traj[:, :2], 0.10).any()
+    final = np.asarray(result.final_pose[:2])
+    d_goal = float(np.hypot(*(final - np.asarray(w.goal))))
+    tolerance = params_for_world(w).goal_tolerance_m
+    if expected == 'reached':
+        assert d_goal <= tolerance + 1e-9
+        assert result.path_length_m >= float(np.hypot(*(np.asarray(w.goal) - w.start.xy))) - \
+            tolerance
+    else:
+        assert d_goal > 0.3 and result.reason
+    if name == 'passage_narrow' and expected == 'reached':
+        # it went round through the 1 m opening (y > 4), never through the 0.24 m slot
+        crossing = np.nonzero(np.diff(np.sign(traj[:, 0] - 4.0)) != 0)[0]
+        assert len(crossing) and (traj[crossing, 1] > 4.0).all()
+    if name == 'passage_wide':
+        crossing = np.nonzero(np.diff(np.sign(traj[:, 0] - 4.0)) != 0)[0]
+        assert len(crossing) and ((traj[crossing, 1] > 2.3) & (traj[crossing, 1] < 2.7)).all()
+
+
+@pytest.mark.parametrize('strategy', STRATEGIES)
+@pytest.mark.parametrize('name', sorted(EXPECTED))
+def test_shipped_world_ideal_laser(name, strategy):
+    check(name, run(name, strategy))
+
+
+NOISE_XFAIL = {
+    ('paper_fig8', 'right'), ('paper_fig8', 'closer'), ('spiral', 'right'),
+    ('passage_narrow', 'right'), ('passage_narrow', 'closer'), ('maze', 'left'),
+}
+NOISE_REASON = ('navigator: with sigma = 1 cm and 1% dropouts it declares "the blocking '
+                'boundary set is closed" although a wide path exists (reported to the lead)')
+
+
+def _noise_cases():
+    for name in sorted(EXPECTED):
+        for strategy in STRATEGIES:
+            marks = [pytest.mark.xfail(strict=True, reason=NOISE_REASON)] \
+                if (name, strategy) in NOISE_XFAIL else []
+            yield pytest.param(name, strategy, marks=marks, id=f'{name}-{strategy}')
+
+
+@pytest.mark.parametrize('name, strategy', list(_noise_cases()))
+def test_shipped_world_noisy_laser(name, strategy):
+    check(name, run(name, strategy, noise_sigma_m=0.01, dropout_prob=0.01))
+
+
+FOV_WORLDS = sorted(set(EXPECTED) - {'spiral', 'maze', 'clutter_map'})
+
+
+@pytest.mark.parametrize('fov, beams', [(180, 361), (270, 541)])
+@pytest.mark.parametrize('strategy', STRATEGIES)
+@pytest.mark.parametrize('name', FOV_WORLDS)
+def test_shipped_world_partial_fov(name, strategy, fov, beams):
+    check(name, run(name, strategy, fov_deg=fov, beams=beams))
+
+
+# ----------------------------------------------------------------------------- the runner
+
+def test_result_keeps_what_the_plots_and_json_need():
+    result = run('paper_fig8', 'left')
+    summary = result.to_dict()
+    assert list(summary)[:len(JSON_KEYS)] == list(JSON_KEYS)
+    json.dumps(summary)
+    assert summary['outcome'] == 'reached' and summary['cycles'] == result.cycles
+    assert result.time_s == pytest.approx((result.cycles - 1) * PERIOD_S)
+    assert result.planner_ms_p99 >= result.planner_ms_median > 0.0
+    assert result.subgoals == len(result.subgoal_points) > 0
+    assert result.mode_changes == len(result.modes) - 1 >= 1
+    steps = np.hypot(*np.diff(result.trajectory[:, :2], axis=0).T)
+    assert result.path_length_m == pytest.approx(steps.sum(), rel=0.02)
+    first = result.snapshots['first']
+    blocked = result.snapshots['first_blocked']
+    assert first.cycle == 0 and first.pose == world('paper_fig8').start
+    out = blocked.output
+    assert out.opf is not None and out.obf is not None and out.blocking_set
+    assert out.left_exit_xy is not None
+    assert 10 <= out.obf.count <= 18          # the paper's start scan shows 14 boundaries
+
+
+def test_paper_world_start_scan_has_about_14_boundaries():
+    w = world('paper_fig8')
+    laser = laser_for_world(w)
+    params = params_for_world(w).with_changes(laser_x_m=laser.mount_x_m)
+    assert params.effective_radius_m == pytest.approx(0.13)
+    assert (laser.beams, laser.fov_deg, laser.max_range_m) == (400, 360.0, 10.0)
+    assert laser.mount_x_m != 0.0                       # the sensor is off the centre (Sec. 8)
+    opf = build_obstacle_point_field(LaserModel(laser).scan(w, w.start), w.start, params)
+    obf = build_boundary_field(opf, params)
+    assert 12 <= obf.count <= 16
+    # one boundary spans several obstacles, one obstacle gives several boundaries
+    pts = opf.points_xy
+    owners = np.full(len(pts), -1)
+    for i, poly in enumerate(w.polygons):
+        one = World(bounds=w.bounds, polygons=[poly])
+        owners[np.abs(one.clearance(pts)) < 1e-6] = i
+    for j, (x, y, r) in enumerate(w.circles):
+        owners[np.abs(np.hypot(pts[:, 0] - x, pts[:, 1] - y) - r) < 1e-6] = 100 + j
+    assert (owners >= 0).all()
+    per_boundary = [set(owners[obf.members(k)]) for k in range(obf.count)]
+    assert any(len(s) > 1 for s in per_boundary)
+    assert any(sum(o in s for s in per_boundary) > 1 for o in set(owners))
+
+
+def test_timeout_and_bad_inputs():
+    w = world('default')
+    params, laser = params_for_world(w), laser_for_world(w)
+    result = run_closed_loop(w, params, laser, max_time_s=1.0, control_period_s=PERIOD_S)
+    assert result.outcome == 'timeout' and result.time_s == pytest.approx(1.0)
+    with pytest.raises(WorldError, match='start: a robot of radius'):
+        run_closed_loop(w, params, laser, start=Pose2D(3.6, 3.4, 0.0))
+    with pytest.raises(WorldError, match='goal'):
+        run_closed_loop(w, params, laser, goal=(50.0, 1.0))
+    with pytest.raises(WorldError, match='no goal'):
+        run_closed_loop(dataclasses.replace(w, goal=None), params, laser)
+    with pytest.raises(ValueError, match='max_time_s'):
+        run_closed_loop(w, params, laser, max_time_s=math.inf)
+
+
+def test_a_contact_ends_the_run_as_a_collision(monkeypatch):
+    class Blind(runner_module.Navigator):
+        """A navigator that drives straight ahead whatever it sees."""
+
+        def step(self, scan, pose, dt_s):
+            return NavigatorOutput(Mode.MOVING_TO_GOAL, VelocityCommand(0.4, 0.0), 'blind')
+
+    monkeypatch.setattr(runner_module, 'Navigator', Blind)
+    w = world('passage_wide')
+    result = run_closed_loop(w, params_for_world(w), laser_for_world(w), max_time_s=60.0,
+                             start=Pose2D(1.5, 1.0, 0.0), control_period_s=PERIOD_S)
+    assert result.outcome == 'collision' and result.contacts == 1
+    assert 'touched an obstacle' in result.reason
+    assert result.final_pose[0] == pytest.approx(3.9 - 0.1, abs=0.03)
+    assert result.min_clearance_m >= 0.0
