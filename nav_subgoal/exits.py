@@ -12,6 +12,7 @@ LeftObst / RightObst are the points that produce them, not necessarily the end p
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 
 import numpy as np
 
@@ -29,7 +30,7 @@ class Exit:
 
     exit_xy: np.ndarray     # E_L or E_R
     obstacle_index: int     # index of LeftObst(b) / RightObst(b) in the OPF
-    bearing_rad: float      # bearing of C->E (unwrapped along the boundary)
+    bearing_rad: float      # bearing of the tangent C->T (unwrapped along the boundary)
 
 
 def unwrap(bearing_rad: np.ndarray) -> np.ndarray:
@@ -46,9 +47,10 @@ def unwrap(bearing_rad: np.ndarray) -> np.ndarray:
 def tangent_angles(center_xy: np.ndarray, points_xy: np.ndarray,
                    radii_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return (bearing of O_i, half-angle asin(R_i/d), tangent length) seen from C."""
-    v = points_xy - center_xy
-    d = np.hypot(v[:, 0], v[:, 1])
-    bearing = np.arctan2(v[:, 1], v[:, 0])
+    vx = points_xy[:, 0] - center_xy[0]
+    vy = points_xy[:, 1] - center_xy[1]
+    d = np.hypot(vx, vy)  # as |C O_i| of the OPF, so that r + u_i = d is exact (eq. 2)
+    bearing = np.arctan2(vy, vx)
     ratio = np.minimum(radii_m / np.maximum(d, 1e-12), 1.0)
     return bearing, np.arcsin(ratio), np.sqrt(np.maximum(d * d - radii_m * radii_m, 0.0))
 
@@ -63,14 +65,35 @@ def point_exits(center_xy: np.ndarray, points_xy: np.ndarray, radii_m: np.ndarra
     return t + clearance_m * outward, phi
 
 
-def boundary_exit(opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
-                  center_xy: np.ndarray, k: int, side: int) -> Exit:
-    """LeftExit(b) / RightExit(b) with LeftObst(b) / RightObst(b), for boundary k (Fig. 6)."""
+def _exit(center_xy, point_xy, radius_m: float, tangent_m: float, phi: float,
+          clearance_m: float) -> np.ndarray:
+    """One point exit from its tangent bearing and length (the scalar form of point_exits)."""
+    tx = center_xy[0] + tangent_m * math.cos(phi)
+    ty = center_xy[1] + tangent_m * math.sin(phi)
+    k = clearance_m / max(radius_m, 1e-12)
+    return np.array([tx + k * (tx - point_xy[0]), ty + k * (ty - point_xy[1])])
+
+
+def boundary_exits(opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
+                   center_xy: np.ndarray, k: int) -> tuple[Exit, Exit]:
+    """(LeftExit(b), RightExit(b)) with LeftObst(b) / RightObst(b), for boundary k (Fig. 6)."""
     idx = obf.members(k)
     p = opf.points_xy[idx]
     radii = opf.expanded_radius_m(params)[idx]
     bearing, half, tangent = tangent_angles(center_xy, p, radii)
-    phi = unwrap(bearing) + side * half
-    j = int(np.argmax(side * phi))
-    exits, _ = point_exits(center_xy, p[j:j + 1], radii[j:j + 1], params.exit_clearance_m, side)
-    return Exit(exits[0], int(idx[j]), float(phi[j]))
+    base = unwrap(bearing)
+    out = []
+    for side in (LEFT, RIGHT):
+        phi = base + side * half
+        j = int(np.argmax(phi) if side == LEFT else np.argmin(phi))
+        e = _exit(center_xy, p[j], float(radii[j]), float(tangent[j]), float(phi[j]),
+                  params.exit_clearance_m)
+        out.append(Exit(e, int(idx[j]), float(phi[j])))
+    return out[0], out[1]
+
+
+def boundary_exit(opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
+                  center_xy: np.ndarray, k: int, side: int) -> Exit:
+    """LeftExit(b) / RightExit(b) with LeftObst(b) / RightObst(b), for boundary k (Fig. 6)."""
+    left, right = boundary_exits(opf, obf, params, center_xy, k)
+    return left if side == LEFT else right

@@ -110,8 +110,7 @@ def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
         angle_min, inc = angle_min + inc * (n - 1), -inc
     delta = inc
     # Eq. 1: O_i = (r_i, theta_i); keep only real returns.
-    with np.errstate(invalid='ignore'):
-        valid = np.isfinite(ranges) & (ranges >= scan.range_min_m) & (ranges < scan.range_max_m)
+    valid = np.isfinite(ranges) & (ranges >= scan.range_min_m) & (ranges < scan.range_max_m)
     r_i = ranges[valid]
     sensor = pose.compose(Pose2D(params.laser_x_m, params.laser_y_m, params.laser_yaw_rad))
     theta = sensor.yaw_rad + angle_min + inc * np.flatnonzero(valid)

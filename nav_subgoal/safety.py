@@ -4,8 +4,10 @@ This module is the collision checker of the planner: every subgoal it returns ha
 ``segment_is_safe`` for the points it was planned on.
 
 Readings: O is in the lane Gamma([AB], R) iff its distance to the segment AB is < R (an
-open lane [AB uses the ray). HitObst orders the unsafe points by the distance from C of their
-projection on the line CG, as eq. 8 states.
+open lane [AB uses the ray). A point at exactly R, such as one whose expanded circle passes
+through C (eq. 2's second term), is on the lane's edge, not in it; distances are compared with
+``LANE_TOLERANCE_M`` so that rounding cannot move a point across that edge. HitObst orders
+the unsafe points by the distance from C of their projection on the line CG, as eq. 8 states.
 """
 from __future__ import annotations
 
@@ -15,29 +17,59 @@ from nav_subgoal.boundaries import BoundaryField
 from nav_subgoal.obstacle_points import ObstaclePointField
 from nav_subgoal.params import PlannerParams
 
+LANE_TOLERANCE_M = 1e-9
+
 
 def lane_distances(points_xy: np.ndarray, a_xy: np.ndarray, b_xy: np.ndarray,
                    open_lane: bool = False) -> np.ndarray:
     """Return the distance of every point to the segment [AB] (or the ray [AB when open)."""
-    ab = np.asarray(b_xy, dtype=float) - a_xy
-    ap = points_xy - a_xy
-    length2 = float(ab @ ab)
+    return np.sqrt(_lane_sq_distances(points_xy[:, 0], points_xy[:, 1], a_xy, b_xy, open_lane))
+
+
+def _lane_sq_distances(px: np.ndarray, py: np.ndarray, a_xy, b_xy,
+                       open_lane: bool) -> np.ndarray:
+    ax, ay = float(a_xy[0]), float(a_xy[1])
+    abx, aby = float(b_xy[0]) - ax, float(b_xy[1]) - ay
+    apx, apy = px - ax, py - ay
+    length2 = abx * abx + aby * aby
     if length2 == 0.0:
-        return np.hypot(ap[:, 0], ap[:, 1])
-    t = (ap @ ab) / length2
-    t = np.maximum(t, 0.0) if open_lane else np.clip(t, 0.0, 1.0)
-    dx = ap[:, 0] - t * ab[0]
-    dy = ap[:, 1] - t * ab[1]
-    return np.sqrt(dx * dx + dy * dy)
+        return apx * apx + apy * apy
+    t = (apx * abx + apy * aby) * (1.0 / length2)
+    np.maximum(t, 0.0, out=t)
+    if not open_lane:
+        np.minimum(t, 1.0, out=t)
+    dx = apx - t * abx
+    dy = apy - t * aby
+    return dx * dx + dy * dy
+
+
+def _limits_sq(opf: ObstaclePointField, params: PlannerParams) -> np.ndarray:
+    """Return (r + u_i - tolerance)^2, cached on the OPF."""
+    key = ('limit2', params.effective_radius_m)
+    cached = opf._radius_cache.get(key)
+    if cached is None:
+        limit = np.maximum(opf.expanded_radius_m(params) - LANE_TOLERANCE_M, 0.0)
+        cached = opf._radius_cache[key] = limit * limit
+    return cached
 
 
 def unsafe_mask(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarray,
                 s_xy: np.ndarray, open_lane: bool = False,
                 subset: np.ndarray | None = None) -> np.ndarray:
     """Return the points O_i in Gamma([CS], r + u_i) (Sec. 3), optionally among ``subset``."""
-    radius = opf.expanded_radius_m(params)
-    inside = lane_distances(opf.points_xy, c_xy, s_xy, open_lane) < radius
+    p = opf.points_xy
+    inside = _lane_sq_distances(p[:, 0], p[:, 1], c_xy, s_xy, open_lane) < _limits_sq(
+        opf, params)
     return inside if subset is None else inside & subset
+
+
+def unsafe_indices(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarray,
+                   s_xy: np.ndarray, indices: np.ndarray, open_lane: bool = False) -> np.ndarray:
+    """Return the OPF indices among ``indices`` whose points are in Gamma([CS], r + u_i)."""
+    p = opf.points_xy[indices]
+    inside = _lane_sq_distances(p[:, 0], p[:, 1], c_xy, s_xy, open_lane) < _limits_sq(
+        opf, params)[indices]
+    return indices[inside]
 
 
 def segment_is_safe(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarray,
@@ -47,9 +79,14 @@ def segment_is_safe(opf: ObstaclePointField, params: PlannerParams, c_xy: np.nda
     return not unsafe_mask(opf, params, c_xy, s_xy, open_lane, subset).any()
 
 
-def boundary_mask(obf: BoundaryField, boundary_set) -> np.ndarray:
-    """Return the OPF mask of the points that belong to any boundary of a set."""
-    return np.isin(obf.labels, np.fromiter(boundary_set, dtype=int))
+def first_hit(opf: ObstaclePointField, c_xy: np.ndarray, g_xy: np.ndarray,
+              unsafe: np.ndarray) -> int | None:
+    """Eq. 8: among the unsafe OPF indices, the one whose projection on CG is nearest C."""
+    if unsafe.size == 0:
+        return None
+    d = np.asarray(g_xy, dtype=float) - c_xy
+    projection = (opf.points_xy[unsafe] - c_xy) @ d  # Dist(C, Pro(O_i, CG)) times |CG|
+    return int(unsafe[np.argmin(projection)])
 
 
 def hit_obstacle(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarray,
@@ -60,13 +97,7 @@ def hit_obstacle(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarra
     Returns the OPF index of O*, or None when the path is safe.
     """
     unsafe = np.flatnonzero(unsafe_mask(opf, params, c_xy, g_xy, open_lane, subset))
-    if unsafe.size == 0:
-        return None
-    direction = np.asarray(g_xy, dtype=float) - c_xy
-    norm = float(np.hypot(*direction))
-    direction = direction / norm if norm > 0.0 else direction
-    projection = (opf.points_xy[unsafe] - c_xy) @ direction  # signed Dist(C, Pro(O_i, CG))
-    return int(unsafe[np.argmin(projection)])
+    return first_hit(opf, c_xy, g_xy, unsafe)
 
 
 def blocking_boundary(opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,

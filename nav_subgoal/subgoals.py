@@ -15,10 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from nav_subgoal.boundaries import BoundaryField
-from nav_subgoal.exits import LEFT, RIGHT, boundary_exit
+from nav_subgoal.exits import boundary_exits, Exit, LEFT, RIGHT
 from nav_subgoal.obstacle_points import ObstaclePointField
 from nav_subgoal.params import PlannerParams
-from nav_subgoal.safety import hit_obstacle, unsafe_mask
+from nav_subgoal.safety import first_hit, unsafe_indices, unsafe_mask
 
 
 @dataclass(frozen=True)
@@ -35,47 +35,71 @@ class SubgoalPair:
     iterations: int                   # passes of Steps 3-11
 
 
+class ExitCache:
+    """Both exits of each boundary seen from C, computed once per planning cycle."""
+
+    def __init__(self, opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
+                 center_xy: np.ndarray):
+        self._args = (opf, obf, params, center_xy)
+        self._exits: dict[int, tuple[Exit, Exit]] = {}
+
+    def get(self, k: int, side: int) -> Exit:
+        """Return LeftExit(b_k) or RightExit(b_k)."""
+        pair = self._exits.get(k)
+        if pair is None:
+            pair = self._exits[k] = boundary_exits(*self._args, k)
+        return pair[0] if side == LEFT else pair[1]
+
+
 def subgoal_pair(opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
-                 center_xy: np.ndarray, blocking: int, side: int) -> SubgoalPair:
+                 center_xy: np.ndarray, blocking: int, side: int,
+                 exits: ExitCache | None = None) -> SubgoalPair:
     """Generate a LEFT (Alg. 1) or RIGHT (Alg. 2) subgoal-obstacle pair from b* = blocking."""
     c = np.asarray(center_xy, dtype=float)
+    exits = exits or ExitCache(opf, obf, params, c)
     other = RIGHT if side == LEFT else LEFT
     labels = obf.labels
-    in_b = labels == blocking                      # Step 1: B = {b*}; B-bar = Lambda - B
+    in_b = labels == blocking                    # Step 1: B = {b*}; B-bar = Lambda - B
     b_set = [blocking]
     view_ahead = False
-    candidate = boundary_exit(opf, obf, params, c, blocking, other).exit_xy  # Step 2
+    candidate = exits.get(blocking, other).exit_xy                # Step 2
     current = blocking
     for iteration in range(1, obf.count + 1):
-        first = boundary_exit(opf, obf, params, c, current, side)            # Step 3
+        first = exits.get(current, side)                          # Step 3
         s, obstacle = first.exit_xy, first.obstacle_index
-        if unsafe_mask(opf, params, c, s, subset=in_b).any():                # Step 4
-            if unsafe_mask(opf, params, c, candidate, subset=in_b).any():    # Step 5
+        unsafe = unsafe_mask(opf, params, c, s)
+        if (unsafe & in_b).any():                                 # Step 4
+            unsafe = unsafe_mask(opf, params, c, candidate)
+            if (unsafe & in_b).any():                             # Step 5: closed
                 return SubgoalPair(side, True, None, None, view_ahead, tuple(b_set),
                                    candidate, iteration)
-            s, view_ahead = candidate, True                                  # Step 6
+            s, view_ahead = candidate, True                       # Step 6
         marked = None
         visited: set[int] = set()
+        repeated = False
         while True:
-            hit = hit_obstacle(opf, params, c, s, subset=~in_b)              # Step 7
+            hit = first_hit(opf, c, s, np.flatnonzero(unsafe & ~in_b))  # Step 7
             if hit is None:
                 break
             marked = int(labels[hit])
             if marked in visited:
-                break  # the gap on this boundary's near side is blocked: Steps 10-11
+                repeated = True  # the gap on this boundary's near side is blocked: Step 10
+                break
             visited.add(marked)
-            s = boundary_exit(opf, obf, params, c, marked, other).exit_xy    # Step 8
+            s = exits.get(marked, other).exit_xy                  # Step 8
+            unsafe = unsafe_mask(opf, params, c, s)
             view_ahead = True
-        if hit is None and not unsafe_mask(opf, params, c, s, subset=in_b).any():  # Step 9
-            if view_ahead:                                                   # Step 12
-                relocated = hit_obstacle(opf, params, c, s, open_lane=True, subset=in_b)
+        if not repeated and not (unsafe & in_b).any():            # Step 9
+            if view_ahead:                                        # Step 12
+                relocated = first_hit(opf, c, s, unsafe_indices(
+                    opf, params, c, s, np.flatnonzero(in_b), open_lane=True))
                 obstacle = obstacle if relocated is None else relocated
             return SubgoalPair(side, False, s, obstacle, view_ahead, tuple(b_set),
                                candidate, iteration)
         if marked is None:  # unreachable by Steps 4-6; kept so the loop cannot misread B
             break
-        in_b |= labels == marked                                             # Step 10
+        in_b |= labels == marked                                  # Step 10
         b_set.append(marked)
-        current = marked                                                     # Step 11
+        current = marked                                          # Step 11
     # Every boundary joined B without a safe subgoal: the blocking set is closed.
     return SubgoalPair(side, True, None, None, view_ahead, tuple(b_set), candidate, obf.count)
