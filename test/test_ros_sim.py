@@ -182,3 +182,26 @@ def test_status_line_is_json_a_user_can_read():
             assert data['goal'] is None and data['mode'] == 'idle'
     finally:
         planner.stop()
+
+
+def test_use_sim_time_with_the_fake_laser_clock():
+    domain = rosutil.new_domain_id()
+    world_file = rosutil.WORLDS / 'default.yaml'
+    laser = rosutil.NodeProcess.module(
+        'nav_subgoal.fake_laser_node', domain,
+        ['--params-file', str(rosutil.CONFIG), '-p', f'world_file:={world_file}',
+         '-p', 'publish_goal:=true', '-p', 'publish_clock:=true', '-p', 'use_sim_time:=true'])
+    planner = rosutil.NodeProcess.module(
+        'nav_subgoal.planner_node', domain, rosutil.planner_args('use_sim_time:=true'))
+    try:
+        with rosutil.probe(domain) as probe:
+            status = probe.collect(String, 'planner_node/status', 10)
+
+            def active():
+                return status and json.loads(status[-1][1].data)['outcome'] == 'active'
+            assert probe.spin_until(active, 20.0), laser.output() + planner.output()
+            stamp = json.loads(status[-1][1].data)['stamp']
+            assert 0.0 < stamp < 60.0            # the planner's clock is the simulated one
+    finally:
+        planner.stop()
+        laser.stop()
