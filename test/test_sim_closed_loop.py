@@ -92,12 +92,12 @@ def test_shipped_world_ideal_laser(name, strategy):
     check(name, run(name, strategy))
 
 
-NOISE_XFAIL = {
-    ('paper_fig8', 'right'), ('paper_fig8', 'closer'), ('spiral', 'right'),
-    ('passage_narrow', 'right'), ('passage_narrow', 'closer'), ('maze', 'left'),
-}
-NOISE_REASON = ('navigator: with sigma = 1 cm and 1% dropouts it declares "the blocking '
-                'boundary set is closed" although a wide path exists (reported to the lead)')
+NOISE_XFAIL = {('spiral', 'right')}
+NOISE_REASON = ('navigator: in the spiral, following right ping-pongs along the inner corridor '
+                '(subgoals alternate between its two ends); with sigma = 1 cm and 1% dropouts '
+                'the robot passes its follow start again and the run ends "unreachable: boundary '
+                'following came back to where it began" although the corridor leads out '
+                '(reported to the lead)')
 
 
 def _noise_cases():
