@@ -29,8 +29,7 @@ planner_node:
     base_frame: base_link
     laser_frame: ''           # '' accepts scans in any frame
     use_stamped_cmd_vel: false
-    markers_rate_hz: 2.0      # only while someone subscribes to ~/markers or ~/path
-    markers_max_points: 360   # obstacle points drawn per marker (0 = all; costly in rclpy)
+    markers_rate_hz: 5.0      # only while someone subscribes to ~/markers or ~/path
     status_rate_hz: 5.0
     path_spacing_m: 0.05
     path_max_poses: 2000

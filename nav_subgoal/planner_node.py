@@ -15,8 +15,8 @@ Topics (relative, so ``__ns`` and remappings work):
   stamped with the header stamp of the scan it answers, frame ``base_frame``; stops sent by
   the watchdog, the cancel service and shutdown carry the current time), one per scan while
   a goal is active, and a zero command whenever the robot is to stop;
-- publishes ``~/markers`` (visualization_msgs/MarkerArray, in odom): see
-  nav_subgoal.ros_conversions.markers_from_output for the namespaces;
+- publishes ``~/markers`` (visualization_msgs/MarkerArray, in odom, at ``markers_rate_hz``
+  while subscribed): see nav_subgoal.ros_conversions.markers_from_output for the namespaces;
 - publishes ``~/path`` (nav_msgs/Path, in odom): the travelled path, then the active subgoal
   (the end of the lane being checked) when there is one;
 - publishes ``~/status`` (std_msgs/String): one compact JSON line, e.g.
@@ -49,6 +49,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from nav_subgoal import ros_conversions as conv
+from nav_subgoal.bag.markers import markers_cdr
 from nav_subgoal.navigator import Navigator
 from nav_subgoal.params import ParameterError
 from nav_subgoal.ros_common import (
@@ -73,10 +74,8 @@ NODE_PARAMS = (
     NodeParam('laser_frame', '', "Expected scan frame_id; '' accepts any."),
     NodeParam('use_stamped_cmd_vel', False, 'Publish cmd_vel as TwistStamped, not Twist.',
               read_only=True),
-    NodeParam('markers_rate_hz', 2.0, 'Rate of ~/markers and ~/path when subscribed, Hz '
+    NodeParam('markers_rate_hz', 5.0, 'Rate of ~/markers and ~/path when subscribed, Hz '
               '(0 = off).', (0.0, 100.0)),
-    NodeParam('markers_max_points', 360, 'Obstacle points drawn per marker, at most (0 = all).',
-              (0, 100000)),
     NodeParam('status_rate_hz', 5.0, 'Rate of ~/status when nothing changes, Hz.',
               (0.1, 100.0)),
     NodeParam('path_spacing_m', 0.05, 'Spacing of the recorded travelled path, m.',
@@ -100,7 +99,6 @@ class _Settings:
     laser_frame: str
     use_stamped_cmd_vel: bool
     markers_rate_hz: float
-    markers_max_points: int
     status_rate_hz: float
     path_spacing_m: float
     path_max_poses: int
@@ -219,10 +217,11 @@ class PlannerNode(Node):
         stamp = self.get_clock().now().to_msg()
         frame = self._settings.odom_frame
         if self._markers_pub.get_subscription_count():
-            self._markers_pub.publish(conv.markers_from_output(
+            # The serialised bytes of conv.markers_from_output(...), written with numpy in
+            # about 0.5 ms for 1080 beams (rclpy would take ~50 ms converting the Points).
+            self._markers_pub.publish(markers_cdr(
                 out, pose=self._pose, radius_m=self._navigator.params.effective_radius_m,
-                goal_xy=self._goal_xy, stamp=stamp, frame_id=frame,
-                max_points=self._settings.markers_max_points))
+                goal_xy=self._goal_xy, stamp_ns=now, frame_id=frame))
         if self._path_pub.get_subscription_count():
             stride = max(1, math.ceil(len(self._path) / PATH_POSES_PUBLISHED))
             points = self._path[::stride] + ([self._path[-1]] if stride > 1 else [])
