@@ -8,7 +8,8 @@ import pytest
 import yaml
 
 from nav_subgoal.cli import main
-from nav_subgoal.sim.plot import plot_run, plot_world
+from nav_subgoal.exits import LEFT, RIGHT
+from nav_subgoal.sim.plot import both_pairs, plot_run, plot_world
 from nav_subgoal.sim.runner import JSON_KEYS, laser_for_world, params_for_world, run_closed_loop
 from nav_subgoal.sim.world import load_world
 
@@ -110,3 +111,17 @@ def test_plots_of_grid_worlds_and_of_a_bare_world(tmp_path):
     assert plot_world(w, tmp_path / 'world.png').is_file()
     w = load_world(WORLDS / 'rooms.yaml')
     assert plot_world(w, tmp_path / 'rooms.png').is_file()
+
+
+def test_the_figure_shows_both_pairs_and_agrees_with_the_navigator():
+    w = load_world(WORLDS / 'paper_fig8.yaml')
+    for strategy, side in (('left', LEFT), ('right', RIGHT)):
+        result = run_closed_loop(w, params_for_world(w, strategy=strategy), laser_for_world(w),
+                                 max_time_s=0.5)
+        snap = result.snapshots['first_blocked']
+        pairs = both_pairs(snap, result.params, result.goal)
+        assert set(pairs) == {LEFT, RIGHT}
+        chosen = snap.output.left_exit_xy if side == LEFT else snap.output.right_exit_xy
+        np.testing.assert_allclose(pairs[side].subgoal_xy, chosen)
+        assert pairs[side].blocking_set == snap.output.blocking_set
+        assert not np.allclose(pairs[LEFT].subgoal_xy, pairs[RIGHT].subgoal_xy)

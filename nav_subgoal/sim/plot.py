@@ -18,8 +18,12 @@ from matplotlib.patches import Circle, Polygon  # noqa: E402
 import matplotlib.transforms as mtransforms  # noqa: E402
 import numpy as np  # noqa: E402
 
+from nav_subgoal.exits import LEFT, RIGHT  # noqa: E402
+from nav_subgoal.params import PlannerParams  # noqa: E402
+from nav_subgoal.safety import blocking_boundary  # noqa: E402
 from nav_subgoal.sim.runner import RunResult, Snapshot  # noqa: E402
 from nav_subgoal.sim.world import World  # noqa: E402
+from nav_subgoal.subgoals import subgoal_pair  # noqa: E402
 
 _OBSTACLE = '#8c8c8c'
 
@@ -83,13 +87,45 @@ def draw_path(ax, result: RunResult, radius_m: float) -> None:
     _draw_start_goal(ax, np.asarray(result.start[:2]), np.asarray(result.goal), radius_m)
 
 
-def draw_cycle(ax, world: World, snap: Snapshot, radius_m: float, goal_xy=None) -> None:
+def both_pairs(snap: Snapshot, params: PlannerParams, goal_xy) -> dict:
+    """Return the left and right subgoal pairs (Alg. 1 and 2) of a cycle, as in Fig. 11.
+
+    The navigator computes only the side its strategy asks for; the figure shows both, from
+    the same OPF/OBF, the blocking boundary b* of [CG] (eq. 7) and the core's own functions.
+    """
+    out = snap.output
+    if out.opf is None or out.obf is None or goal_xy is None or not out.opf.size:
+        return {}
+    c = snap.pose.xy
+    blocked = blocking_boundary(out.opf, out.obf, params, c, np.asarray(goal_xy, dtype=float))
+    if blocked is None:
+        return {}
+    return {side: subgoal_pair(out.opf, out.obf, params, c, blocked[0], side)
+            for side in (LEFT, RIGHT)}
+
+
+def draw_cycle(ax, world: World, snap: Snapshot, radius_m: float, goal_xy=None, *,
+               params: PlannerParams | None = None, max_range_m: float | None = None) -> None:
     """Draw one cycle: OPF with uncertainty circles, OBF colours, blocking set and exits."""
     draw_world(ax, world, alpha=0.35)
     out = snap.output
     opf, obf = out.opf, out.obf
     c = snap.pose.xy
     ax.add_patch(Circle(c, radius_m, fill=False, color='tab:blue', linewidth=1.5, zorder=5))
+    if max_range_m is not None and np.isfinite(max_range_m):
+        sensor = opf.sensor_pose.xy if opf is not None else c
+        ax.add_patch(Circle(sensor, max_range_m, fill=False, color='tab:blue', alpha=0.4,
+                            linestyle='--', linewidth=0.8, zorder=2))
+    pairs = both_pairs(snap, params, goal_xy) if params is not None else {}
+    if pairs:
+        blocking = list(dict.fromkeys(k for q in pairs.values() for k in q.blocking_set))
+        exits = [(None if q.closed else q.subgoal_xy, name, colour)
+                 for q, name, colour in ((pairs[LEFT], 'S_L', 'tab:green'),
+                                         (pairs[RIGHT], 'S_R', 'tab:purple'))]
+    else:
+        blocking = list(out.blocking_set)
+        exits = [(out.left_exit_xy, 'S_L', 'tab:green'),
+                 (out.right_exit_xy, 'S_R', 'tab:purple')]
     if opf is not None and opf.size:
         pts = opf.points_xy
         u = np.asarray(opf.uncertainty_m)
@@ -109,12 +145,11 @@ def draw_cycle(ax, world: World, snap: Snapshot, radius_m: float, goal_xy=None) 
                 mid = pts[members[len(members) // 2]]
                 ax.annotate(f'b{k + 1}', mid, fontsize=7, color=cmap(k % 20), zorder=6,
                             xytext=(2, 2), textcoords='offset points')
-            for k in out.blocking_set:
+            for k in blocking:
                 members = obf.members(int(k))
                 ax.plot(pts[members, 0], pts[members, 1], color='black', linewidth=2.5,
                         alpha=0.6, zorder=2.5)
-    for xy, name, colour in ((out.left_exit_xy, 'S_L', 'tab:green'),
-                             (out.right_exit_xy, 'S_R', 'tab:purple')):
+    for xy, name, colour in exits:
         if xy is not None:
             ax.plot([c[0], xy[0]], [c[1], xy[1]], color=colour, linewidth=1.0, zorder=4)
             ax.plot(*xy, marker='D', color=colour, markersize=6, zorder=6)
@@ -125,9 +160,9 @@ def draw_cycle(ax, world: World, snap: Snapshot, radius_m: float, goal_xy=None) 
                 linestyle=':', zorder=4)
         ax.plot(*goal_xy, marker='*', markersize=14, color='tab:red', zorder=6)
     n_b = obf.count if obf is not None else 0
-    blocking = ', '.join(f'b{k + 1}' for k in out.blocking_set) or 'none'
+    names = ', '.join(f'b{k + 1}' for k in blocking) or 'none'
     ax.set_title(f'cycle {snap.cycle} (t = {snap.time_s:.1f} s): {opf.size if opf else 0} '
-                 f'points, {n_b} boundaries, blocking set {{{blocking}}}', fontsize=9)
+                 f'points, {n_b} boundaries, blocking set {{{names}}}', fontsize=9)
 
 
 def plot_run(world: World, result: RunResult, path: str | Path, *, radius_m: float,
@@ -148,7 +183,8 @@ def plot_run(world: World, result: RunResult, path: str | Path, *, radius_m: flo
     ax.set_xlabel('x [m]')
     ax.set_ylabel('y [m]')
     if snap is not None:
-        draw_cycle(axes[0, 1], world, snap, radius_m, goal_xy=np.asarray(result.goal))
+        draw_cycle(axes[0, 1], world, snap, radius_m, goal_xy=np.asarray(result.goal),
+                   params=result.params, max_range_m=result.max_range_m)
         axes[0, 1].set_xlabel('x [m]')
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -169,4 +205,4 @@ def plot_world(world: World, path: str | Path, *, radius_m: float = 0.13) -> Pat
     return path
 
 
-__all__ = ['draw_cycle', 'draw_path', 'draw_world', 'plot_run', 'plot_world']
+__all__ = ['both_pairs', 'draw_cycle', 'draw_path', 'draw_world', 'plot_run', 'plot_world']

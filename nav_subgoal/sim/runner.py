@@ -63,6 +63,8 @@ class RunResult:
     modes: list[tuple[float, str]] = field(default_factory=list, repr=False)
     snapshots: dict[str, Snapshot] = field(default_factory=dict, repr=False)
     cpu_s: float = 0.0
+    max_range_m: float = math.inf
+    params: PlannerParams | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict:
         """Return the JSON summary: the issue's keys first, then a few more."""
@@ -70,7 +72,7 @@ class RunResult:
         out.update(contacts=self.contacts, world=self.world, strategy=self.strategy,
                    start=list(self.start), goal=list(self.goal),
                    final_pose=list(self.final_pose), final_mode=self.final_mode,
-                   cpu_s=self.cpu_s)
+                   cpu_s=self.cpu_s, max_range_m=self.max_range_m)
         for key, value in out.items():
             if isinstance(value, float):
                 out[key] = round(value, 6) if math.isfinite(value) else None
@@ -196,7 +198,8 @@ def run_closed_loop(world: World, params: PlannerParams, laser_settings: LaserSe
         final_mode=output.mode.value if output else '',
         trajectory=np.asarray(trajectory),
         subgoal_points=np.asarray(subgoal_points).reshape(-1, 2),
-        modes=modes, snapshots=snapshots, cpu_s=time.process_time() - cpu0)
+        modes=modes, snapshots=snapshots, cpu_s=time.process_time() - cpu0,
+        max_range_m=laser_settings.max_range_m, params=params)
 
 
 def params_for_world(world: World, base: PlannerParams | None = None,
