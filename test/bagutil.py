@@ -22,14 +22,16 @@ _CACHE = Path(tempfile.mkdtemp(prefix='test_bag-'))
 
 @lru_cache(maxsize=None)
 def sim_bag(world: str = 'default.yaml', max_time_s: float = 12.0, beams: int | None = None,
-            fov_deg: float | None = None) -> Path:
+            fov_deg: float | None = None, max_as_value: bool = False) -> Path:
     """Record (once per session) a short closed-loop run of a shipped world; return the bag."""
     w = load_world(WORLDS / world)
-    out = _CACHE / f'{Path(world).stem}_{max_time_s:g}_{beams}_{fov_deg}'
+    out = _CACHE / f'{Path(world).stem}_{max_time_s:g}_{beams}_{fov_deg}_{max_as_value}'
     if out.exists():
         shutil.rmtree(out)
-    record_sim_run(w, params_for_world(w), laser_for_world(w, beams=beams, fov_deg=fov_deg),
-                   out, max_time_s=max_time_s, markers_rate_hz=1.0)
+    laser = laser_for_world(w, beams=beams, fov_deg=fov_deg,
+                            max_range_m=4.0 if max_as_value else None)
+    record_sim_run(w, params_for_world(w), laser, out, max_time_s=max_time_s,
+                   markers_rate_hz=1.0, max_as_value=max_as_value)
     return out
 
 

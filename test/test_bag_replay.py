@@ -1,6 +1,7 @@
 """Offline replay: determinism, bags of other writers and scanners, gaps, rejected scans, CLI."""
 import json
 import math
+import shutil
 import subprocess
 import sys
 
@@ -27,9 +28,17 @@ def commands(bag, topic='/cmd_vel'):
     return [(m.linear.x, m.angular.z) for _, _, m in read_messages(bag, [topic])]
 
 
-@pytest.mark.parametrize('bag', ['sim', 'default_world', 'u_trap_sick180.mcap'])
+def _fresh_sick180_mcap():
+    """Record the U trap with a 180-degree scanner (max value for no return), as one .mcap."""
+    bag = sim_bag('u_trap.yaml', 15.0, 361, 180.0, max_as_value=True)
+    single = tmp_dir() / 'u_trap_sick180.mcap'
+    shutil.copyfile(bag / f'{bag.name}_0.mcap', single)
+    return single
+
+
+@pytest.mark.parametrize('bag', ['default_dir', 'sick180_mcap'])
 def test_replay_reproduces_the_recorded_cmd_vel_exactly(bag):
-    src = sim_bag() if bag == 'sim' else BAGS / bag
+    src = sim_bag() if bag == 'default_dir' else _fresh_sick180_mcap()
     out = tmp_dir() / 'replayed'
     summary = replay(src, out=out)
     recorded, replayed = commands(src), commands(out)
@@ -37,10 +46,25 @@ def test_replay_reproduces_the_recorded_cmd_vel_exactly(bag):
     assert replayed == recorded            # bit for bit, every scan
     assert summary.scans_processed == len(recorded) and summary.scans_rejected == 0
     assert any(v > 0 for v, _ in recorded)
+    if bag == 'sick180_mcap':
+        assert summary.fov_deg == [180.0] and summary.no_returns > 0
     # The outputs sit beside the copied inputs.
     topics = {t for t, _, _ in read_messages(out, None, decode=False)}
     assert {'/scan', '/odom', '/goal_pose', '/cmd_vel', '/planner_node/status',
             '/planner_node/markers'} <= topics
+
+
+@pytest.mark.parametrize('name', ['default_world', 'u_trap_sick180.mcap'])
+def test_shipped_bags_replay_to_the_goal(name):
+    """The example bags replay cleanly.
+
+    Re-record them with bags/make_bags.py when the planner changes: their cmd_vel is then no
+    longer the current planner's, bit for bit.
+    """
+    summary = replay(BAGS / name)
+    assert summary.scans_rejected == 0 and summary.scans_processed > 200
+    assert summary.final_mode == 'goal_reached'
+    assert abs(summary.commands - len(commands(BAGS / name))) <= 5
 
 
 def test_sim_recording_agrees_with_the_sim_runner():

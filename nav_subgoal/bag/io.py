@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Iterator, Sequence
 
+from nav_subgoal.bag.fastcdr import decoder
+
 LASER_SCAN = 'sensor_msgs/msg/LaserScan'
 ODOMETRY = 'nav_msgs/msg/Odometry'
 POSE_STAMPED = 'geometry_msgs/msg/PoseStamped'
@@ -268,10 +270,20 @@ class Bag:
         self._registered.add(msgtype)
 
     def decode(self, message: BagMessage):
-        """Return the decoded message (a rosbags dataclass); BagError when it does not decode."""
-        self._ensure_type(message.msgtype)
+        """
+        Return the decoded message; BagError when it does not decode.
+
+        LaserScan and Odometry in little-endian CDR come from the fast decoders
+        (nav_subgoal.bag.fastcdr: same field names); the rest are rosbags dataclasses.
+        """
+        fast = decoder(message.msgtype, message.data)
         try:
+            if fast is not None:
+                return fast(message.data)
+            self._ensure_type(message.msgtype)
             return typestore().deserialize_cdr(message.data, message.msgtype)
+        except BagError:
+            raise
         except Exception as error:  # noqa: BLE001 - broken payloads raise many kinds
             raise BagError(self.path, f"message {message.index} on '{message.topic}' "
                                       f'(t = {message.log_time_ns * 1e-9:.3f} s) does not decode '

@@ -95,29 +95,41 @@ class _Markers:
     """The markers of one array, each encoded as it is added."""
 
     def __init__(self, sec: int, nanosec: int, frame_id: str):
-        self.sec, self.nanosec, self.frame_id = sec, nanosec, frame_id
         self.body = _Cdr()
+        frame = frame_id.encode('utf-8') + b'\x00'
+        # header: stamp (4-aligned at the start of every marker) and frame_id
+        self.head = _STAMP.pack(sec, nanosec) + _U32.pack(len(frame)) + frame
         self.count = 0
 
     def add(self, ns: str, mid: int, mtype: int, rgba, scale, *, action: int = ADD,
             position=(0.0, 0.0, 0.0), orientation=(0.0, 0.0, 0.0, 1.0),
             points: np.ndarray | None = None) -> None:
         c = self.body
-        c.i32s(self.sec)
-        c.u32(self.nanosec)
-        c.string(self.frame_id)
-        c.string(ns)
-        c.i32s(int(mid), int(mtype), int(action))
-        c.f64s(*(float(v) for v in position), *(float(v) for v in orientation),
-               *(float(s) for s in scale))
         c.align(4)
-        c.buf += struct.pack('<4f', *(float(v) for v in rgba))
-        c.i32s(0)
-        c.u32(0)                     # lifetime
-        c.buf += b'\x00'             # frame_locked
-        c.points(np.zeros((0, 3)) if points is None else points)
-        c.buf += _trailer((len(c.buf) - 4) % 4)
+        buf = c.buf
+        name = ns.encode('utf-8') + b'\x00'
+        buf += self.head
+        buf += b'\x00' * (-(len(buf) - 4) % 4)
+        buf += _U32.pack(len(name))
+        buf += name
+        buf += b'\x00' * (-(len(buf) - 4) % 4)
+        buf += _ID_TYPE_ACTION.pack(mid, mtype, action)
+        buf += b'\x00' * (-(len(buf) - 4) % 8)
+        buf += _POSE_TO_LOCKED.pack(*position, *orientation, *scale, *rgba, 0, 0, 0)
+        if points is None or not len(points):
+            buf += b'\x00' * (-(len(buf) - 4) % 4)
+            buf += b'\x00\x00\x00\x00'
+        else:
+            c.points(points)
+        buf += _trailer((len(buf) - 4) % 4)
         self.count += 1
+
+
+_STAMP = struct.Struct('<iI')
+_U32 = struct.Struct('<I')
+_ID_TYPE_ACTION = struct.Struct('<3i')
+# pose (7 f64), scale (3 f64), color (4 f32), lifetime (i32, u32), frame_locked (bool)
+_POSE_TO_LOCKED = struct.Struct('<10d4fiIB')
 
 
 def markers_cdr(output: NavigatorOutput, *, pose: Pose2D | None, radius_m: float,

@@ -23,6 +23,7 @@ import math
 import os
 from pathlib import Path
 import shutil
+import struct
 from typing import Sequence
 
 import numpy as np
@@ -74,6 +75,100 @@ def _stamp_ns(t_ns: int):
     return Time(sec=int(t_ns // 1_000_000_000), nanosec=int(t_ns % 1_000_000_000))
 
 
+_MESSAGE_HEAD = struct.Struct('<BQHIQQ')   # MCAP Message record: op, length, channel, seq, times
+
+
+def _writer_class():
+    """Return a rosbags Writer whose MCAP storage writes message records faster.
+
+    rosbags 0.11's McapWriter builds every message record through a BytesIO and five calls;
+    this one packs the record head in one struct call, and compresses chunks with zstd level
+    1 (zstd_fast, as rosbag2's preset) in a background thread while the next chunk fills.
+    The file is the same format.
+    """
+    global _FAST_WRITER
+    if _FAST_WRITER is not None:
+        return _FAST_WRITER
+    from collections import defaultdict
+    from io import BytesIO
+
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2.storage_mcap import McapWriter
+    try:
+        from compression import zstd
+    except ImportError:
+        from backports import zstd
+
+    class FastMcapWriter(McapWriter):
+        def __init__(self, path, compression):
+            super().__init__(path, compression)
+            self._pool = None
+            self._pending = None
+            if self.compression == 'zstd':
+                from concurrent.futures import ThreadPoolExecutor
+                self._pool = ThreadPoolExecutor(1, thread_name_prefix='mcap_zstd')
+
+        def close_chunk(self) -> None:
+            """Compress the chunk in a thread (zstd frees the GIL); write the previous one."""
+            if self._pool is None:
+                super().close_chunk()
+                return
+            done = self.chunk
+            future = self._pool.submit(zstd.compress, done.bio.getvalue(), level=1)
+            self.chunk = type(done)(2**63 - 1, 0, BytesIO(), defaultdict(list))
+            self._write_pending()
+            self._pending = (done, future)
+
+        def _write_pending(self) -> None:
+            if self._pending is None:
+                return
+            (done, future), self._pending = self._pending, None
+            compressed = future.result()
+            current, self.chunk = self.chunk, done
+            self.compressor = lambda _data: compressed
+            try:
+                super().close_chunk()        # rosbags writes the chunk and its indexes
+            finally:
+                self.chunk = current
+
+        def close(self, version: int, metadata: str) -> None:
+            if self._pool is not None:
+                if self.chunk.bio.tell():
+                    self.close_chunk()
+                self._write_pending()
+                self._pool.shutdown()
+            super().close(version, metadata)
+
+        def abort(self) -> None:
+            if self._pool is not None:
+                self._pool.shutdown(cancel_futures=True)
+            super().abort()
+
+        def write(self, connection, timestamp: int, data) -> None:
+            self.message_start_time = min(timestamp, self.message_start_time)
+            self.message_end_time = max(timestamp, self.message_end_time)
+            self.channel_stats[connection.id] += 1
+            chunk = self.chunk
+            chunk.message_start_time = min(timestamp, chunk.message_start_time)
+            chunk.message_end_time = max(timestamp, chunk.message_end_time)
+            bio = chunk.bio
+            chunk.msgs[connection.id].append((timestamp, bio.tell()))
+            bio.write(_MESSAGE_HEAD.pack(0x05, 22 + len(data), connection.id, 0, timestamp,
+                                         timestamp))
+            bio.write(data)
+            if bio.tell() > 2**20:
+                self.close_chunk()
+
+    class FastWriter(Writer):
+        STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: FastMcapWriter}
+
+    _FAST_WRITER = FastWriter
+    return FastWriter
+
+
+_FAST_WRITER = None
+
+
 class _Atomic:
     """As a context manager: close() on success, abort() on an exception."""
 
@@ -106,7 +201,7 @@ class BagWriter(_Atomic):
 
     def __init__(self, path: Path | str, *, overwrite: bool = False, compress: bool = True,
                  custom_data: dict[str, str] | None = None):
-        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.rosbag2 import StoragePlugin
         from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
         self.path = Path(path)
         if self.path.exists() and not overwrite:
@@ -118,7 +213,7 @@ class BagWriter(_Atomic):
         self._tmp = self.path.parent / f'.{self.path.name}.partial-{os.getpid()}'
         if self._tmp.exists():
             shutil.rmtree(self._tmp)
-        self._writer = Writer(self._tmp, version=9, storage_plugin=StoragePlugin.MCAP)
+        self._writer = _writer_class()(self._tmp, version=9, storage_plugin=StoragePlugin.MCAP)
         if compress:
             self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         for key, value in (custom_data or {}).items():
