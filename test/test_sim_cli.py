@@ -9,6 +9,7 @@ import yaml
 
 from nav_subgoal.cli import main
 from nav_subgoal.exits import LEFT, RIGHT
+from nav_subgoal.sim.figures import make_figures
 from nav_subgoal.sim.plot import both_pairs, plot_run, plot_world
 from nav_subgoal.sim.runner import JSON_KEYS, laser_for_world, params_for_world, run_closed_loop
 from nav_subgoal.sim.world import load_world
@@ -125,3 +126,12 @@ def test_the_figure_shows_both_pairs_and_agrees_with_the_navigator():
         np.testing.assert_allclose(pairs[side].subgoal_xy, chosen)
         assert pairs[side].blocking_set == snap.output.blocking_set
         assert not np.allclose(pairs[LEFT].subgoal_xy, pairs[RIGHT].subgoal_xy)
+
+
+def test_the_paper_figures_in_one_command(tmp_path):
+    written = make_figures(tmp_path, period_s=0.2)
+    names = sorted(p.name for p in written)
+    assert names == ['fig12a.png', 'fig12b.png', 'fig12c.png', 'fig13a.png', 'fig13b.png',
+                     'fig13c.png', 'fig8.png']
+    for path in written:
+        assert _png_size(path)[0] > 500

@@ -24,6 +24,7 @@ from nav_subgoal.safety import blocking_boundary  # noqa: E402
 from nav_subgoal.sim.runner import RunResult, Snapshot  # noqa: E402
 from nav_subgoal.sim.world import World  # noqa: E402
 from nav_subgoal.subgoals import subgoal_pair  # noqa: E402
+from nav_subgoal.types import Pose2D  # noqa: E402
 
 _OBSTACLE = '#8c8c8c'
 
@@ -198,6 +199,11 @@ def plot_world(world: World, path: str | Path, *, radius_m: float = 0.13) -> Pat
     fig, ax = plt.subplots(figsize=(7.5, 6.5))
     draw_world(ax, world)
     _draw_start_goal(ax, world.start.xy, world.goal, radius_m)
+    mount = Pose2D(float(world.laser.get('mount_x_m', 0.0)),
+                   float(world.laser.get('mount_y_m', 0.0)), 0.0)
+    sensor = world.start.compose(mount)
+    ax.add_patch(Circle(sensor.xy, 0.25 * radius_m, fill=False, color='black', linewidth=2.0,
+                        zorder=6))   # the laser, off the robot's centre (Fig. 8)
     ax.set_title(world.name, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
