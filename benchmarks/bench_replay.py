@@ -54,24 +54,33 @@ def main(argv: list[str] | None = None) -> int:
             best = None
             for i in range(max(1, args.repeat)):
                 out = Path(tmp) / f'out_{label}_{i}' if with_out else None
+                cpu0 = time.process_time()
                 s = replay(bag, out=out)
+                cpu = time.process_time() - cpu0
                 if best is None or s.wall_s < best.wall_s:
-                    best = s
+                    best, best_cpu = s, cpu
             figures[label] = {'speed_x_real_time': round(best.speed_x_real_time, 1),
                               'wall_s': round(best.wall_s, 3), 'scans': best.scans_processed,
                               'bag_duration_s': round(best.duration_s, 3),
                               'planner_ms_median': round(best.planner_ms_median, 3),
                               'planner_ms_p99': round(best.planner_ms_p99, 3),
-                              'scan_period_ms': 25.0,
+                              'scan_period_ms': 25.0, 'cpu_s': round(best_cpu, 3),
+                              'planner_s': round(best.planner_s_total, 3),
+                              'x_real_time_planner_only': round(
+                                  best.duration_s / best.planner_s_total, 1),
                               'ms_per_scan': round(1e3 * best.wall_s / best.scans_processed,
                                                    3)}
     targets = {'with_output': TARGET_WITH_OUTPUT, 'without_output': TARGET_WITHOUT_OUTPUT}
     print(f'{"case":<16} {"x real time":>12} {"target":>8} {"ms/scan":>9} '
-          f'{"planner ms p50/p99":>20}')
+          f'{"planner ms p50/p99":>20} {"planner share":>14} {"planner-only x":>15}')
     for label, f in figures.items():
+        share = f['planner_s'] / f['wall_s'] if f['wall_s'] else 0.0
         print(f'{label:<16} {f["speed_x_real_time"]:>11.1f}x {targets[label]:>7.0f}x '
               f'{f["ms_per_scan"]:>9.3f} {f["planner_ms_median"]:>9.3f}/'
-              f'{f["planner_ms_p99"]:.3f}')
+              f'{f["planner_ms_p99"]:<9.3f} {100 * share:>13.0f}% '
+              f'{f["x_real_time_planner_only"]:>14.1f}x')
+    print('planner-only x: the bound set by Navigator.step alone (the core), whatever the '
+          'bag I/O costs')
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=2) + '\n')
     return 0

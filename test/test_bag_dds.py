@@ -102,3 +102,28 @@ def test_player_in_process_with_clock_offset_and_rate():
         ticks = [m.clock.sec + 1e-9 * m.clock.nanosec for _, m in clock]
         assert ticks and min(ticks) >= 20.0 - 1e-6 and max(ticks) >= 29.0
         assert [m.ranges[0] for _, m in scans[:1]] and len(scans[0][1].ranges) == 361
+
+
+def test_topic_recorder_records_what_the_player_plays(tmp_path):
+    from bagutil import BAGS
+    from nav_subgoal.bag.player import BagPlayer
+    from nav_subgoal.bag.recorder import TopicRecorder
+    with rosutil.probe(rosutil.new_domain_id()) as probe:
+        rec = TopicRecorder(probe.node, tmp_path / 'live', {'/scan': 'sensor_msgs/msg/LaserScan',
+                                                            '/odom': 'nav_msgs/msg/Odometry'})
+        player = BagPlayer(probe.node, BAGS / 'default_world', rate=5.0, start_offset_s=15.0,
+                           topics=['/scan', '/odom'], wait_for_subscribers_s=5.0).start()
+        assert probe.spin_until(lambda: player.done, 20.0)
+        probe.spin_for(0.3)
+        player.stop()
+        assert (tmp_path / 'live').exists() is False      # nothing looks complete yet
+        path = rec.close()
+    recorded = read_messages(path, ['/scan'])
+    played = [m for t, _, m in read_messages(BAGS / 'default_world', ['/scan'])
+              if m.header.stamp.sec >= 15]
+    assert len(recorded) >= 0.8 * len(played) > 50
+    stamps = {(m.header.stamp.sec, m.header.stamp.nanosec) for _, _, m in recorded}
+    assert stamps <= {(m.header.stamp.sec, m.header.stamp.nanosec) for m in played}
+    first = next(m for m in played if (m.header.stamp.sec, m.header.stamp.nanosec) ==
+                 min(stamps))
+    assert list(recorded[0][2].ranges) == list(first.ranges)

@@ -207,6 +207,7 @@ class ReplaySummary:
     boundaries_per_scan_median: float = 0.0
     planner_ms_median: float = 0.0
     planner_ms_p99: float = 0.0
+    planner_s_total: float = 0.0    # time spent in Navigator.step, s (the rest is bag I/O)
     modes: dict = field(default_factory=dict)        # scans per navigator mode
     mode_changes: list = field(default_factory=list)  # [t_s from bag start, mode]
     final_mode: str = ''
@@ -399,6 +400,7 @@ def _run(bag, feed: PlannerFeed, summary: ReplaySummary, writer: BagWriter | Non
     ms = np.asarray(planner_ms) if planner_ms else np.zeros(1)
     summary.planner_ms_median = float(np.median(ms))
     summary.planner_ms_p99 = float(np.percentile(ms, 99))
+    summary.planner_s_total = float(np.sum(planner_ms)) * 1e-3
     summary.boundaries_per_scan_median = float(np.median(boundaries)) if boundaries else 0.0
     summary.modes = modes
     summary.beams = sorted(beams)

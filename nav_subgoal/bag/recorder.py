@@ -11,6 +11,8 @@ only when complete, so an interrupted run never leaves a bag that looks whole.
 - :class:`BagWriter`: topics and raw or rclpy messages in, a finished bag out.
 - :class:`RunRecorder`: the recording of one navigation run (sim runner, demo): scan, odom,
   cmd_vel, goal_pose, the planner's status and markers, stamped with sim time.
+- :class:`TopicRecorder`: ``ros2 bag record`` on an rclpy node (raw subscriptions), for the
+  demo or any live run.
 - :func:`record_sim_run`: a closed-loop simulator run recorded to a bag, in which the planner
   sees exactly what the bag holds (float32 ranges, ns stamps, quaternion yaw), so that
   ``nav-subgoal replay`` reproduces its cmd_vel sequence exactly.
@@ -427,6 +429,76 @@ class RunRecorder(_Atomic):
 
     def abort(self) -> None:
         """Drop the recording."""
+        self._writer.abort()
+
+
+#: What ``TopicRecorder`` takes by default: a navigation run through DDS (names as planner_node
+#: and fake_laser_node use them in the root namespace).
+RECORD_TOPICS = {SCAN_TOPIC: LASER_SCAN, ODOM_TOPIC: ODOMETRY, CMD_VEL_TOPIC: TWIST,
+                 GOAL_TOPIC: POSE_STAMPED, STATUS_TOPIC: STRING, MARKERS_TOPIC: MARKER_ARRAY,
+                 WORLD_TOPIC: MARKER_ARRAY}
+
+
+class TopicRecorder(_Atomic):
+    """
+    Record topics from DDS on an rclpy node, like ``ros2 bag record``.
+
+    Raw (serialised) subscriptions, so payloads are written as received; the log time is the
+    node's clock at receipt (sim time when the node has use_sim_time). Scans are subscribed
+    with sensor-data QoS, the world markers as transient local, the rest reliable. The node
+    must be spun by its owner. ``close()`` finishes the bag and returns its path.
+    """
+
+    def __init__(self, node, path: Path | str, topics: dict[str, str] | None = None, *,
+                 params: PlannerParams | None = None, overwrite: bool = False,
+                 compress: bool = True):
+        from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+
+        from nav_subgoal.bag.player import message_class
+        topics = dict(RECORD_TOPICS if topics is None else topics)
+        custom = params_custom_data(params) if params is not None else None
+        self._writer = BagWriter(path, overwrite=overwrite, compress=compress,
+                                 custom_data=custom)
+        self._node = node
+        self._subs = []
+        for topic, msgtype in topics.items():
+            kind = 'sensor' if msgtype == LASER_SCAN else DEFAULT_QOS.get(topic, 'reliable')
+            self._writer.add_topic(topic, msgtype, qos=kind)
+            qos = {'sensor': qos_profile_sensor_data,
+                   'latched': QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+                   }.get(kind, QoSProfile(depth=50))
+            self._subs.append(node.create_subscription(
+                message_class(msgtype), topic, self._callback(topic), qos, raw=True))
+
+    @property
+    def path(self) -> Path:
+        """Return the bag's destination."""
+        return self._writer.path
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Return the messages written per topic so far."""
+        return dict(self._writer.counts)
+
+    def _callback(self, topic: str):
+        def record(data: bytes) -> None:
+            if not self._writer.closed:
+                self._writer.write(topic, self._node.get_clock().now().nanoseconds, data)
+        return record
+
+    def _unsubscribe(self) -> None:
+        for sub in self._subs:
+            self._node.destroy_subscription(sub)
+        self._subs = []
+
+    def close(self) -> Path:
+        """Stop recording, finish the bag and move it into place; return its path."""
+        self._unsubscribe()
+        return self._writer.close()
+
+    def abort(self) -> None:
+        """Stop recording and drop the bag."""
+        self._unsubscribe()
         self._writer.abort()
 
 
