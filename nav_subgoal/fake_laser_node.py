@@ -19,7 +19,13 @@ Topics (relative):
 - publishes the world's goal once on ``goal_pose`` when ``publish_goal`` is true (for
   launch files: the planner drives off at once).
 
-Parameters: ``mode`` (``sim``; ``replay`` is reserved for bag replay), ``world_file`` (our world
+In mode ``replay`` it publishes a recorded bag instead (nav_subgoal.bag.player.BagPlayer, as
+``ros2 bag play`` would): the recorded payloads of ``replay_topics`` (default /scan and /odom,
+published under their relative names) with their recorded timing, at ``replay_rate``, looped
+with ``replay_loop``, from ``replay_start_offset_s``, with /clock (bag time) when
+``publish_clock``; the node exits when the bag has been played.
+
+Parameters: ``mode`` (``sim`` or ``replay``), ``world_file`` (our world
 YAML or a map_server map YAML; '' = the default world), ``seed``, the scanner settings
 (``beams``, ``fov_deg``, ``max_range_m``, ``min_range_m``, ``noise_sigma_m``, ``dropout_prob``,
 ``mount_x_m``, ``mount_y_m``, ``mount_yaw_rad``: when not given, the world file's ``laser:``
@@ -64,8 +70,8 @@ except ImportError:  # pragma: no cover - depends on the installation
 MODES = ('sim', 'replay')
 
 NODE_PARAMS = (
-    NodeParam('mode', 'sim', "What to publish: 'sim' (simulate the world); 'replay' (recorded "
-              'bags) comes with the bag tools.', read_only=True),
+    NodeParam('mode', 'sim', "What to publish: 'sim' (simulate the world) or 'replay' (a "
+              'recorded bag, see the replay_* parameters).', read_only=True),
     NodeParam('world_file', '', "World YAML or map_server map YAML; '' = the default world.",
               read_only=True),
     NodeParam('seed', 0, 'Seed of the laser noise and dropouts.', (0, 2**31 - 1),
@@ -87,6 +93,19 @@ NODE_PARAMS = (
     NodeParam('odom_frame', 'odom', 'Frame of odometry and of the world markers.',
               read_only=True),
     NodeParam('base_frame', 'base_link', 'child_frame_id of odometry.', read_only=True),
+)
+
+#: Parameters of mode 'replay' (declared in that mode only).
+REPLAY_PARAMS = (
+    NodeParam('bag', '', 'rosbag2 directory or .mcap file to replay.', read_only=True),
+    NodeParam('replay_rate', 1.0, 'Playback speed factor.', (0.01, 1000.0), read_only=True),
+    NodeParam('replay_loop', False, 'Start again at the end.', read_only=True),
+    NodeParam('replay_start_offset_s', 0.0, 'Skip this much of the bag, s.', (0.0, 1e9),
+              read_only=True),
+    NodeParam('replay_topics', ['/scan', '/odom'], 'Recorded topics to publish (each under '
+              'its relative name: /scan -> scan).', read_only=True),
+    NodeParam('replay_wait_s', 5.0, 'Wait up to this long for subscribers on every topic '
+              'before the first message, s.', (0.0, 3600.0), read_only=True),
 )
 
 #: Optional scanner settings: given values override the world file's ``laser:`` section.
@@ -127,18 +146,52 @@ class FakeLaserNode(Node):
         self._publish_clock = value('publish_clock').value
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
 
-        sensor_qos = qos_profile_sensor_data
-        reliable = QoSProfile(depth=10)
-        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self._scan_pub = self.create_publisher(LaserScanMsg, 'scan', sensor_qos)
-        self._odom_pub = self.create_publisher(Odometry, 'odom', reliable)
-        self._world_pub = self.create_publisher(MarkerArray, '~/world', latched)
-        self._clock_pub = (self.create_publisher(ClockMsg, '/clock', QoSProfile(depth=1))
-                           if self._publish_clock else None)
+        self.finished = False          # run_node stops spinning when this turns True
+        self.exit_code = 0
+        self._player = None
         if self._mode == 'replay':
-            raise ValueError("mode 'replay': bag replay is provided by the bag tools "
-                             '(nav_subgoal.bag); this build has only mode sim')
-        self._setup_sim()
+            self._setup_replay()
+        else:
+            self._setup_sim()
+
+    # ------------------------------------------------------------------ replay mode
+
+    def _setup_replay(self) -> None:
+        """Publish a recorded bag's topics with their recorded timing, like ros2 bag play."""
+        from nav_subgoal.bag.player import BagPlayer
+        for spec in REPLAY_PARAMS:
+            self.declare_parameter(spec.name, spec.default,
+                                   descriptor(spec.name, spec.default, spec.description,
+                                              spec.range, spec.read_only))
+        value = self.get_parameter
+        bag = value('bag').value
+        if not bag:
+            raise ValueError("mode 'replay' needs the parameter bag (a rosbag2 directory or "
+                             'an .mcap file)')
+        topics = list(value('replay_topics').value)
+        # Recorded '/scan' is published as the relative 'scan', so namespaces work.
+        remap = {t: t.lstrip('/') for t in topics if t != '/clock'}
+        self._player = BagPlayer(self, bag, rate=value('replay_rate').value,
+                                 loop=value('replay_loop').value,
+                                 start_offset_s=value('replay_start_offset_s').value,
+                                 publish_clock=self._publish_clock, topics=topics,
+                                 wait_for_subscribers_s=value('replay_wait_s').value,
+                                 remap=remap).start()
+        self.create_timer(0.2, self.replay_check_callback, clock=self._steady)
+        self.get_logger().info(f'fake_laser_node: replaying {bag} ({", ".join(topics)}) at '
+                               f'{value("replay_rate").value:g}x'
+                               f'{", looped" if value("replay_loop").value else ""}')
+
+    def replay_check_callback(self) -> None:
+        """Log the end of the playback (or its error) and let the node exit."""
+        if self._player is None or not self._player.done or self.finished:
+            return
+        if self._player.error is not None:
+            self.get_logger().error(f'replay failed: {self._player.error}')
+            self.exit_code = 1
+        else:
+            self.get_logger().info(f'replay finished: {self._player.published}')
+        self.finished = True
 
     # ------------------------------------------------------------------ sim mode
 
@@ -149,6 +202,14 @@ class FakeLaserNode(Node):
             return None
 
     def _setup_sim(self) -> None:
+        sensor_qos = qos_profile_sensor_data
+        reliable = QoSProfile(depth=10)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self._scan_pub = self.create_publisher(LaserScanMsg, 'scan', sensor_qos)
+        self._odom_pub = self.create_publisher(Odometry, 'odom', reliable)
+        self._world_pub = self.create_publisher(MarkerArray, '~/world', latched)
+        self._clock_pub = (self.create_publisher(ClockMsg, '/clock', QoSProfile(depth=1))
+                           if self._publish_clock else None)
         world_file = self.get_parameter('world_file').value or str(default_world_path())
         self._world = load_world(world_file)
         laser = dict(self._world.laser)
@@ -280,8 +341,10 @@ class FakeLaserNode(Node):
         return self._robot.pose
 
     def shutdown(self) -> None:
-        """Stop the simulated robot."""
+        """Stop the simulated robot, or the playback."""
         self._command = VelocityCommand(0.0, 0.0)
+        if self._player is not None:
+            self._player.stop()
 
 
 def main(args=None) -> int:

@@ -119,7 +119,7 @@ def _raise_interrupt(signum, frame):
 
 def run_node(factory: Callable[[], Node], name: str, args=None) -> int:
     """
-    Create a node and spin it until Ctrl-C, SIGTERM or an external shutdown; return the code.
+    Create a node and spin it until Ctrl-C, SIGTERM, an external shutdown or ``node.finished``.
 
     rclpy's own signal handlers are not installed: they would shut the context down before
     the node's ``shutdown()`` (the final zero command) could publish. SIGINT and SIGTERM raise
@@ -138,10 +138,12 @@ def run_node(factory: Callable[[], Node], name: str, args=None) -> int:
             # signals while it blocks, so spin in short slices.
             executor = EventsExecutor(context=node.context)
             executor.add_node(node)
-            while node.context.ok():
+            while node.context.ok() and not getattr(node, 'finished', False):
                 executor.spin_once(timeout_sec=0.1)
         else:
-            rclpy.spin(node)
+            while node.context.ok() and not getattr(node, 'finished', False):
+                rclpy.spin_once(node, timeout_sec=0.1)
+        code = int(getattr(node, 'exit_code', 0))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as error:

@@ -51,8 +51,11 @@ def test_ament_index_finds_the_package_and_its_files(installed, monkeypatch):
     for name in ('package.xml', 'config/nav_subgoal.yaml', 'config/worlds/default.yaml',
                  'config/worlds/paper_fig8.yaml', 'launch/sim.launch.py'):
         assert (share / name).is_file(), name
-    for world in (REPO / 'config' / 'worlds').iterdir():
-        assert (share / 'config' / 'worlds' / world.name).is_file(), world.name
+    tracked = subprocess.run(['git', 'ls-files', 'config', 'bags', 'launch'], cwd=REPO,
+                             check=True, capture_output=True, text=True).stdout.split()
+    assert tracked
+    for name in tracked:                      # every shipped data file is installed
+        assert (share / name).is_file(), name
     for exe in ('planner_node', 'fake_laser_node'):
         path = installed / 'lib' / 'nav_subgoal' / exe      # where ros2 run looks
         assert path.is_file() and os.access(path, os.X_OK), path

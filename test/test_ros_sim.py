@@ -205,3 +205,34 @@ def test_use_sim_time_with_the_fake_laser_clock():
     finally:
         planner.stop()
         laser.stop()
+
+
+def test_fake_laser_replay_mode_drives_the_planner_then_exits():
+    domain = rosutil.new_domain_id()
+    bag = rosutil.REPO / 'bags' / 'default_world'
+    laser = rosutil.NodeProcess.module(
+        'nav_subgoal.fake_laser_node', domain,
+        ['--params-file', str(rosutil.CONFIG), '-p', 'mode:=replay', '-p', f'bag:={bag}',
+         '-p', 'replay_rate:=4.0', '-p', "replay_topics:=['/scan', '/odom', '/goal_pose']"])
+    planner = rosutil.NodeProcess.module('nav_subgoal.planner_node', domain,
+                                         rosutil.planner_args())
+    try:
+        with rosutil.probe(domain) as probe:
+            status = probe.collect(String, 'planner_node/status', 10)
+            outcomes = set()
+
+            def watch():
+                if status:
+                    outcomes.add(json.loads(status[-1][1].data)['outcome'])
+                return not laser.alive()
+            assert probe.spin_until(watch, 30.0), laser.output()
+            assert laser.proc.returncode == 0, laser.output()
+            assert 'active' in outcomes, planner.output()
+            assert 'replay finished' in laser.output()
+            # The scans have stopped: the planner stops the robot.
+            assert probe.spin_until(
+                lambda: json.loads(status[-1][1].data)['outcome'] in ('stopped', 'reached'),
+                3.0)
+    finally:
+        planner.stop()
+        laser.stop()
