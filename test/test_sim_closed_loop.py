@@ -103,7 +103,7 @@ NOISE_REASON = ('navigator: in the spiral, following right ping-pongs along the 
 def _noise_cases():
     for name in sorted(EXPECTED):
         for strategy in STRATEGIES:
-            marks = [pytest.mark.xfail(strict=True, reason=NOISE_REASON)] \
+            marks = [pytest.mark.xfail(strict=True, raises=AssertionError, reason=NOISE_REASON)] \
                 if (name, strategy) in NOISE_XFAIL else []
             yield pytest.param(name, strategy, marks=marks, id=f'{name}-{strategy}')
 
@@ -111,6 +111,22 @@ def _noise_cases():
 @pytest.mark.parametrize('name, strategy', list(_noise_cases()))
 def test_shipped_world_noisy_laser(name, strategy):
     check(name, run(name, strategy, noise_sigma_m=0.01, dropout_prob=0.01))
+
+
+LOOP_REASON = ('navigator: with sigma = 1 cm and 1% dropouts at the CLI default 10 Hz, the run '
+               'ends "unreachable: boundary following came back to where it began" in a world '
+               'whose goal is reachable (reported to the lead)')
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=LOOP_REASON)
+@pytest.mark.parametrize('name, strategy', [('spiral', 'left'), ('spiral', 'closer'),
+                                            ('maze', 'right')])
+def test_noisy_laser_at_the_default_period(name, strategy):
+    w = world(name)
+    result = run_closed_loop(w, params_for_world(w, strategy=strategy),
+                             laser_for_world(w, noise_sigma_m=0.01, dropout_prob=0.01),
+                             max_time_s=MAX_TIME_S, control_period_s=0.1, seed=1)
+    check(name, result)
 
 
 FOV_WORLDS = sorted(set(EXPECTED) - {'spiral', 'maze', 'clutter_map'})
