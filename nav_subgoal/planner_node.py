@@ -253,7 +253,7 @@ class PlannerNode(Node):
             self.get_logger().warning(f'scan refused, robot stopped: {error}',
                                       throttle_duration_sec=2.0)
             self._bad_scan = f'bad scan: {error}'     # counts as no fresh scan
-            self.stop_robot(self._bad_scan, 'stopped')
+            self.stop_robot(self._bad_scan, 'stopped', force=False)
             return
         self._bad_scan = None
         dt_s = self._dt_s(scan.stamp_s, now)
@@ -262,7 +262,7 @@ class PlannerNode(Node):
         if problem is not None or self._pose is None:
             self._last_output = self._navigator.stop_output(problem or 'no odom yet')
             if self._goal_active or not self._stopped_sent:
-                self.stop_robot(problem or 'no odom yet', 'stopped')
+                self.stop_robot(problem or 'no odom yet', 'stopped', force=False)
             else:
                 self._publish_status()
             return
@@ -272,13 +272,13 @@ class PlannerNode(Node):
             self.get_logger().warning(f'navigator refused the scan, robot stopped: {error}',
                                       throttle_duration_sec=2.0)
             self._bad_scan = f'bad scan: {error}'
-            self.stop_robot(self._bad_scan, 'stopped')
+            self.stop_robot(self._bad_scan, 'stopped', force=False)
             return
         except Exception as error:  # noqa: BLE001 - a planner bug must stop the robot, not the node
             self.get_logger().error(f'planner error, robot stopped: {type(error).__name__}: '
                                     f'{error}', throttle_duration_sec=2.0)
             self._bad_scan = f'planner error: {type(error).__name__}: {error}'
-            self.stop_robot(self._bad_scan, 'stopped')
+            self.stop_robot(self._bad_scan, 'stopped', force=False)
             return
         self._last_output = out
         if self._outcome_override == 'stopped':
