@@ -239,3 +239,19 @@ def test_fast_decoders_match_rosbags(frame):
     for broken in (data[:-20], data[:10], b'\x00\x00\x00\x00' + data[4:]):
         with pytest.raises(ValueError):
             odometry(broken)
+
+
+def test_corrupt_chunk_part_way_leaves_no_output():
+    from mcap.reader import make_reader
+    d = tmp_dir()
+    shutil.copytree(BAGS / 'default_world', d / 'bag')
+    mcap = next((d / 'bag').glob('*.mcap'))
+    with open(mcap, 'rb') as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    assert len(chunks) >= 2
+    data = bytearray(mcap.read_bytes())
+    second = chunks[1].chunk_start_offset
+    at = second + 9 + 8 + 8 + 8 + 4 + 4 + 4 + 8 + 20       # inside its compressed records
+    data[at:at + 64] = b'\xa5' * 64
+    mcap.write_bytes(bytes(data))
+    _check_bad(d / 'bag', 'corrupt bag: reading failed after', out=d / 'out')
