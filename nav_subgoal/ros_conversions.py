@@ -456,7 +456,7 @@ def markers_from_output(output: NavigatorOutput, *, pose: Pose2D | None, radius_
 
 #: Namespaces of the world markers published by fake_laser_node on ``~/world``.
 WORLD_MARKER_NAMESPACES = ('bounds', 'obstacles', 'circles', 'grid', 'start', 'goal')
-MAX_GRID_CELLS = 200_000  # larger grids are drawn with every other cell (and so on)
+MAX_GRID_CELLS = 50_000  # larger grids are drawn with every other cell (and so on)
 
 
 def world_markers(world, stamp, frame_id: str = 'odom'):

@@ -156,12 +156,18 @@ def test_fake_laser_topics_qos_frames_stamps_world_markers_and_clock():
     domain = rosutil.new_domain_id()
     laser = rosutil.NodeProcess.module(
         'nav_subgoal.fake_laser_node', domain,
-        ['--params-file', str(rosutil.CONFIG), '-p', 'publish_clock:=true'])
+        ['--params-file', str(rosutil.CONFIG), '-p', 'publish_clock:=true',
+         '-p', f'world_file:={rosutil.WORLDS / "maze.yaml"}'])        # a map_server map
     try:
         with rosutil.probe(domain) as probe:
             clock = probe.collect(Clock, '/clock', 10)
             scans = probe.collect(LaserScan, 'scan', qos_profile_sensor_data)
-            assert probe.spin_until(lambda: len(clock) > 10 and len(scans) > 3, 15.0)
+            latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            world = probe.collect(MarkerArray, 'fake_laser_node/world', latched)
+            assert probe.spin_until(lambda: len(clock) > 10 and len(scans) > 3 and world,
+                                    15.0), laser.output()
+            grid = [m for m in world[-1][1].markers if m.ns == 'grid']
+            assert grid and len(grid[0].points) > 100
             t_clock = conv.stamp_to_s(clock[-1][1].clock)
             t_scan = conv.stamp_to_s(scans[-1][1].header.stamp)
             assert 0.0 < t_clock < 60.0 and abs(t_scan - t_clock) < 0.5   # simulated time
