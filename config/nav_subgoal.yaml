@@ -17,6 +17,7 @@ planner_node:
     max_angular_accel_radps2: 4.0
     heading_tolerance_rad: 0.05
     strategy: left            # left | right | closer
+    scan_memory_s: 10.0       # <360 degree scanners: remember the unseen sector (0 = off)
     # Laser mount: pose of the scan's frame in base_link.
     laser_x_m: 0.0
     laser_y_m: 0.0

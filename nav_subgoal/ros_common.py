@@ -46,6 +46,8 @@ FIELD_DOCS: dict[str, tuple[str, tuple[float, float] | None]] = {
     'heading_tolerance_rad': ('Turn in place until the heading error is below this, rad.',
                               (0.001, math.pi / 2)),
     'strategy': ('Which way round a blocking obstacle: ' + ', '.join(STRATEGIES) + '.', None),
+    'scan_memory_s': ('How long returns are remembered in the sector a scanner of less than '
+                      '360 degrees cannot see (0 = off), s.', (0.0, 3600.0)),
     'laser_x_m': ('Laser mount: x of the laser frame in base_link, m.', (-10.0, 10.0)),
     'laser_y_m': ('Laser mount: y of the laser frame in base_link, m.', (-10.0, 10.0)),
     'laser_yaw_rad': ('Laser mount: yaw of the laser frame in base_link, rad.',

@@ -165,3 +165,32 @@ def test_transform_stamped_for_tf():
     assert (tf.header.frame_id, tf.child_frame_id) == ('base_link', 'laser')
     assert tf.transform.translation.x == 0.06
     assert conv.yaw_from_quaternion(tf.transform.rotation) == pytest.approx(0.5)
+
+
+def test_every_planner_parameter_is_documented_and_in_the_shipped_yaml():
+    from dataclasses import fields
+
+    import yaml
+
+    from nav_subgoal.params import PlannerParams
+    from nav_subgoal.planner_node import NODE_PARAMS
+    from nav_subgoal.ros_common import FIELD_DOCS
+    import rosutil
+    names = [f.name for f in fields(PlannerParams)]
+    assert sorted(FIELD_DOCS) == sorted(names)
+    shipped = yaml.safe_load(rosutil.CONFIG.read_text())['planner_node']['ros__parameters']
+    assert sorted(shipped) == sorted(names + [p.name for p in NODE_PARAMS])
+    defaults = PlannerParams()
+    for name in names:   # typed ROS parameters: a float default must be written as a float
+        assert type(shipped[name]) is type(getattr(defaults, name)), name
+        assert shipped[name] == getattr(defaults, name), name
+
+
+def test_shipped_fake_laser_parameters_exist():
+    import yaml
+
+    from nav_subgoal import fake_laser_node as fl
+    import rosutil
+    shipped = yaml.safe_load(rosutil.CONFIG.read_text())['fake_laser_node']['ros__parameters']
+    known = {p.name for p in fl.NODE_PARAMS} | set(fl.LASER_PARAMS) | {'robot_radius_m'}
+    assert set(shipped) <= known
