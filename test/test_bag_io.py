@@ -106,6 +106,16 @@ def test_single_mcap_from_the_mcap_ros2_writer_is_read(tmp_path):
     assert len(msgs[0].ranges) == 361 and msgs[0].ranges[0] == np.float32(4.0)
 
 
+def test_single_mcap_of_ours_keeps_its_metadata():
+    bag = sim_bag()
+    single = tmp_dir() / 'single.mcap'
+    shutil.copyfile(bag / f'{bag.name}_0.mcap', single)
+    with open_bag(single) as b:
+        assert b.ros_distro == 'jazzy'
+        assert 'nav_subgoal.params' in b.custom_data
+        assert b.custom_data == open_bag(bag).custom_data
+
+
 def test_shipped_bags_open():
     for name in ('default_world', 'u_trap_sick180.mcap'):
         with open_bag(BAGS / name) as bag:

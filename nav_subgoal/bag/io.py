@@ -166,14 +166,38 @@ class Bag:
 
     @property
     def custom_data(self) -> dict:
-        """Return the metadata's custom_data (empty for a single .mcap or none recorded)."""
+        """Return the metadata's custom_data (for a single .mcap: its rosbag2 metadata record)."""
         meta = getattr(self._reader.storage, 'metadata', None)
-        return dict(getattr(meta, 'custom', None) or {})
+        custom = dict(getattr(meta, 'custom', None) or {})
+        if not custom and self._target.is_file():
+            custom = dict(self._mcap_metadata().get('custom_data') or {})
+        return custom
 
     @property
     def ros_distro(self) -> str:
         """Return the ROS distribution the bag says it was recorded with, or ''."""
-        return str(self._reader.ros_distro or '')
+        distro = str(self._reader.ros_distro or '')
+        if not distro and self._target.is_file():
+            distro = str(self._mcap_metadata().get('ros_distro') or '')
+        return distro
+
+    def _mcap_metadata(self) -> dict:
+        """Return the rosbag2 metadata that ros2 bag record (and rosbags) put in the .mcap."""
+        if not hasattr(self, '_mcap_meta'):
+            self._mcap_meta = {}
+            try:
+                import yaml
+                from mcap.reader import make_reader
+                with open(self._target, 'rb') as f:
+                    for record in make_reader(f).iter_metadata():
+                        if record.name == 'rosbag2':
+                            text = record.metadata.get('serialized_metadata', '')
+                            loaded = yaml.safe_load(text) or {}
+                            self._mcap_meta = loaded.get('rosbag2_bagfile_information',
+                                                         loaded)
+            except Exception:  # noqa: BLE001 - optional information; the bag itself is fine
+                self._mcap_meta = {}
+        return self._mcap_meta
 
     def topics_of_type(self, msgtype: str) -> list[str]:
         """Return the topics with the given message type, sorted by name."""

@@ -134,6 +134,8 @@ def _writer_class():
                 self.chunk = current
 
         def close(self, version: int, metadata: str) -> None:
+            # The metadata record inside the .mcap names the distro, as ros2 bag record does.
+            metadata = metadata.replace('ros_distro: rosbags', 'ros_distro: jazzy')
             if self._pool is not None:
                 if self.chunk.bio.tell():
                     self.close_chunk()
