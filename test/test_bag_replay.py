@@ -196,3 +196,24 @@ def test_fast_encoders_match_rclpy():
             assert deserialize_message(ours, MarkerArray) == \
                 deserialize_message(theirs, MarkerArray)
     assert np.isfinite(run.planner_ms_median)
+
+
+def test_scan_topic_choice(tmp_path):
+    inc = math.radians(1.0)
+    scan = scan_dict(0.0, wall_ranges(181, -math.pi / 2, inc, 2.0, 4.0, True), -math.pi / 2,
+                     inc, 4.0)
+    one = write_mcap_ros2(tmp_path / 'front.mcap', [], extra=[
+        ('/front/scan', 'sensor_msgs/msg/LaserScan', 0.1 * k, scan) for k in range(3)])
+    assert replay(one).scan_topic == '/front/scan'          # the only LaserScan topic
+    two = write_mcap_ros2(tmp_path / 'two.mcap', [(0.0, scan)], extra=[
+        ('/rear/scan', 'sensor_msgs/msg/LaserScan', 0.1 * k, scan) for k in range(3)])
+    assert replay(two).scan_topic == '/scan'
+    assert replay(two, scan_topic='/rear/scan').scans_processed == 3
+    three = write_mcap_ros2(tmp_path / 'three.mcap', [], extra=[
+        (t, 'sensor_msgs/msg/LaserScan', 0.0, scan) for t in ('/a/scan', '/b/scan')])
+    with pytest.raises(ValueError, match='several LaserScan topics'):
+        replay(three)
+    chatter = write_mcap_ros2(tmp_path / 'str.mcap', [(0.0, scan)], extra=[
+        ('/chatter', 'std_msgs/msg/String', 0.0, {'data': 'x'})])
+    with pytest.raises(ValueError, match='not a sensor_msgs/msg/LaserScan'):
+        replay(chatter, scan_topic='/chatter')
