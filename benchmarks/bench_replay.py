@@ -4,8 +4,8 @@ Offline replay speed, as a multiple of real time, for a 1080-beam, 40 Hz bag.
 A closed-loop run of the default world is recorded first (1080 beams over 360 degrees, 40 Hz,
 odometry at 40 Hz, the goal on /goal_pose), into a temporary directory. Then
 ``nav_subgoal.bag.offline.replay`` runs the planner over every scan, with the output bag
-written (cmd_vel, status every scan, markers at 10 Hz, zstd) and without, best of
-``--repeat`` runs. Targets: >= 100x real time with output, >= 200x without.
+written (cmd_vel and status every scan, markers at 5 Hz as planner_node, zstd) and without,
+best of ``--repeat`` runs. Targets: >= 100x real time with output, >= 200x without.
 
     .venv/bin/python benchmarks/bench_replay.py [--repeat 3] [--json FILE]
 """

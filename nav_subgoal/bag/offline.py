@@ -255,7 +255,7 @@ def replay(bag_path: Path | str, *, scan_topic: str = '/scan', odom_topic: str |
            goal_topic: str = '/goal_pose', goal: Sequence[float] | None = None,
            params: PlannerParams | None = None, param_overrides: dict | None = None,
            out: Path | str | None = None, overwrite: bool = False,
-           markers_rate_hz: float = 10.0, compress: bool = True, gap_s: float = 1.0,
+           markers_rate_hz: float = 5.0, compress: bool = True, gap_s: float = 1.0,
            progress: Callable[[str], None] | None = None) -> ReplaySummary:
     """
     Run the planner over every scan of a bag; write the outputs to ``out`` when given.

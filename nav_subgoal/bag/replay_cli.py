@@ -44,9 +44,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('-p', '--param', action='append', default=[], metavar='NAME:=VALUE',
                         help='planner parameter, e.g. -p strategy:=right (default: the '
                              "bag's recorded parameters, else the defaults)")
-    parser.add_argument('--markers-rate', type=float, default=10.0, metavar='HZ',
+    parser.add_argument('--markers-rate', type=float, default=5.0, metavar='HZ',
                         help='markers per second of bag time in the output (0 = none; '
-                             'default 10, as planner_node)')
+                             'default 5, as planner_node)')
     parser.add_argument('--gap', type=float, default=1.0, metavar='S',
                         help='a pause between scans longer than this counts as a gap (robot '
                              'stopped; default 1 s)')
