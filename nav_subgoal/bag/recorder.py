@@ -548,6 +548,7 @@ def record_sim_run(world, params: PlannerParams, laser_settings, path: Path | st
     goal = goal if goal is not None else world.goal
     if goal is None:
         raise ValueError(f'{world.source}: the world has no goal: give one')
+    world.check_start(start, params.body_radius_m)     # WorldError (a ValueError) if inside
     params = params.with_changes(laser_x_m=laser_settings.mount_x_m,
                                  laser_y_m=laser_settings.mount_y_m,
                                  laser_yaw_rad=laser_settings.mount_yaw_rad)
@@ -589,20 +590,3 @@ def record_sim_run(world, params: PlannerParams, laser_settings, path: Path | st
                 reason = f'the robot touched an obstacle at {robot.pose}'
                 break
     return SimRecording(Path(path), outcome, reason, t, cycle + 1, robot.contacts, commands)
-
-
-def synthetic_scan(beams: int = 360, fov_deg: float = 360.0, *, max_range_m: float = 10.0,
-                   wall_x_m: float | None = 2.0, max_as_inf: bool = True,
-                   stamp_s: float = 0.0) -> LaserScan:
-    """Return a scan of a straight wall ``wall_x_m`` ahead (no return elsewhere), for tests."""
-    fov = math.radians(fov_deg)
-    inc = fov / beams if fov_deg >= 360.0 else fov / (beams - 1)
-    angle_min = -math.pi if fov_deg >= 360.0 else -fov / 2.0
-    angles = angle_min + inc * np.arange(beams)
-    with np.errstate(divide='ignore'):
-        r = np.where(np.cos(angles) > 1e-6, (wall_x_m or 0.0) / np.cos(angles), np.inf)
-    if wall_x_m is None:
-        r = np.full(beams, np.inf)
-    r = np.where(r < max_range_m, r, np.inf if max_as_inf else max_range_m)
-    return LaserScan(angle_min, inc, 0.05, max_range_m, r.astype(np.float32).astype(float),
-                     stamp_s=stamp_s)
