@@ -74,6 +74,29 @@ def _friendly(error: BaseException) -> str:
     return text[0].lower() + text[1:] if text[:1].isupper() and text[1:2].islower() else text
 
 
+def _simple_directory(path: Path) -> tuple[Path, dict] | None:
+    """Return (its .mcap, metadata) for a one-file, uncompressed MCAP bag directory, else None.
+
+    Such a bag is read through its .mcap directly (the summary holds everything), which skips
+    rosbags' slow YAML parse of metadata.yaml; anything else goes to rosbags' directory reader.
+    """
+    import yaml
+    try:
+        loader = yaml.CSafeLoader if getattr(yaml, '__with_libyaml__', False) else \
+            yaml.SafeLoader
+        info = yaml.load((path / 'metadata.yaml').read_text(), Loader=loader)
+        info = info['rosbag2_bagfile_information']
+        files = info['relative_file_paths']
+        if info.get('storage_identifier') != 'mcap' or len(files) != 1 or \
+                str(info.get('compression_mode') or 'none').lower() not in ('', 'none') or \
+                int(info.get('version', 0)) > 9:
+            return None
+        mcap = path / Path(files[0]).name
+        return (mcap, info) if mcap.is_file() else None
+    except Exception:  # noqa: BLE001 - let rosbags report what is wrong with it
+        return None
+
+
 def _resolve(path: Path) -> Path:
     """Return what rosbags should open: the bag directory, or the one .mcap file to read."""
     if not path.exists():
@@ -117,6 +140,11 @@ class Bag:
         from rosbags.rosbag2 import Reader
         self.path = Path(path)
         target = _resolve(self.path)
+        self._dir_meta: dict | None = None
+        if target.is_dir():
+            simple = _simple_directory(target)
+            if simple is not None:
+                target, self._dir_meta = simple
         self._target = target
         try:
             self._reader = Reader(target)
@@ -167,6 +195,8 @@ class Bag:
     @property
     def custom_data(self) -> dict:
         """Return the metadata's custom_data (for a single .mcap: its rosbag2 metadata record)."""
+        if self._dir_meta is not None:
+            return dict(self._dir_meta.get('custom_data') or {})
         meta = getattr(self._reader.storage, 'metadata', None)
         custom = dict(getattr(meta, 'custom', None) or {})
         if not custom and self._target.is_file():
@@ -176,6 +206,8 @@ class Bag:
     @property
     def ros_distro(self) -> str:
         """Return the ROS distribution the bag says it was recorded with, or ''."""
+        if self._dir_meta is not None:
+            return str(self._dir_meta.get('ros_distro') or '')
         distro = str(self._reader.ros_distro or '')
         if not distro and self._target.is_file():
             distro = str(self._mcap_metadata().get('ros_distro') or '')
@@ -229,7 +261,7 @@ class Bag:
     def describe(self) -> str:
         """Return a ``ros2 bag info``-like text: files, duration, messages per topic."""
         lines = [f'Bag:        {self.path}',
-                 f'Storage:    {"mcap file" if self._target.is_file() else "rosbag2 directory"}'
+                 f'Storage:    {"rosbag2 directory" if self.path.is_dir() else "mcap file"}'
                  f' ({self.ros_distro or "distro unknown"})',
                  f'Duration:   {self.duration_s:.3f} s',
                  f'Start:      {self.start_ns * 1e-9:.3f} s',

@@ -164,7 +164,49 @@ def _writer_class():
                 self.close_chunk()
 
     class FastWriter(Writer):
+        """rosbags' Writer, with metadata.yaml written by PyYAML's C dumper, in one go."""
+
         STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: FastMcapWriter}
+        final_file_name: str | None = None    # the .mcap's name once renamed (BagWriter)
+
+        def close(self) -> None:
+            import yaml
+
+            from rosbags.rosbag2.metadata import dump_qos_v9
+            if self.storage is None or self.compression_mode.name not in ('NONE', 'STORAGE'):
+                super().close()
+                return
+            name = self.final_file_name or self.storage.path.name
+            start = self.min_timestamp if self.counts and any(self.counts.values()) else 0
+            duration = max(0, self.max_timestamp - self.min_timestamp) if start or \
+                self.max_timestamp else 0
+            count = sum(self.counts.values())
+            info = {
+                'version': self.version, 'storage_identifier': 'mcap',
+                'duration': {'nanoseconds': duration},
+                'starting_time': {'nanoseconds_since_epoch': start},
+                'message_count': count,
+                'topics_with_message_count': [
+                    {'topic_metadata': {'name': c.topic, 'type': c.msgtype,
+                                        'serialization_format': c.ext.serialization_format,
+                                        'offered_qos_profiles':
+                                            dump_qos_v9(c.ext.offered_qos_profiles),
+                                        'type_description_hash': c.digest},
+                     'message_count': self.counts[c.id]} for c in self.connections],
+                'compression_format': '', 'compression_mode': '',
+                'relative_file_paths': [name],
+                'files': [{'path': name, 'starting_time': {'nanoseconds_since_epoch': start},
+                           'duration': {'nanoseconds': duration}, 'message_count': count}],
+                'custom_data': self.custom_data or None,
+                'ros_distro': 'jazzy',
+            }
+            dump = yaml.CSafeDumper if getattr(yaml, '__with_libyaml__', False) \
+                else yaml.SafeDumper
+            self.storage.close(self.version, yaml.dump(info, Dumper=dump).strip())
+            self.storage = None
+            tmp = self.metapath.with_suffix('.yaml.tmp')
+            tmp.write_text(yaml.dump({'rosbag2_bagfile_information': info}, Dumper=dump))
+            tmp.replace(self.metapath)
 
     _FAST_WRITER = FastWriter
     return FastWriter
@@ -266,10 +308,10 @@ class BagWriter(_Atomic):
         """Finish the bag and move it into place; return its path."""
         if self.closed:
             return self.path
-        self._writer.close()
         final_name = f'{self.path.name}_0.mcap'
+        self._writer.final_file_name = final_name
+        self._writer.close()
         (self._tmp / f'{self._tmp.name}.mcap').rename(self._tmp / final_name)
-        _fix_metadata(self._tmp / 'metadata.yaml', final_name)
         if self.path.exists():
             shutil.rmtree(self.path)
         self._tmp.rename(self.path)
@@ -286,20 +328,6 @@ class BagWriter(_Atomic):
         finally:
             shutil.rmtree(self._tmp, ignore_errors=True)
 
-
-
-def _fix_metadata(path: Path, file_name: str) -> None:
-    """Point metadata.yaml at the renamed .mcap and mark the bag as Jazzy's."""
-    import yaml
-    meta = yaml.safe_load(path.read_text())
-    info = meta['rosbag2_bagfile_information']
-    info['relative_file_paths'] = [file_name]
-    for entry in info.get('files', []):
-        entry['path'] = file_name
-    info['ros_distro'] = 'jazzy'
-    tmp = path.with_suffix('.yaml.tmp')
-    tmp.write_text(yaml.safe_dump(meta, sort_keys=False))
-    tmp.replace(path)
 
 
 def params_custom_data(params: PlannerParams) -> dict[str, str]:
