@@ -118,6 +118,8 @@ class Navigator:
         self._follow_start: np.ndarray | None = None
         self._follow_heading = np.zeros(2)
         self._left_start = False
+        self._reversed = False
+        self._recent_subgoals: list[np.ndarray] = []
         self._resume_mode = mode
 
     # -- one cycle -----------------------------------------------------------------------
@@ -145,7 +147,12 @@ class Navigator:
                                 'expanded circle', opf, obf, d)
         following = self._mode in (Mode.FOLLOWING_LEFT, Mode.FOLLOWING_RIGHT)
         if following and d < self._d_min - p.subgoal_tolerance_m:    # Alg. 3 Step 4(b)
-            self._mode, self._plan, following = Mode.MOVING_TO_GOAL, None, False
+            if self._toward_goal_is_open(opf, obf, c, d):             # Fig. 7
+                self._mode, self._plan, following = Mode.MOVING_TO_GOAL, None, False
+            else:  # closer than ever, but the goal side is still blocked: a new d_min
+                self._d_min = d
+                if self._plan is not None:
+                    self._start_following(c, self._plan.subgoal_xy)
         if following:
             away = float(np.hypot(*(c - self._follow_start)))
             self._left_start |= away > 3.0 * p.effective_radius_m
@@ -190,9 +197,8 @@ class Navigator:
                 # Step 2: start following; fix the direction and record d_min.
                 self._side, self._d_min = chosen.side, d
                 self._mode = Mode.FOLLOWING_LEFT if chosen.side == LEFT else Mode.FOLLOWING_RIGHT
-                self._follow_start, self._left_start = c.copy(), False
-                self._follow_heading = (chosen.subgoal_xy - c) / max(
-                    float(np.hypot(*(chosen.subgoal_xy - c))), 1e-9)
+                self._start_following(c, chosen.subgoal_xy)
+                self._reversed = False
             return self._set_plan(opf, c, pairs, chosen)
         # Following, Step 5: b* is the boundary that matches the OPAS of the last subgoal.
         previous = self._plan
@@ -213,7 +219,56 @@ class Navigator:
         pairs = self._pairs(opf, obf, c, b_star, (self._side,))           # Step 3
         if pairs is None:
             return None
+        if self._back_and_forth(pairs[0].subgoal_xy) and not self._reversed:
+            # The subgoals go back and forth between two places (a pocket that occlusion
+            # splits into boundaries whose extreme exits face each other): follow the other
+            # way, once per episode, from here; d_min is kept.
+            reverse = RIGHT if self._side == LEFT else LEFT
+            other = self._pairs(opf, obf, c, b_star, (reverse,))
+            if other is not None:
+                self._side, self._reversed, pairs = reverse, True, other
+                self._mode = Mode.FOLLOWING_LEFT if reverse == LEFT else Mode.FOLLOWING_RIGHT
+                self._start_following(c, pairs[0].subgoal_xy)
+                self._reason = 'subgoals went back and forth: following the other way'
+        self._remember_subgoal(pairs[0].subgoal_xy)
         return self._set_plan(opf, c, pairs, pairs[0])
+
+    def _start_following(self, c: np.ndarray, subgoal_xy: np.ndarray) -> None:
+        """Record where and which way a following episode (or its reversal) starts."""
+        self._follow_start, self._left_start = c.copy(), False
+        self._follow_heading = (subgoal_xy - c) / max(float(np.hypot(*(subgoal_xy - c))), 1e-9)
+        self._recent_subgoals = [subgoal_xy.copy()]
+
+    def _remember_subgoal(self, subgoal_xy: np.ndarray) -> None:
+        """Keep the episode's last distinct subgoals (a re-plan near the last replaces it)."""
+        recent, r = self._recent_subgoals, self._params.effective_radius_m
+        if recent and float(np.hypot(*(recent[-1] - subgoal_xy))) < r:
+            recent[-1] = subgoal_xy.copy()
+        else:
+            recent.append(subgoal_xy.copy())
+            del recent[:-3]
+
+    def _back_and_forth(self, subgoal_xy: np.ndarray) -> bool:
+        """Return True if a new subgoal returns to the one before the last (A, B, A)."""
+        recent, r = self._recent_subgoals, self._params.effective_radius_m
+        if len(recent) < 2:
+            return False
+        a, b = recent[-2], recent[-1]
+        return (float(np.hypot(*(subgoal_xy - a))) < r and float(np.hypot(*(b - a))) > 2 * r
+                and float(np.hypot(*(subgoal_xy - b))) > 2 * r)
+
+    def _toward_goal_is_open(self, opf, obf, c: np.ndarray, d: float) -> bool:
+        """Return True if moving toward the goal would make progress (Fig. 7's test).
+
+        [CG] is safe, or the subgoal that Step 1 would choose is closer to the goal than C.
+        """
+        blocked = blocking_boundary(opf, obf, self._params, c, self._goal)
+        if blocked is None:
+            return True
+        sides = self._strategy_sides()
+        pairs = [subgoal_pair(opf, obf, self._params, c, blocked[0], side) for side in sides]
+        return any(not q.closed and float(np.hypot(*(q.subgoal_xy - self._goal))) < d
+                   for q in pairs)
 
     def _strategy_sides(self) -> tuple[int, ...]:
         return {'left': (LEFT,), 'right': (RIGHT,), 'closer': (LEFT, RIGHT)}[

@@ -204,3 +204,19 @@ def test_an_empty_scan_drives_straight_to_the_goal():
     empty = LaserScan(-math.pi, 2 * math.pi / 360, 0.02, 8.0, np.full(360, np.inf))
     out = nav.step(empty, Pose2D(), 0.1)
     assert out.mode is Mode.MOVING_TO_GOAL and out.command.linear_mps > 0
+
+
+def test_leaves_following_only_where_moving_toward_the_goal_makes_progress():
+    # Fig. 7: "Is subgoal closer to goal?" decides between moving toward the goal and
+    # following; a robot closer than d_min whose way to the goal is still blocked keeps
+    # following (with the new, smaller d_min) instead of turning back.
+    _, r = run(SPIRAL, Pose2D(), (3.0, 0.0), 'right')
+    assert r['final'] is Mode.GOAL_REACHED
+    outs = r['outputs']
+    for prev, out in zip(outs, outs[1:]):
+        if prev.mode in (Mode.FOLLOWING_LEFT, Mode.FOLLOWING_RIGHT) and \
+                out.mode is Mode.MOVING_TO_GOAL:
+            assert out.distance_to_goal_m < prev.d_min_m
+            assert np.hypot(*(out.subgoal_xy - [3.0, 0.0])) < out.distance_to_goal_m
+    d_mins = [o.d_min_m for o in outs if o.mode is Mode.FOLLOWING_RIGHT]
+    assert all(b <= a for a, b in zip(d_mins, d_mins[1:]))   # d_min never grows
