@@ -7,6 +7,8 @@ import pytest
 from nav_subgoal.sim.laser import (
     cast_grid,
     cast_rays,
+    cast_segments,
+    cast_segments_fan,
     LaserModel,
     LaserSettings,
     LaserSettingsError,
@@ -214,3 +216,30 @@ def test_mixed_world_takes_the_nearest_of_all_obstacle_kinds():
     got = cast_rays(world, np.zeros(2), np.array([0.0, math.pi / 2, math.pi, -math.pi / 2]),
                     5.0)
     np.testing.assert_allclose(got, [1.0, 0.5, 0.6, 1.0])
+
+
+@pytest.mark.parametrize('seed', range(8))
+def test_fan_culling_equals_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    polys = []
+    for _ in range(int(rng.integers(1, 30))):
+        c = rng.uniform(-6, 6, 2)
+        a = np.sort(rng.uniform(0, 2 * math.pi, int(rng.integers(3, 7))))
+        polys.append(c + rng.uniform(0.1, 1.5) * np.stack([np.cos(a), np.sin(a)], axis=1))
+    world = World(bounds=(-8, -8, 8, 8), walls=bool(seed % 2), polygons=polys)
+    p, q = world.segments
+    for fov_deg in (360.0, 270.0, 180.0, float(rng.uniform(5, 359))):
+        settings = LaserSettings(beams=int(rng.integers(3, 1100)), fov_deg=fov_deg)
+        a0 = float(rng.uniform(-4, 4))
+        angles = a0 + settings.angles_rad - settings.angle_min_rad
+        origin = rng.uniform(-7, 7, 2)
+        max_range = float(rng.choice([1.0, 4.0, 30.0]))
+        dirs = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+        fan = cast_segments_fan(origin, dirs, a0, settings.angle_increment_rad, p, q, max_range)
+        brute = cast_segments(origin, dirs, p, q)
+        fan[fan > max_range] = np.inf
+        brute[brute > max_range] = np.inf
+        np.testing.assert_array_equal(fan, brute)       # the same arithmetic: bit for bit
+        # cast_rays picks the fan for evenly spaced beams and agrees with it
+        via = cast_rays(world, origin, angles, max_range)
+        np.testing.assert_allclose(via, fan)

@@ -124,7 +124,12 @@ def cast_rays(world: 'World', origin_xy: np.ndarray, angles_rad: np.ndarray,
     best = np.full(len(angles), np.inf)
     seg_p, seg_q = world.segments
     if len(seg_p):
-        best = np.minimum(best, cast_segments(origin, dirs, seg_p, seg_q))
+        step = np.diff(angles)
+        if len(angles) > 2 and step[0] > 0 and np.allclose(step, step[0], rtol=0, atol=1e-9):
+            best = np.minimum(best, cast_segments_fan(origin, dirs, float(angles[0]),
+                                                      float(step[0]), seg_p, seg_q, max_range_m))
+        else:
+            best = np.minimum(best, cast_segments(origin, dirs, seg_p, seg_q))
     if len(world.circles):
         best = np.minimum(best, cast_circles(origin, dirs, world.circles))
     if world.grid is not None:
@@ -151,6 +156,72 @@ def cast_segments(origin: np.ndarray, dirs: np.ndarray, p: np.ndarray,
     s = (wx[None, :] * dy - wy[None, :] * dx) / safe
     valid = ok & (t >= 0.0) & (s >= 0.0) & (s <= 1.0)
     return np.where(valid, t, np.inf).min(axis=1)
+
+
+def cast_segments_fan(origin: np.ndarray, dirs: np.ndarray, angle0_rad: float,
+                      increment_rad: float, p: np.ndarray, q: np.ndarray,
+                      max_range_m: float) -> np.ndarray:
+    """Return what :func:`cast_segments` returns, for a fan of evenly spaced beams, faster.
+
+    The beams are the unit vectors ``dirs`` at angles angle0 + k * increment (k = 0..n-1).
+
+    Each segment is tested only against the beams inside the angle it subtends from the origin
+    (plus one beam of margin each side), and segments farther than max_range_m not at all: the
+    (beam, segment) candidate pairs are generated with array arithmetic and the nearest hit per
+    beam is reduced with ``np.minimum.at``. The same arithmetic as the brute-force version on the
+    same beams, so the same ranges to the last bit.
+    """
+    n = len(dirs)
+    best = np.full(n, np.inf)
+    near = _point_segment_distances(origin, p, q) <= max_range_m
+    if not near.any():
+        return best
+    p, q = p[near], q[near]
+    a = p - origin
+    b = q - origin
+    ang_a = np.arctan2(a[:, 1], a[:, 0])
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    dot = np.einsum('ij,ij->i', a, b)
+    span = np.abs(np.arctan2(cross, dot))                     # in [0, pi]
+    lo = np.where(cross >= 0.0, ang_a, ang_a - span)          # counter-clockwise start
+    rel = np.mod(lo - angle0_rad, 2.0 * math.pi)              # in [0, 2 pi)
+    two_pi = 2.0 * math.pi
+    starts, ends = [], []
+    for shift in (0.0, -two_pi):                              # the interval may wrap past 2 pi
+        k0 = np.floor((rel + shift) / increment_rad) - 1.0
+        k1 = np.ceil((rel + shift + span) / increment_rad) + 2.0
+        starts.append(np.clip(k0, 0, n))
+        ends.append(np.clip(k1, 0, n))
+    start = np.concatenate(starts).astype(np.int64)
+    count = np.maximum(np.concatenate(ends).astype(np.int64) - start, 0)
+    seg = np.tile(np.arange(len(p)), 2)
+    total = int(count.sum())
+    if total == 0:
+        return best
+    seg_of = np.repeat(seg, count)
+    first = np.repeat(np.cumsum(count) - count, count)
+    beam = np.repeat(start, count) + (np.arange(total) - first)
+    dx, dy = dirs[beam, 0], dirs[beam, 1]
+    e = (q - p)[seg_of]
+    wx = p[seg_of, 0] - origin[0]
+    wy = p[seg_of, 1] - origin[1]
+    denom = dx * e[:, 1] - dy * e[:, 0]
+    ok = np.abs(denom) > 1e-12
+    safe = np.where(ok, denom, 1.0)
+    t = (wx * e[:, 1] - wy * e[:, 0]) / safe
+    u = (wx * dy - wy * dx) / safe
+    valid = ok & (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
+    np.minimum.at(best, beam[valid], t[valid])
+    return best
+
+
+def _point_segment_distances(origin: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Return the distance from one point to each of M segments pq."""
+    e = q - p
+    w = origin - p
+    t = np.clip(np.einsum('ij,ij->i', w, e) / np.maximum(np.einsum('ij,ij->i', e, e), 1e-300),
+                0.0, 1.0)
+    return np.hypot(w[:, 0] - t * e[:, 0], w[:, 1] - t * e[:, 1])
 
 
 def cast_circles(origin: np.ndarray, dirs: np.ndarray, circles: np.ndarray) -> np.ndarray:
