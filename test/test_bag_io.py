@@ -249,6 +249,17 @@ def test_fast_decoders_match_rosbags(frame):
     for broken in (data[:-20], data[:10], b'\x00\x00\x00\x00' + data[4:]):
         with pytest.raises(ValueError):
             odometry(broken)
+    from geometry_msgs.msg import PoseStamped
+
+    from nav_subgoal.bag.fastcdr import pose_stamped
+    goal = PoseStamped()
+    goal.header.frame_id = frame
+    goal.pose.position.x, goal.pose.position.y, goal.pose.orientation.w = 3.5, -2.0, 1.0
+    data = serialize_message(goal)
+    fast = pose_stamped(data)
+    slow = typestore().deserialize_cdr(data, 'geometry_msgs/msg/PoseStamped')
+    assert fast.header.frame_id == slow.header.frame_id
+    assert (fast.pose.position.x, fast.pose.position.y) == (3.5, -2.0)
 
 
 def test_corrupt_chunk_part_way_leaves_no_output():

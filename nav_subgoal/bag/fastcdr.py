@@ -1,5 +1,5 @@
 """
-Fast CDR decoders for the two message types that offline replay reads on every scan.
+Fast CDR decoders for the message types that offline replay reads: scans, odometry, goals.
 
 rosbags' generic decoder costs about 0.3 ms for a 1080-beam sensor_msgs/LaserScan; these read
 the little-endian CDR (XCDR1, as rmw_fastrtps writes it) with ``struct`` and numpy in a few
@@ -118,7 +118,19 @@ def odometry(data: bytes) -> SimpleNamespace:
     return SimpleNamespace(header=header, child_frame_id=child, pose=pose, twist=twist)
 
 
-DECODERS = {'sensor_msgs/msg/LaserScan': laser_scan, 'nav_msgs/msg/Odometry': odometry}
+def pose_stamped(data: bytes) -> SimpleNamespace:
+    """Decode geometry_msgs/msg/PoseStamped (a goal)."""
+    r = _Reader(data)
+    header = r.header()
+    px, py, pz, qx, qy, qz, qw = r.f64s(7)
+    r.done()
+    vec = SimpleNamespace
+    return vec(header=header, pose=vec(position=vec(x=px, y=py, z=pz),
+                                       orientation=vec(x=qx, y=qy, z=qz, w=qw)))
+
+
+DECODERS = {'sensor_msgs/msg/LaserScan': laser_scan, 'nav_msgs/msg/Odometry': odometry,
+            'geometry_msgs/msg/PoseStamped': pose_stamped}
 
 
 def decoder(msgtype: str, data: bytes):
