@@ -1,6 +1,7 @@
 """Helpers for the bag tests: small bags from the sim recorder and from the mcap ROS 2 writer."""
 from __future__ import annotations
 
+import atexit
 from functools import lru_cache
 import math
 from pathlib import Path
@@ -18,6 +19,7 @@ REPO = Path(__file__).resolve().parents[1]
 WORLDS = REPO / 'config' / 'worlds'
 BAGS = REPO / 'bags'
 _CACHE = Path(tempfile.mkdtemp(prefix='test_bag-'))
+atexit.register(shutil.rmtree, _CACHE, ignore_errors=True)
 
 
 @lru_cache(maxsize=None)
