@@ -14,6 +14,7 @@ import math
 import os
 import signal
 import sys
+import threading
 from typing import Callable
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -115,36 +116,37 @@ def planner_params_from_node(node: Node) -> PlannerParams:
                             for name in planner_field_names()})
 
 
-def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 def run_node(factory: Callable[[], Node], name: str, args=None) -> int:
     """
     Create a node and spin it until Ctrl-C, SIGTERM, an external shutdown or ``node.finished``.
 
     rclpy's own signal handlers are not installed: they would shut the context down before
-    the node's ``shutdown()`` (the final zero command) could publish. SIGINT and SIGTERM raise
-    KeyboardInterrupt instead. A bad parameter or file (ValueError, ParameterException) is one
-    line on stderr and exit code 2, never a traceback.
+    the node's ``shutdown()`` (the final zero command) could publish. SIGINT and SIGTERM only
+    set a flag, checked between spin slices, so a signal never interrupts a callback half way.
+    A bad parameter or file (ValueError, ParameterException) is one line on stderr and exit
+    code 2, never a traceback.
     """
+    stop = threading.Event()
+
+    def request_stop(signum, frame):
+        stop.set()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     code = 0
     try:
         node = factory()
         if os.environ.get('NAV_SUBGOAL_EXECUTOR', 'events') == 'events':
             # rclpy's EventsExecutor (experimental in Jazzy): a C++ event loop, far less
-            # overhead per message than the SingleThreadedExecutor. It does not see Python
-            # signals while it blocks, so spin in short slices.
+            # overhead per message than the SingleThreadedExecutor.
             executor = EventsExecutor(context=node.context)
             executor.add_node(node)
-            while node.context.ok() and not getattr(node, 'finished', False):
-                executor.spin_once(timeout_sec=0.1)
+            spin_once = executor.spin_once
         else:
-            while node.context.ok() and not getattr(node, 'finished', False):
-                rclpy.spin_once(node, timeout_sec=0.1)
+            def spin_once(timeout_sec):
+                rclpy.spin_once(node, timeout_sec=timeout_sec)
+        while node.context.ok() and not stop.is_set() and not getattr(node, 'finished', False):
+            spin_once(timeout_sec=0.1)
         code = int(getattr(node, 'exit_code', 0))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -156,5 +158,6 @@ def run_node(factory: Callable[[], Node], name: str, args=None) -> int:
             node.shutdown()
             node.destroy_node()
         rclpy.try_shutdown()
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return code
