@@ -39,3 +39,6 @@ obstacles:
   # obstacles in the lanes to both exits of the first blocking boundary (Fig. 11)
   - circle: {center: [2.88, 2.72], radius: 0.2}
   - rectangle: {center: [4.4, 1.75], size: [0.7, 0.25], yaw: 0.2}
+  # two more pillars that the lanes to the exits cross: the blocking set grows (Alg. 1-2)
+  - circle: {center: [2.72, 3.24], radius: 0.23}
+  - circle: {center: [3.85, 2.15], radius: 0.15}
