@@ -5,8 +5,9 @@ Both nodes run as separate processes on a private, random ROS domain (localhost 
 only), with config/nav_subgoal.yaml. The demo sends the world's goal on ``goal_pose``, prints
 the planner's mode and distance to goal once a second from ``~/status``, and on the outcome
 prints it (``outcome: reached ...``), writes a PNG of the path it recorded from ``odom`` and
-exits 0 when the goal was reached (1 otherwise). The child processes are stopped on every
-path out, Ctrl-C included.
+exits 0 when the goal was reached (1 otherwise). With ``--bag DIR`` it also records the run
+(nav_subgoal.bag.recorder.TopicRecorder) on the simulated clock of fake_laser_node. The child
+processes are stopped on every path out, Ctrl-C included.
 """
 from __future__ import annotations
 
@@ -39,18 +40,36 @@ def share_file(relative: str) -> Path:
     return here
 
 
-def planner_overrides(world) -> list[str]:
-    """Return ``name:=value`` planner parameters that match a world's robot and laser mount."""
-    values = {name: value for name, value in world.robot.items()}
+def planner_values(world) -> dict:
+    """Return the planner parameters that match a world's robot and laser mount."""
+    values = dict(world.robot)
     for src, dst in (('mount_x_m', 'laser_x_m'), ('mount_y_m', 'laser_y_m'),
                      ('mount_yaw_rad', 'laser_yaw_rad')):
         if src in world.laser:
             values[dst] = world.laser[src]
-    out = []
-    for name, value in values.items():
-        out.append(f'{name}:={value}' if isinstance(value, str) else
-                   f'{name}:={float(value)!r}')
-    return out
+    return values
+
+
+def planner_overrides(world) -> list[str]:
+    """Return ``name:=value`` planner parameters that match a world's robot and laser mount."""
+    return [f'{name}:={value}' if isinstance(value, str) else f'{name}:={float(value)!r}'
+            for name, value in planner_values(world).items()]
+
+
+def _planner_params(world, extra: list[str]):
+    """Return the PlannerParams the planner runs with (world values, then ``-p`` overrides)."""
+    from dataclasses import fields
+
+    import yaml
+
+    from nav_subgoal.params import PlannerParams
+    known = {f.name for f in fields(PlannerParams)}
+    values = {k: float(v) if k != 'strategy' else v for k, v in planner_values(world).items()}
+    for item in extra:
+        name, _, text = item.partition(':=')
+        if name in known:
+            values[name] = yaml.safe_load(text)
+    return PlannerParams().with_changes(**values)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -65,6 +84,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='ROS domain id (default: a random one in 1..100)')
     parser.add_argument('-p', '--param', action='append', default=[], metavar='NAME:=VALUE',
                         help='extra planner_node parameter, e.g. -p strategy:=right')
+    parser.add_argument('--bag', type=Path, default=None, metavar='DIR',
+                        help='record the run as a rosbag2 directory (MCAP; scan, odom, cmd_vel, '
+                             'goal_pose, status and markers, stamped with sim time)')
     parser.add_argument('--verbose', action='store_true',
                         help="show the nodes' own log output")
 
@@ -157,9 +179,12 @@ def run(args: argparse.Namespace) -> int:
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     children = _Children(env, log_dir, args.verbose)
     try:
+        # With --bag the run is stamped with the fake laser's simulated clock.
+        sim_time = ['-p', 'use_sim_time:=true'] if args.bag is not None else []
         children.start('fake_laser_node', ['--params-file', str(config),
-                                           '-p', f'world_file:={world_path}'])
-        overrides = planner_overrides(world) + list(args.param)
+                                           '-p', f'world_file:={world_path}', *sim_time,
+                                           *(['-p', 'publish_clock:=true'] if sim_time else [])])
+        overrides = planner_overrides(world) + list(args.param) + sim_time[1:]
         children.start('planner_node', ['--params-file', str(config),
                                         *[a for p in overrides for a in ('-p', p)]])
         return _drive(world, world_path, domain_id, children, args)
@@ -180,15 +205,21 @@ def _drive(world, world_path: Path, domain_id: int, children: _Children, args) -
     from nav_msgs.msg import Odometry
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
     from std_msgs.msg import String
 
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id,
                signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node('nav_subgoal_demo', context=context)
+    overrides = [Parameter('use_sim_time', value=True)] if args.bag is not None else []
+    node = rclpy.create_node('nav_subgoal_demo', context=context, parameter_overrides=overrides)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
+    recorder = None
+    if args.bag is not None:
+        from nav_subgoal.bag.recorder import TopicRecorder
+        recorder = TopicRecorder(node, args.bag, params=_planner_params(world, args.param))
     status: dict = {}
     path_xy: list = []
 
@@ -239,8 +270,14 @@ def _drive(world, world_path: Path, domain_id: int, children: _Children, args) -
         png = _plot(world, path_xy, world.goal, Path(args.png), title, radius)
         print(f'outcome: {outcome} ({status.get("reason", "")}) after {t:.1f} s, path '
               f'{length:.2f} m; picture: {png}', flush=True)
+        if recorder is not None:
+            executor.spin_once(timeout_sec=0.2)        # the last markers and commands
+            bag, recorder = recorder.close(), None
+            print(f'bag: {bag}', flush=True)
         return 0 if outcome == 'reached' else 1
     finally:
+        if recorder is not None:
+            recorder.abort()            # no outcome: never leave a bag that looks complete
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)

@@ -15,6 +15,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
+import yaml
 
 from nav_subgoal import ros_conversions as conv
 from nav_subgoal.demo import planner_overrides
@@ -51,8 +52,9 @@ def test_demo_reaches_the_goal_in_two_shipped_worlds(tmp_path):
     """The planner and the fake laser, as separate processes, drive two worlds to the goal."""
     runs = []
     for name in DEMO_WORLDS:
+        extra = ('--bag', str(tmp_path / 'run_bag')) if name == DEMO_WORLDS[0] else ()
         runs.append((name, _demo(rosutil.WORLDS / name, tmp_path / f'{name}.png',
-                                 rosutil.new_domain_id())))
+                                 rosutil.new_domain_id(), *extra)))
     try:
         time.sleep(3.0)
         children = [pid for _name, proc in runs for pid in _children_of(proc.pid)]
@@ -64,6 +66,14 @@ def test_demo_reaches_the_goal_in_two_shipped_worlds(tmp_path):
             assert 'mode=' in out and 'distance to goal=' in out
             assert (tmp_path / f'{name}.png').stat().st_size > 10_000
         assert not [pid for pid in children if _alive(pid)]
+        # --bag: a finished rosbag2 directory with the run's topics, on the simulated clock.
+        info = yaml.safe_load((tmp_path / 'run_bag' / 'metadata.yaml').read_text())
+        counts = {t['topic_metadata']['name']: t['message_count']
+                  for t in info['rosbag2_bagfile_information']['topics_with_message_count']}
+        assert counts['/scan'] > 100 and counts['/cmd_vel'] > 100 and counts['/goal_pose'] == 1
+        assert counts['/planner_node/status'] > 10 and counts['/planner_node/markers'] > 10
+        start_ns = info['rosbag2_bagfile_information']['starting_time']['nanoseconds_since_epoch']
+        assert start_ns < 60e9                 # sim time, not the wall clock
     finally:
         for _name, proc in runs:
             if proc.poll() is None:
