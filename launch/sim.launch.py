@@ -5,7 +5,8 @@ Start fake_laser_node and planner_node with config/nav_subgoal.yaml and a world.
     ros2 launch nav_subgoal sim.launch.py world:=/path/to/world.yaml namespace:=robot1
 
 fake_laser_node publishes the world's goal once (publish_goal), so the robot drives off at
-once; send other goals with RViz's 2D Goal Pose tool (fixed frame: odom).
+once; send other goals with RViz's 2D Goal Pose tool (fixed frame: odom). A world whose laser
+is mounted off the robot's centre needs the same mount in planner_node's laser_* parameters.
 """
 import os
 
@@ -24,6 +25,7 @@ def generate_launch_description():
     world = LaunchConfiguration('world')
     namespace = LaunchConfiguration('namespace')
     use_sim_time = LaunchConfiguration('use_sim_time')
+    cmd_vel = LaunchConfiguration('cmd_vel_topic')
     return LaunchDescription([
         DeclareLaunchArgument('world', default_value=default_world,
                               description='world YAML or map_server map YAML'),
@@ -31,6 +33,8 @@ def generate_launch_description():
                               description='namespace of both nodes and their topics'),
         DeclareLaunchArgument('use_sim_time', default_value='false',
                               description='fake_laser_node publishes /clock; both nodes use it'),
+        DeclareLaunchArgument('cmd_vel_topic', default_value='cmd_vel',
+                              description='topic of the velocity commands'),
         Node(
             package='nav_subgoal',
             executable='fake_laser_node',
@@ -40,6 +44,7 @@ def generate_launch_description():
             parameters=[params_file, {'world_file': world, 'publish_goal': True,
                                       'publish_clock': use_sim_time,
                                       'use_sim_time': use_sim_time}],
+            remappings=[('cmd_vel', cmd_vel)],
         ),
         Node(
             package='nav_subgoal',
@@ -48,7 +53,6 @@ def generate_launch_description():
             namespace=namespace,
             output='screen',
             parameters=[params_file, {'use_sim_time': use_sim_time}],
-            remappings=[('cmd_vel', 'cmd_vel'), ('scan', 'scan'), ('odom', 'odom'),
-                        ('goal_pose', 'goal_pose')],
+            remappings=[('cmd_vel', cmd_vel)],
         ),
     ])
