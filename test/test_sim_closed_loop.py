@@ -92,35 +92,30 @@ def test_shipped_world_ideal_laser(name, strategy):
     check(name, run(name, strategy))
 
 
-NOISE_XFAIL = {('spiral', 'right')}
-NOISE_REASON = ('navigator: in the spiral, following right ping-pongs along the inner corridor '
-                '(subgoals alternate between its two ends); with sigma = 1 cm and 1% dropouts '
-                'the robot passes its follow start again and the run ends "unreachable: boundary '
-                'following came back to where it began" although the corridor leads out '
-                '(reported to the lead)')
-
-
-def _noise_cases():
-    for name in sorted(EXPECTED):
-        for strategy in STRATEGIES:
-            marks = [pytest.mark.xfail(strict=True, raises=AssertionError, reason=NOISE_REASON)] \
-                if (name, strategy) in NOISE_XFAIL else []
-            yield pytest.param(name, strategy, marks=marks, id=f'{name}-{strategy}')
-
-
-@pytest.mark.parametrize('name, strategy', list(_noise_cases()))
+@pytest.mark.parametrize('strategy', STRATEGIES)
+@pytest.mark.parametrize('name', sorted(EXPECTED))
 def test_shipped_world_noisy_laser(name, strategy):
     check(name, run(name, strategy, noise_sigma_m=0.01, dropout_prob=0.01))
 
 
-LOOP_REASON = ('navigator: with sigma = 1 cm and 1% dropouts at the CLI default 10 Hz, the run '
-               'ends "unreachable: boundary following came back to where it began" in a world '
-               'whose goal is reachable (reported to the lead)')
+LOOP_REASON = ('navigator: spiral, closer, sigma = 1 cm, 1% dropouts, 10 Hz: at t = 60 s a noisy '
+               'return inside r near the corner (3.65, 2.65) triggers a contact recovery; the '
+               're-plan after it follows the other way (subgoal (3.41, 4.40), back up the '
+               'corridor), the robot circles the inner arm and at t = 151 s the run ends '
+               '"unreachable: boundary following came back to where it began" although the '
+               'spiral leads out (reported to the lead)')
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=LOOP_REASON)
-@pytest.mark.parametrize('name, strategy', [('spiral', 'left'), ('spiral', 'closer'),
-                                            ('maze', 'right')])
+def test_noisy_spiral_closer_at_the_default_period():
+    w = world('spiral')
+    result = run_closed_loop(w, params_for_world(w, strategy='closer'),
+                             laser_for_world(w, noise_sigma_m=0.01, dropout_prob=0.01),
+                             max_time_s=MAX_TIME_S, control_period_s=0.1, seed=1)
+    check('spiral', result)
+
+
+@pytest.mark.parametrize('name, strategy', [('spiral', 'left'), ('maze', 'right')])
 def test_noisy_laser_at_the_default_period(name, strategy):
     w = world(name)
     result = run_closed_loop(w, params_for_world(w, strategy=strategy),
