@@ -16,6 +16,7 @@ Readings (../shared/paper-notes.md):
 - A scanner of less than 360 degrees: the robot drives only toward a direction it sees;
   otherwise it turns in place (always safe for a disc) to look first.
 - A return closer than r to C: stop planning and move away from the returns, never across one.
+- A scan whose beams are mostly invalid (NaN) shows nothing safe: the robot stops.
 """
 from __future__ import annotations
 
@@ -42,6 +43,7 @@ from nav_subgoal.types import LaserScan, Mode, NavigatorOutput, Pose2D, Velocity
 
 VIEW_MARGIN_RAD = 0.2       # a direction counts as seen this far inside the scanned sector
 RECOVERY_SPEED_FRACTION = 0.25
+MAX_INVALID_FRACTION = 0.5  # more NaN beams than this and the robot stops
 
 
 @dataclass
@@ -135,6 +137,11 @@ class Navigator:
         d = float(np.hypot(*(g - c)))
         if d <= p.goal_tolerance_m:                                   # Alg. 3 Step 1(a)
             return self._finish(Mode.GOAL_REACHED, 'goal reached', opf, obf, d)
+        if opf.nan_count > MAX_INVALID_FRACTION * max(opf.beam_count, 1):
+            # Most beams say nothing (REP 117 NaN): the scan cannot show that a path is safe.
+            self._reason = (f'{opf.nan_count} of {opf.beam_count} beams are invalid (NaN): '
+                            'stopped until the scan is usable')
+            return self._output(STOP, opf, obf, d, False)
         close = opf.distance_m < p.effective_radius_m
         if close.any():
             return self._recover(opf, obf, pose, close, d, dt_s)

@@ -4,7 +4,8 @@ Readings of the paper (see ../shared/paper-notes.md):
 - every return is transformed into the odom frame first; distances to the robot are from its
   centre C, while the angular term r_i * delta uses the beam's own range;
 - only finite returns with range_min <= r_i < range_max are obstacle points (REP 117: +inf no
-  return, -inf too close, NaN invalid; a reading at range_max is the scanner's "no echo");
+  return, NaN invalid; a reading at range_max is the scanner's "no echo"); a -inf reading
+  ("too close") is an obstacle point at range_min, the nearest place it can be;
 - a negative angle_increment is reversed on input so that indices run counter-clockwise.
 """
 from __future__ import annotations
@@ -40,6 +41,7 @@ class ObstaclePointField:
     beam_count: int
     invalid_count: int          # beams that are not obstacle points
     range_max_m: float = math.inf
+    nan_count: int = 0          # beams with no valid reading at all (NaN)
     remembered_count: int = 0   # points from the scan memory, appended after the scan's own
     _radius_cache: dict = field(default_factory=dict, compare=False, repr=False)
 
@@ -110,6 +112,9 @@ def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
         angle_min, inc = angle_min + inc * (n - 1), -inc
     delta = inc
     # Eq. 1: O_i = (r_i, theta_i); keep only real returns.
+    too_close = np.isneginf(ranges)
+    nan_count = int(np.isnan(ranges).sum())
+    ranges = np.where(too_close, scan.range_min_m, ranges)
     valid = np.isfinite(ranges) & (ranges >= scan.range_min_m) & (ranges < scan.range_max_m)
     r_i = ranges[valid]
     sensor = pose.compose(Pose2D(params.laser_x_m, params.laser_y_m, params.laser_yaw_rad))
@@ -125,4 +130,5 @@ def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
         uncertainty_m=u, center_xy=center, sensor_pose=sensor, angle_min_rad=angle_min,
         angle_max_rad=angle_min + inc * max(n - 1, 0), angular_resolution_rad=delta,
         full_circle=bool(full), beam_count=n, invalid_count=int(n - r_i.size),
+        nan_count=nan_count,
         range_max_m=float(scan.range_max_m))

@@ -90,8 +90,10 @@ def ref_obstacle_points(scan, pose, params):
     opf.full_circle = n > 2 and n * delta >= 2.0 * math.pi - 0.5 * delta
     for j in order:
         r_j = ranges[j]
+        if r_j == -math.inf:
+            r_j = float(scan.range_min_m)  # REP 117 "too close": at range_min at the nearest
         if math.isnan(r_j) or math.isinf(r_j):
-            continue  # REP 117: NaN invalid, +inf no return, -inf too close
+            continue  # REP 117: NaN invalid, +inf no return
         if not scan.range_min_m <= r_j < scan.range_max_m:
             continue
         theta = syaw + scan.angle_min_rad + inc * j

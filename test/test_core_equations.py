@@ -73,9 +73,12 @@ def test_eq2_extra_uncertainty_term_is_added_to_the_angular_term():
 def test_eq3_rep117_values_and_out_of_range_returns_are_not_points():
     ranges = [1.0, math.nan, math.inf, -math.inf, 0.01, 10.0, 11.0, 2.0]
     opf = build_obstacle_point_field(scan(ranges, rmin=0.02, rmax=10.0), Pose2D(), P)
-    assert list(opf.beam_index) == [0, 7]
-    assert opf.invalid_count == 6
-    assert opf.size == 2
+    # NaN, +inf, below range_min, at and above range_max: no point. -inf ("too close") is a
+    # point at range_min, the nearest place the obstacle can be.
+    assert list(opf.beam_index) == [0, 3, 7]
+    assert opf.range_m[1] == pytest.approx(0.02)
+    assert opf.invalid_count == 5 and opf.nan_count == 1
+    assert opf.size == 3
 
 
 def test_eq3_points_are_counter_clockwise_for_a_reversed_scanner():

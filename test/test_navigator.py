@@ -220,3 +220,23 @@ def test_leaves_following_only_where_moving_toward_the_goal_makes_progress():
             assert np.hypot(*(out.subgoal_xy - [3.0, 0.0])) < out.distance_to_goal_m
     d_mins = [o.d_min_m for o in outs if o.mode is Mode.FOLLOWING_RIGHT]
     assert all(b <= a for a, b in zip(d_mins, d_mins[1:]))   # d_min never grows
+
+
+@pytest.mark.parametrize('fill', [math.nan, -math.inf])
+def test_a_scan_of_invalid_or_too_close_readings_never_lets_the_robot_drive(fill):
+    nav = Navigator(PlannerParams())
+    nav.set_goal(3.0, 0.0)
+    bad = LaserScan(-math.pi, 2 * math.pi / 360, 0.05, 8.0, np.full(360, fill))
+    for _ in range(5):
+        out = nav.step(bad, Pose2D(), 0.1)
+        assert out.command.linear_mps == 0.0
+    assert out.reason
+
+
+def test_too_close_readings_are_obstacle_points_at_range_min():
+    ranges = np.full(360, np.inf)
+    ranges[0] = -math.inf                        # REP 117: something inside range_min
+    from nav_subgoal.obstacle_points import build_obstacle_point_field
+    opf = build_obstacle_point_field(LaserScan(-math.pi, 2 * math.pi / 360, 0.05, 8.0, ranges),
+                                     Pose2D(), PlannerParams())
+    np.testing.assert_allclose(opf.points_xy, [[-0.05, 0.0]], atol=1e-12)
