@@ -101,7 +101,9 @@ class _Children:
     def start(self, name: str, ros_args: list[str]) -> None:
         log = self.log_dir / f'demo_{name}.log'
         out = None if self.verbose else open(log, 'w')
-        cmd = [sys.executable, '-m', f'{PACKAGE}.{name}', '--ros-args', *ros_args]
+        script = Path(sys.executable).parent / name   # the console script beside Python
+        start = [str(script)] if script.exists() else [sys.executable, '-m', f'{PACKAGE}.{name}']
+        cmd = [*start, '--ros-args', *ros_args]
         try:
             proc = subprocess.Popen(cmd, env=self.env, stdout=out, stderr=subprocess.STDOUT,
                                     stdin=subprocess.DEVNULL, start_new_session=True)

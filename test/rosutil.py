@@ -56,8 +56,15 @@ class NodeProcess:
 
     @classmethod
     def module(cls, module: str, domain_id: int, ros_args: list[str] = (), **kwargs):
-        """Start ``python -m module --ros-args ...`` with this interpreter."""
-        command = [sys.executable, '-m', module]
+        """Start the node of ``module`` through its console script, with ``--ros-args ...``.
+
+        The script is the one ``make setup`` installed beside this interpreter
+        (``.venv/bin/planner_node``, ``.venv/bin/fake_laser_node``), as a user starts it.
+        """
+        script = Path(sys.executable).parent / module.rsplit('.', 1)[-1]
+        if not script.exists():
+            raise FileNotFoundError(f'console script {script} is not installed (make setup)')
+        command = [str(script)]
         if ros_args:
             command += ['--ros-args', *ros_args]
         return cls(command, domain_id, name=module.rsplit('.', 1)[-1], **kwargs)
