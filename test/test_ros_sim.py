@@ -36,7 +36,8 @@ def _children_of(pid: int) -> list[int]:
     out = subprocess.run(['ps', '-eo', 'pid=,ppid=,args='], capture_output=True,
                          text=True).stdout
     return [int(f[0]) for f in (line.split(None, 2) for line in out.splitlines())
-            if len(f) == 3 and int(f[1]) == pid and '-m nav_subgoal.' in f[2]]
+            if len(f) == 3 and int(f[1]) == pid
+            and any(node in f[2] for node in ('planner_node', 'fake_laser_node'))]
 
 
 def _alive(pid: int) -> bool:
@@ -70,7 +71,8 @@ def test_demo_reaches_the_goal_in_two_shipped_worlds(tmp_path):
         info = yaml.safe_load((tmp_path / 'run_bag' / 'metadata.yaml').read_text())
         counts = {t['topic_metadata']['name']: t['message_count']
                   for t in info['rosbag2_bagfile_information']['topics_with_message_count']}
-        assert counts['/scan'] > 100 and counts['/cmd_vel'] > 100 and counts['/goal_pose'] == 1
+        # the demo re-sends the goal each second until the status shows it
+        assert counts['/scan'] > 100 and counts['/cmd_vel'] > 100 and counts['/goal_pose'] >= 1
         assert counts['/planner_node/status'] > 10 and counts['/planner_node/markers'] > 10
         start_ns = info['rosbag2_bagfile_information']['starting_time']['nanoseconds_since_epoch']
         assert start_ns < 60e9                 # sim time, not the wall clock
