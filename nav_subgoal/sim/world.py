@@ -71,6 +71,7 @@ class OccupancyGrid:
     source: Path | None = None
     _edt_cells: np.ndarray | None = field(default=None, init=False, repr=False)
     _padded_flat: np.ndarray | None = field(default=None, init=False, repr=False)
+    _empty: bool | None = field(default=None, init=False, repr=False)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -116,7 +117,9 @@ class OccupancyGrid:
         """
         cells = self.to_cells(xy)
         h, w = self.shape
-        if not self.occupied.any():
+        if self._empty is None:
+            self._empty = not bool(self.occupied.any())
+        if self._empty:
             return np.full(len(cells), np.inf)
         ix = np.floor(cells[:, 0]).astype(np.int64)
         iy = np.floor(cells[:, 1]).astype(np.int64)
