@@ -74,13 +74,26 @@ def _exit(center_xy, point_xy, radius_m: float, tangent_m: float, phi: float,
     return np.array([tx + k * (tx - point_xy[0]), ty + k * (ty - point_xy[1])])
 
 
+def _tangents_from(opf: ObstaclePointField, params: PlannerParams, center_xy: np.ndarray,
+                   idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """tangent_angles of the points idx; from the OPF's own centre C they are computed once."""
+    radii = opf.expanded_radius_m(params)
+    if center_xy is opf.center_xy or np.array_equal(center_xy, opf.center_xy):
+        key = ('tangents', params.effective_radius_m)
+        cached = opf._radius_cache.get(key)
+        if cached is None:
+            cached = opf._radius_cache[key] = tangent_angles(opf.center_xy, opf.points_xy, radii)
+        return cached[0][idx], cached[1][idx], cached[2][idx]
+    return tangent_angles(center_xy, opf.points_xy[idx], radii[idx])
+
+
 def boundary_exits(opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
                    center_xy: np.ndarray, k: int) -> tuple[Exit, Exit]:
     """(LeftExit(b), RightExit(b)) with LeftObst(b) / RightObst(b), for boundary k (Fig. 6)."""
     idx = obf.members(k)
     p = opf.points_xy[idx]
     radii = opf.expanded_radius_m(params)[idx]
-    bearing, half, tangent = tangent_angles(center_xy, p, radii)
+    bearing, half, tangent = _tangents_from(opf, params, center_xy, idx)
     base = unwrap(bearing)
     out = []
     for side in (LEFT, RIGHT):

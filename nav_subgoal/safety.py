@@ -27,10 +27,11 @@ def lane_distances(points_xy: np.ndarray, a_xy: np.ndarray, b_xy: np.ndarray,
 
 
 def _lane_sq_distances(px: np.ndarray, py: np.ndarray, a_xy, b_xy,
-                       open_lane: bool) -> np.ndarray:
+                       open_lane: bool, relative: bool = False) -> np.ndarray:
+    """Squared distances to [AB]; with ``relative`` px, py are already O - A."""
     ax, ay = float(a_xy[0]), float(a_xy[1])
     abx, aby = float(b_xy[0]) - ax, float(b_xy[1]) - ay
-    apx, apy = px - ax, py - ay
+    apx, apy = (px, py) if relative else (px - ax, py - ay)
     length2 = abx * abx + aby * aby
     if length2 == 0.0:
         return apx * apx + apy * apy
@@ -57,10 +58,24 @@ def unsafe_mask(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarray
                 s_xy: np.ndarray, open_lane: bool = False,
                 subset: np.ndarray | None = None) -> np.ndarray:
     """Return the points O_i in Gamma([CS], r + u_i) (Sec. 3), optionally among ``subset``."""
-    p = opf.points_xy
-    inside = _lane_sq_distances(p[:, 0], p[:, 1], c_xy, s_xy, open_lane) < _limits_sq(
-        opf, params)
+    if c_xy is opf.center_xy or np.array_equal(c_xy, opf.center_xy):
+        vx, vy = _from_center(opf)  # every lane of a planning cycle starts at C
+        d2 = _lane_sq_distances(vx, vy, c_xy, s_xy, open_lane, relative=True)
+    else:
+        d2 = _lane_sq_distances(opf.points_xy[:, 0], opf.points_xy[:, 1], c_xy, s_xy,
+                                open_lane)
+    inside = d2 < _limits_sq(opf, params)
     return inside if subset is None else inside & subset
+
+
+def _from_center(opf: ObstaclePointField) -> tuple[np.ndarray, np.ndarray]:
+    """Return O_i - C as two contiguous arrays, cached on the OPF."""
+    cached = opf._radius_cache.get('from_center')
+    if cached is None:
+        v = opf.points_xy - opf.center_xy
+        cached = opf._radius_cache['from_center'] = (np.ascontiguousarray(v[:, 0]),
+                                                     np.ascontiguousarray(v[:, 1]))
+    return cached
 
 
 def unsafe_indices(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarray,
