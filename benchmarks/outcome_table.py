@@ -64,7 +64,8 @@ def main(argv: list[str] | None = None) -> int:
                           f'{result.reason[:60]}', flush=True)
     for laser_name, (ok, n) in tally.items():
         print(f'{laser_name}: {ok}/{n} runs with the expected outcome and no contact')
-    print(f'all: {good}/{total} ({good / max(total, 1):.0%}), CPU {time.process_time() - t0:.0f} s')
+    cpu_s = time.process_time() - t0
+    print(f'all: {good}/{total} ({good / max(total, 1):.0%}), CPU {cpu_s:.0f} s')
     return 0
 
 

@@ -92,7 +92,7 @@ class Navigator:
     def set_params(self, params: PlannerParams) -> None:
         """Use new parameters from the next scan on; the current segment is re-planned."""
         self._params = params
-        self._plan = None
+        self._replan_needed = True
 
     def set_goal(self, x_m: float, y_m: float) -> None:
         """Start a new run toward (x, y) in the odom frame."""
@@ -117,6 +117,7 @@ class Navigator:
         self._d_min = math.nan
         self._side: int | None = None
         self._plan: _Plan | None = None
+        self._replan_needed = False
         self._follow_start: np.ndarray | None = None
         self._follow_heading = np.zeros(2)
         self._left_start = False
@@ -146,7 +147,7 @@ class Navigator:
         if close.any():
             return self._recover(opf, obf, pose, close, d, dt_s)
         if self._mode is Mode.CONTACT:
-            self._mode, self._plan = self._resume_mode, None
+            self._mode = self._resume_mode   # re-plan, from the last plan's OPAS (Step 5)
         inside = np.hypot(*(opf.points_xy - g).T) + p.goal_tolerance_m < \
             opf.expanded_radius_m(p)
         if inside.any():
@@ -171,8 +172,9 @@ class Navigator:
                                     'it began without getting closer than d_min', opf, obf, d)
         replanned = False
         plan = self._plan
-        if plan is None or self._reached(plan, c) or not segment_is_safe(
-                opf, p, c, plan.subgoal_xy):
+        if plan is None or self._replan_needed or self._reached(plan, c) or \
+                not segment_is_safe(opf, p, c, plan.subgoal_xy):
+            self._replan_needed = False
             plan = self._replan(opf, obf, c, d)
             replanned = True
             if plan is None:
@@ -303,7 +305,7 @@ class Navigator:
         p = self._params
         if self._mode is not Mode.CONTACT:
             self._resume_mode = self._mode
-        self._mode, self._plan = Mode.CONTACT, None
+        self._mode, self._replan_needed = Mode.CONTACT, True
         c = pose.xy
         push = (c - opf.points_xy[close]) / np.maximum(opf.distance_m[close], 1e-9)[:, None]
         away = push.sum(axis=0)
@@ -333,7 +335,7 @@ class Navigator:
     def _output(self, command: VelocityCommand, opf, obf, d: float,
                 replanned: bool) -> NavigatorOutput:
         self._command = command
-        plan = self._plan
+        plan = None if self._mode is Mode.CONTACT else self._plan
         if plan is not None and self._mode in (Mode.MOVING_TO_GOAL, Mode.FOLLOWING_LEFT,
                                                Mode.FOLLOWING_RIGHT):
             if replanned or self._reason in ('new goal', 'goal cancelled'):

@@ -98,24 +98,10 @@ def test_shipped_world_noisy_laser(name, strategy):
     check(name, run(name, strategy, noise_sigma_m=0.01, dropout_prob=0.01))
 
 
-LOOP_REASON = ('navigator: spiral, closer, sigma = 1 cm, 1% dropouts, 10 Hz: at t = 60 s a noisy '
-               'return inside r near the corner (3.65, 2.65) triggers a contact recovery; the '
-               're-plan after it follows the other way (subgoal (3.41, 4.40), back up the '
-               'corridor), the robot circles the inner arm and at t = 151 s the run ends '
-               '"unreachable: boundary following came back to where it began" although the '
-               'spiral leads out (reported to the lead)')
-
-
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=LOOP_REASON)
-def test_noisy_spiral_closer_at_the_default_period():
-    w = world('spiral')
-    result = run_closed_loop(w, params_for_world(w, strategy='closer'),
-                             laser_for_world(w, noise_sigma_m=0.01, dropout_prob=0.01),
-                             max_time_s=MAX_TIME_S, control_period_s=0.1, seed=1)
-    check('spiral', result)
-
-
-@pytest.mark.parametrize('name, strategy', [('spiral', 'left'), ('maze', 'right')])
+# The noisy cases that once failed at 10 Hz: corridor ping-pong (spiral left, maze right) and a
+# contact recovery that re-planned from the wrong boundary (spiral closer).
+@pytest.mark.parametrize('name, strategy', [('spiral', 'left'), ('maze', 'right'),
+                                            ('spiral', 'closer')])
 def test_noisy_laser_at_the_default_period(name, strategy):
     w = world(name)
     result = run_closed_loop(w, params_for_world(w, strategy=strategy),
