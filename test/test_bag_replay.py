@@ -217,3 +217,20 @@ def test_scan_topic_choice(tmp_path):
         ('/chatter', 'std_msgs/msg/String', 0.0, {'data': 'x'})])
     with pytest.raises(ValueError, match='not a sensor_msgs/msg/LaserScan'):
         replay(chatter, scan_topic='/chatter')
+
+
+def test_sim_cli_bag_replays_to_the_same_cmd_vel(tmp_path):
+    """``nav-subgoal sim WORLD --bag DIR``, then ``nav-subgoal replay DIR``: the same cmd_vel."""
+    bag, out = tmp_path / 'run', tmp_path / 'replayed'
+    sim = subprocess.run([sys.executable, '-m', 'nav_subgoal.cli', 'sim',
+                          str(BAGS.parent / 'config' / 'worlds' / 'u_trap.yaml'), '--quiet',
+                          '--max-time', '8', '--bag', str(bag)],
+                         capture_output=True, text=True, timeout=120)
+    assert sim.returncode == 0, sim.stderr
+    assert (bag / 'metadata.yaml').exists()
+    rep = subprocess.run([sys.executable, '-m', 'nav_subgoal.cli', 'replay', str(bag), '--out',
+                          str(out)], capture_output=True, text=True, timeout=120)
+    assert rep.returncode == 0, rep.stderr
+    recorded = commands(bag)
+    assert len(recorded) > 50 and any(v > 0 for v, _ in recorded)
+    assert commands(out) == recorded

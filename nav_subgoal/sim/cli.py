@@ -53,6 +53,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              'blocked cycle)')
     parser.add_argument('--json', default=None, metavar='FILE|-',
                         help='write the JSON summary to FILE, or only it to stdout with -')
+    parser.add_argument('--bag', default=None, metavar='DIR',
+                        help='also record the run as a rosbag2 MCAP bag in DIR (/scan, /odom, '
+                             '/cmd_vel, /goal_pose, status, markers; sim time); '
+                             '`nav-subgoal replay DIR` reproduces its cmd_vel exactly')
     parser.add_argument('--quiet', action='store_true', help='no progress lines')
 
 
@@ -111,6 +115,16 @@ def run(args: argparse.Namespace) -> int:
                  snapshot=snapshot)
         print(f'wrote {args.plot}', file=sys.stderr)
     summary = result.to_dict()
+    if args.bag:
+        # The bag holds the run as a recorder receives it (float32 ranges, ns stamps); the
+        # planner is fed those very messages, so an offline replay gives the same cmd_vel.
+        from nav_subgoal.bag.recorder import record_sim_run
+        recording = record_sim_run(world, params, laser, args.bag, max_time_s=args.max_time,
+                                   seed=args.seed, start=start, goal=goal,
+                                   control_period_s=args.period)
+        summary['bag'] = recording.to_dict()
+        print(f'wrote {recording.path} ({recording.outcome}, {recording.cycles} scans)',
+              file=sys.stderr)
     if args.json and not json_only:
         Path(args.json).write_text(json.dumps(summary, indent=2) + '\n')
     if json_only:
