@@ -56,6 +56,7 @@ def test_demo_reaches_the_goal_in_two_shipped_worlds(tmp_path):
         extra = ('--bag', str(tmp_path / 'run_bag')) if name == DEMO_WORLDS[0] else ()
         runs.append((name, _demo(rosutil.WORLDS / name, tmp_path / f'{name}.png',
                                  rosutil.new_domain_id(), *extra)))
+    children: list[int] = []
     try:
         time.sleep(3.0)
         children = [pid for _name, proc in runs for pid in _children_of(proc.pid)]
@@ -78,13 +79,12 @@ def test_demo_reaches_the_goal_in_two_shipped_worlds(tmp_path):
         assert start_ns < 60e9                 # sim time, not the wall clock
     finally:
         for _name, proc in runs:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
+            _kill(proc, children)
 
 
 def test_demo_interrupted_leaves_no_node_processes(tmp_path):
     proc = _demo(rosutil.WORLDS / 'default.yaml', tmp_path / 'x.png', rosutil.new_domain_id())
+    children: list[int] = []
     try:
         deadline = time.monotonic() + 30
         while len(_children_of(proc.pid)) < 2 and time.monotonic() < deadline:
@@ -98,9 +98,20 @@ def test_demo_interrupted_leaves_no_node_processes(tmp_path):
         assert 'Traceback' not in out
         assert not [pid for pid in children if _alive(pid)]
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+        _kill(proc, children)
+
+
+def _kill(proc: subprocess.Popen, children: list[int]) -> None:
+    """Kill a demo and its node processes (their own sessions), whatever the test did."""
+    children = children + _children_of(proc.pid)
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    for pid in children:
+        try:
+            os.killpg(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
 
 
 def test_planner_killed_then_fake_laser_stops_the_robot():
