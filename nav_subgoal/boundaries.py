@@ -51,7 +51,11 @@ class BoundaryField:
 def partition_thresholds(opf: ObstaclePointField, params: PlannerParams) -> np.ndarray:
     """Return rho + u_i + u_(i+1) for each adjacent pair (i, i+1), cyclic (eq. 4-5)."""
     u = opf.uncertainty_m
-    return params.rho_m + u + np.roll(u, -1)
+    threshold = u + params.rho_m
+    if u.size:
+        threshold[:-1] += u[1:]
+        threshold[-1] += u[0]
+    return threshold
 
 
 def build_boundary_field(opf: ObstaclePointField, params: PlannerParams) -> BoundaryField:

@@ -29,10 +29,9 @@ def _ramp(target: float, previous: float, max_step: float) -> float:
 def limit(command: VelocityCommand, previous: VelocityCommand, params: PlannerParams,
           dt_s: float) -> VelocityCommand:
     """Apply the speed and acceleration limits to a command."""
-    v = float(np.clip(command.linear_mps, -params.max_linear_speed_mps,
-                      params.max_linear_speed_mps))
-    w = float(np.clip(command.angular_radps, -params.max_angular_speed_radps,
-                      params.max_angular_speed_radps))
+    v_max, w_max = params.max_linear_speed_mps, params.max_angular_speed_radps
+    v = min(max(float(command.linear_mps), -v_max), v_max)
+    w = min(max(float(command.angular_radps), -w_max), w_max)
     dt = max(dt_s, 0.0)
     v = _ramp(v, previous.linear_mps, params.max_linear_accel_mps2 * dt)
     w = _ramp(w, previous.angular_radps, params.max_angular_accel_radps2 * dt)
@@ -48,20 +47,21 @@ def track_segment(pose: Pose2D, start_xy: np.ndarray, target_xy: np.ndarray,
     small heading error does not carry it out of the checked lane. ``may_drive`` False keeps
     the robot turning in place (the direction is not yet seen).
     """
-    c = pose.xy
-    to_target = np.asarray(target_xy, dtype=float) - c
-    distance = float(np.hypot(*to_target))
+    cx, cy = pose.x_m, pose.y_m
+    tx, ty = float(target_xy[0]), float(target_xy[1])
+    sx, sy = float(start_xy[0]), float(start_xy[1])
+    distance = math.hypot(tx - cx, ty - cy)
     if distance < 1e-9:
         return limit(STOP, previous, params, dt_s)
-    seg = np.asarray(target_xy, dtype=float) - start_xy
-    length = float(np.hypot(*seg))
-    aim = np.asarray(target_xy, dtype=float)
+    gx, gy = tx - sx, ty - sy
+    length = math.hypot(gx, gy)
+    ax, ay = tx, ty
     if length > 1e-9:
-        along = float(np.clip((c - start_xy) @ seg / length, 0.0, length))
-        ahead = min(along + max(LOOKAHEAD_M, 0.0), length)
-        aim = start_xy + seg * (ahead / length)
-    error = float(wrap_angle(math.atan2(aim[1] - c[1], aim[0] - c[0]) - pose.yaw_rad))
-    facing = float(wrap_angle(math.atan2(to_target[1], to_target[0]) - pose.yaw_rad))
+        along = min(max(((cx - sx) * gx + (cy - sy) * gy) / length, 0.0), length)
+        ahead = min(along + LOOKAHEAD_M, length) / length
+        ax, ay = sx + gx * ahead, sy + gy * ahead
+    error = wrap_angle(math.atan2(ay - cy, ax - cx) - pose.yaw_rad)
+    facing = wrap_angle(math.atan2(ty - cy, tx - cx) - pose.yaw_rad)
     w = TURN_GAIN * error
     if abs(facing) > params.heading_tolerance_rad or not may_drive:
         return limit(VelocityCommand(0.0, TURN_GAIN * facing), previous, params, dt_s)

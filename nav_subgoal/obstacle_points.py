@@ -112,21 +112,31 @@ def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
         angle_min, inc = angle_min + inc * (n - 1), -inc
     delta = inc
     # Eq. 1: O_i = (r_i, theta_i); keep only real returns.
-    too_close = np.isneginf(ranges)
-    nan_count = int(np.isnan(ranges).sum())
-    ranges = np.where(too_close, scan.range_min_m, ranges)
-    valid = np.isfinite(ranges) & (ranges >= scan.range_min_m) & (ranges < scan.range_max_m)
-    r_i = ranges[valid]
+    finite = np.isfinite(ranges)
+    nan_count = 0
+    if not finite.all():
+        nan_count = int(np.isnan(ranges).sum())
+        too_close = np.isneginf(ranges)
+        if too_close.any():
+            ranges = np.where(too_close, scan.range_min_m, ranges)
+            finite |= too_close
+    valid = finite & (ranges >= scan.range_min_m) & (ranges < scan.range_max_m)
+    index = np.flatnonzero(valid)
+    r_i = ranges[index]
     sensor = pose.compose(Pose2D(params.laser_x_m, params.laser_y_m, params.laser_yaw_rad))
-    theta = sensor.yaw_rad + angle_min + inc * np.flatnonzero(valid)
-    points = np.column_stack((sensor.x_m + r_i * np.cos(theta), sensor.y_m + r_i * np.sin(theta)))
+    theta = (sensor.yaw_rad + angle_min) + inc * index
+    points = np.empty((index.size, 2))
+    np.multiply(r_i, np.cos(theta), out=points[:, 0])
+    np.multiply(r_i, np.sin(theta), out=points[:, 1])
+    points[:, 0] += sensor.x_m
+    points[:, 1] += sensor.y_m
     center = pose.xy
     distance = np.hypot(points[:, 0] - center[0], points[:, 1] - center[1])
     u = uncertainty(r_i, distance, delta, params.effective_radius_m,
                     params.extra_range_uncertainty_m)
     full = n > 2 and delta * n >= 2 * math.pi - 0.5 * delta
     return ObstaclePointField(
-        points_xy=points, beam_index=beam[valid], range_m=r_i, distance_m=distance,
+        points_xy=points, beam_index=beam[index], range_m=r_i, distance_m=distance,
         uncertainty_m=u, center_xy=center, sensor_pose=sensor, angle_min_rad=angle_min,
         angle_max_rad=angle_min + inc * max(n - 1, 0), angular_resolution_rad=delta,
         full_circle=bool(full), beam_count=n, invalid_count=int(n - r_i.size),
