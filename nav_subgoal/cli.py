@@ -14,22 +14,17 @@ SUBCOMMANDS = {
     'demo': ('nav_subgoal.demo', 'start planner_node and fake_laser_node over DDS and drive '
                                  'the default world to its goal'),
     'replay': ('nav_subgoal.bag.replay_cli', 'run the planner offline over a recorded bag'),
-    'walkthrough': ('nav_subgoal.walkthrough', 'run the navigator over a built-in synthetic '
-                                               'scan sequence and print its decisions'),
 }
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser with every available subcommand."""
-    parser = argparse.ArgumentParser(prog='nav-subgoal', description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog='nav-subgoal', description='The sensor-based subgoal planner of Zuo & Chen: '
+        'simulate, demo over ROS 2, replay bags.')
     sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
     for name, (module_name, help_text) in SUBCOMMANDS.items():
-        try:
-            module = importlib.import_module(module_name)
-        except ModuleNotFoundError as error:
-            if error.name and module_name.startswith(error.name):
-                continue  # that part of the package is not installed in this build
-            raise
+        module = importlib.import_module(module_name)
         p = sub.add_parser(name, help=help_text, description=help_text)
         module.add_arguments(p)
         p.set_defaults(_run=module.run)
