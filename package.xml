@@ -27,12 +27,13 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-pil</exec_depend>
-  <exec_depend>python3-mcap</exec_depend>
-  <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- The bag tools (nav_subgoal.bag) also need the pip packages mcap, mcap-ros2-support and
+       rosbags, pinned in requirements.txt (pip install -r requirements.txt); they have no
+       rosdep key that resolves on every platform. The nodes do not import them unless a bag
+       is replayed or recorded. -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
 
-  <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
