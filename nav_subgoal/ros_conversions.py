@@ -345,6 +345,16 @@ def _circle(cx: float, cy: float, r: float, n: int = 32) -> list:
     return _points(np.column_stack([cx + r * np.cos(t), cy + r * np.sin(t)]))
 
 
+def lane_outline(segment, radius_m: float) -> np.ndarray:
+    """Return the closed outline (5, 2) of the lane Gamma([CS], r) around a segment (C, S)."""
+    c, s = np.asarray(segment, dtype=float).reshape(2, 2)
+    d = s - c
+    length = float(np.hypot(*d))
+    normal = np.array([-d[1], d[0]]) / length if length > 0 else np.array([0.0, 1.0])
+    return np.vstack([c + radius_m * normal, s + radius_m * normal, s - radius_m * normal,
+                      c - radius_m * normal, c + radius_m * normal])
+
+
 def markers_from_output(output: NavigatorOutput, *, pose: Pose2D | None, radius_m: float,
                         goal_xy: Sequence[float] | None, stamp, frame_id: str = 'odom',
                         max_points: int = 0):
@@ -439,14 +449,7 @@ def markers_from_output(output: NavigatorOutput, *, pose: Pose2D | None, radius_
             m.points = _points(np.vstack([s, o]))
             arr.markers.append(m)
     if output.segment is not None:
-        seg = np.asarray(output.segment, dtype=float).reshape(2, 2)
-        c, s = seg
-        d = s - c
-        length = float(np.hypot(*d))
-        normal = np.array([-d[1], d[0]]) / length if length > 0 else np.array([0.0, 1.0])
-        outline = np.vstack([c + radius_m * normal, s + radius_m * normal,
-                             s - radius_m * normal, c - radius_m * normal,
-                             c + radius_m * normal])
+        outline = lane_outline(output.segment, radius_m)
         m = _marker('lane', 0, Marker.LINE_STRIP, stamp, frame_id, (0.0, 1.0, 1.0, 0.8),
                     (0.01, 0.0, 0.0))
         m.points = _points(outline)

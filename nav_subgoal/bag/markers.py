@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from nav_subgoal.ros_conversions import boundary_colour
+from nav_subgoal.ros_conversions import boundary_colour, lane_outline
 from nav_subgoal.types import NavigatorOutput, Pose2D
 
 ADD, DELETEALL = 0, 3
@@ -194,13 +194,7 @@ def markers_cdr(output: NavigatorOutput, *, pose: Pose2D | None, radius_m: float
             arr.add('subgoal', 1, LINE_LIST, (1.0, 1.0, 0.0, 0.7), (0.01, 0.0, 0.0),
                     points=_xyz(np.vstack([s, o])))
     if output.segment is not None:
-        c, s = np.asarray(output.segment, dtype=float).reshape(2, 2)
-        d = s - c
-        length = float(np.hypot(*d))
-        normal = np.array([-d[1], d[0]]) / length if length > 0 else np.array([0.0, 1.0])
-        outline = np.vstack([c + radius_m * normal, s + radius_m * normal,
-                             s - radius_m * normal, c - radius_m * normal,
-                             c + radius_m * normal])
+        outline = lane_outline(output.segment, radius_m)
         arr.add('lane', 0, LINE_STRIP, (0.0, 1.0, 1.0, 0.8), (0.01, 0.0, 0.0),
                 points=_xyz(outline))
     buf = arr.body.buf
