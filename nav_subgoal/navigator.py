@@ -129,6 +129,9 @@ class Navigator:
     def step(self, scan: LaserScan, pose: Pose2D, dt_s: float) -> NavigatorOutput:
         """Process one scan taken at ``pose`` (base_link in odom) and return the decision."""
         p = self._params
+        if not (math.isfinite(pose.x_m) and math.isfinite(pose.y_m)
+                and math.isfinite(pose.yaw_rad) and math.isfinite(dt_s)):
+            raise ValueError(f'pose and dt_s must be finite, got {pose}, dt_s={dt_s}')
         if self._goal is None or self._mode.is_final:
             return self.stop_output(self._reason)
         self._clock_s += max(dt_s, 0.0)

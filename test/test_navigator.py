@@ -240,3 +240,12 @@ def test_too_close_readings_are_obstacle_points_at_range_min():
     opf = build_obstacle_point_field(LaserScan(-math.pi, 2 * math.pi / 360, 0.05, 8.0, ranges),
                                      Pose2D(), PlannerParams())
     np.testing.assert_allclose(opf.points_xy, [[-0.05, 0.0]], atol=1e-12)
+
+
+@pytest.mark.parametrize('pose,dt', [(Pose2D(math.nan, 0.0, 0.0), 0.1),
+                                     (Pose2D(0.0, 0.0, math.inf), 0.1), (Pose2D(), math.nan)])
+def test_a_non_finite_pose_or_period_is_refused_with_a_clear_error(pose, dt):
+    nav = Navigator(PlannerParams())
+    nav.set_goal(3.0, 0.0)
+    with pytest.raises(ValueError, match='finite'):
+        nav.step(cast(Pose2D(), WALL), pose, dt)
