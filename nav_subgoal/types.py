@@ -108,3 +108,9 @@ class NavigatorOutput:
 def wrap_angle(angle_rad):
     """Wrap an angle, or an array of angles, into [-pi, pi)."""
     return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def json_numbers(values: dict, digits: int = 6) -> dict:
+    """Return a copy of a summary dict with floats rounded and non-finite ones as None."""
+    return {key: (round(value, digits) if math.isfinite(value) else None)
+            if isinstance(value, float) else value for key, value in values.items()}

@@ -41,7 +41,8 @@ from nav_subgoal.obstacle_points import build_obstacle_point_field
 from nav_subgoal.params import PlannerParams
 from nav_subgoal.ros_conversions import (GoalFrameError, goal_from_pose_stamped,
                                          pose_from_odometry, scan_from_msg, status_dict)
-from nav_subgoal.types import LaserScan, NavigatorOutput, Pose2D, VelocityCommand
+from nav_subgoal.types import (json_numbers, LaserScan, NavigatorOutput, Pose2D,
+                               VelocityCommand)
 
 ORIGIN = Pose2D(0.0, 0.0, 0.0)
 DEFAULT_DT_S = 0.025      # planner_node's dt for the first scan
@@ -227,11 +228,7 @@ class ReplaySummary:
 
     def to_dict(self) -> dict:
         """Return the summary as a JSON-ready dict (non-finite numbers as null)."""
-        out = dict(self.__dict__)
-        for key, value in out.items():
-            if isinstance(value, float):
-                out[key] = round(value, 6) if math.isfinite(value) else None
-        return out
+        return json_numbers(dict(self.__dict__))
 
     def summary_line(self) -> str:
         """Return a one-line account of the replay."""

@@ -20,7 +20,7 @@ from nav_subgoal.params import PlannerParams
 from nav_subgoal.sim.laser import LaserModel, LaserSettings
 from nav_subgoal.sim.robot import DiffDriveRobot
 from nav_subgoal.sim.world import World, WorldError
-from nav_subgoal.types import Mode, NavigatorOutput, Pose2D
+from nav_subgoal.types import json_numbers, Mode, NavigatorOutput, Pose2D
 
 OUTCOMES = ('reached', 'unreachable', 'collision', 'timeout')
 JSON_KEYS = ('outcome', 'reason', 'path_length_m', 'time_s', 'cycles', 'subgoals',
@@ -73,10 +73,7 @@ class RunResult:
                    start=list(self.start), goal=list(self.goal),
                    final_pose=list(self.final_pose), final_mode=self.final_mode,
                    cpu_s=self.cpu_s, max_range_m=self.max_range_m)
-        for key, value in out.items():
-            if isinstance(value, float):
-                out[key] = round(value, 6) if math.isfinite(value) else None
-        return out
+        return json_numbers(out)
 
     def summary_line(self) -> str:
         """Return the one-line summary printed at the end of a run."""
