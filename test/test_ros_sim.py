@@ -33,11 +33,23 @@ def _demo(world: Path, png: Path, domain: int, *extra: str) -> subprocess.Popen:
 
 
 def _children_of(pid: int) -> list[int]:
-    out = subprocess.run(['ps', '-eo', 'pid=,ppid=,args='], capture_output=True,
-                         text=True).stdout
-    return [int(f[0]) for f in (line.split(None, 2) for line in out.splitlines())
-            if len(f) == 3 and int(f[1]) == pid
-            and any(node in f[2] for node in ('planner_node', 'fake_laser_node'))]
+    """Return the planner and fake-laser processes whose parent is `pid`, read from /proc.
+
+    Not `ps`: its output is cut to $COLUMNS, which can hide the node name in a long path.
+    """
+    found = []
+    for proc_dir in Path('/proc').iterdir():
+        if not proc_dir.name.isdigit():
+            continue
+        try:
+            stat = (proc_dir / 'stat').read_text()
+            cmdline = (proc_dir / 'cmdline').read_bytes().replace(b'\0', b' ').decode()
+        except OSError:   # the process ended while we looked
+            continue
+        ppid = int(stat.rsplit(')', 1)[1].split()[1])   # fields after "(comm)": state, ppid
+        if ppid == pid and any(node in cmdline for node in ('planner_node', 'fake_laser_node')):
+            found.append(int(proc_dir.name))
+    return found
 
 
 def _alive(pid: int) -> bool:
