@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Sequence
 
 import numpy as np
 
@@ -62,15 +63,55 @@ def build_boundary_field(opf: ObstaclePointField, params: PlannerParams) -> Boun
     """Partition Omega into boundaries (eq. 4); a full-circle scan merges across the wrap."""
     n = opf.size
     if n == 0:
-        empty = np.zeros(0, dtype=int)
-        return BoundaryField(empty, empty, empty)
+        return _EMPTY
     p = opf.points_xy
     step = np.empty_like(p)
     step[:-1] = p[1:] - p[:-1]
     step[-1] = p[0] - p[-1]                    # |O_n O_1|: the pair across the wrap
     gaps = np.sqrt(np.einsum('ij,ij->i', step, step))
     joined = gaps < partition_thresholds(opf, params)  # eq. 4: adjacent points on one boundary
-    wrap_joined = bool(opf.full_circle and joined[-1])  # partial scans never wrap
+    return _from_joined(joined, opf.full_circle)
+
+
+def build_boundary_fields(opfs: Sequence[ObstaclePointField],
+                          params: PlannerParams) -> list[BoundaryField]:
+    """Partition many OPFs at once (eq. 4), bit for bit as :func:`build_boundary_field`.
+
+    The gaps and thresholds of every scan are computed in one pass over the points of all
+    ``opfs`` joined end to end; only the cutting into boundaries is done scan by scan.
+    """
+    sizes = np.array([opf.size for opf in opfs], dtype=int)
+    if sizes.size == 0 or not sizes.any():
+        return [_EMPTY for _ in opfs]
+    nonempty = [opf for opf in opfs if opf.size]
+    p = np.concatenate([opf.points_xy for opf in nonempty])
+    u = np.concatenate([opf.uncertainty_m for opf in nonempty])
+    stops = np.cumsum(sizes[sizes > 0])
+    firsts, lasts = stops - sizes[sizes > 0], stops - 1
+    step = np.empty_like(p)
+    step[:-1] = p[1:] - p[:-1]
+    step[lasts] = p[firsts] - p[lasts]         # each scan's own pair across its wrap
+    gaps = np.sqrt(np.einsum('ij,ij->i', step, step))
+    threshold = u + params.rho_m               # eq. 5: rho + u_i + u_(i+1), cyclic per scan
+    following = np.empty_like(u)
+    following[:-1] = u[1:]
+    following[lasts] = u[firsts]
+    threshold += following
+    joined = gaps < threshold
+    out, k = [], 0
+    for opf in opfs:
+        if not opf.size:
+            out.append(_EMPTY)
+            continue
+        out.append(_from_joined(joined[firsts[k]:stops[k]], opf.full_circle))
+        k += 1
+    return out
+
+
+def _from_joined(joined: np.ndarray, full_circle: bool) -> BoundaryField:
+    """Cut the points into boundaries where adjacent points are not joined (eq. 4 and 6)."""
+    n = joined.size
+    wrap_joined = bool(full_circle and joined[-1])  # partial scans never wrap
     cuts = np.flatnonzero(~joined[:-1]) + 1     # a new boundary starts at each cut
     if cuts.size == 0 and wrap_joined:          # an unbroken ring around the robot
         return BoundaryField(np.zeros(n, dtype=int), np.array([0]), np.array([n]),
@@ -84,3 +125,7 @@ def build_boundary_field(opf: ObstaclePointField, params: PlannerParams) -> Boun
         labels[starts[-1]:] = 0
         starts, stops = np.concatenate(([starts[-1]], starts[1:-1])), stops[:-1]
     return BoundaryField(labels, starts, stops, wraps=wrap_joined)
+
+
+_EMPTY_INDEX = np.zeros(0, dtype=int)
+_EMPTY = BoundaryField(_EMPTY_INDEX, _EMPTY_INDEX, _EMPTY_INDEX)

@@ -128,15 +128,40 @@ class Navigator:
     # -- one cycle -----------------------------------------------------------------------
     def step(self, scan: LaserScan, pose: Pose2D, dt_s: float) -> NavigatorOutput:
         """Process one scan taken at ``pose`` (base_link in odom) and return the decision."""
-        p = self._params
+        if not self._active(pose, dt_s):
+            return self.stop_output(self._reason)
+        return self._decide(build_obstacle_point_field(scan, pose, self._params), None, pose,
+                            dt_s)
+
+    def step_fields(self, opf: ObstaclePointField, obf: BoundaryField | None, pose: Pose2D,
+                    dt_s: float) -> NavigatorOutput:
+        """Like :meth:`step`, for a scan whose OPF (and OBF) are already built.
+
+        ``opf`` and ``obf`` must be what build_obstacle_point_field(scan, pose, params) and
+        build_boundary_field give with this navigator's parameters; offline replay builds them
+        for many scans at once (build_obstacle_point_fields). ``obf`` may be None.
+        """
+        if not self._active(pose, dt_s):
+            return self.stop_output(self._reason)
+        return self._decide(opf, obf, pose, dt_s)
+
+    def _active(self, pose: Pose2D, dt_s: float) -> bool:
+        """Refuse a non-finite pose or period; return False when there is nothing to drive."""
         if not (math.isfinite(pose.x_m) and math.isfinite(pose.y_m)
                 and math.isfinite(pose.yaw_rad) and math.isfinite(dt_s)):
             raise ValueError(f'pose and dt_s must be finite, got {pose}, dt_s={dt_s}')
         if self._goal is None or self._mode.is_final:
-            return self.stop_output(self._reason)
+            return False
         self._clock_s += max(dt_s, 0.0)
-        opf = self._memory.merge(build_obstacle_point_field(scan, pose, p), self._clock_s, p)
-        obf = build_boundary_field(opf, p)
+        return True
+
+    def _decide(self, scan_opf: ObstaclePointField, scan_obf: BoundaryField | None,
+                pose: Pose2D, dt_s: float) -> NavigatorOutput:
+        """Alg. 3 on one scan's fields (the scan memory fills a partial scan's blind sector)."""
+        p = self._params
+        opf = self._memory.merge(scan_opf, self._clock_s, p)
+        obf = scan_obf if scan_obf is not None and opf is scan_opf else \
+            build_boundary_field(opf, p)
         c, g = pose.xy, self._goal
         d = float(np.hypot(*(g - c)))
         if d <= p.goal_tolerance_m:                                   # Alg. 3 Step 1(a)

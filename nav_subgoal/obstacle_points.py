@@ -11,7 +11,9 @@ Readings of the paper (see ../shared/paper-notes.md):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import functools
 import math
+from typing import Sequence
 
 import numpy as np
 
@@ -98,6 +100,54 @@ def check_scan(scan: LaserScan) -> None:
         raise ScanError(f'bad range limits [{scan.range_min_m}, {scan.range_max_m}]')
 
 
+@functools.lru_cache(maxsize=16)
+def beam_directions(angle_min_rad: float, increment_rad: float,
+                    beams: int) -> tuple[np.ndarray, np.ndarray]:
+    """Return cos and sin of each beam's angle in the sensor frame (counter-clockwise).
+
+    The angles of a scanner do not change from scan to scan; eq. 1 then only rotates these
+    unit vectors by the sensor's yaw.
+    """
+    angles = angle_min_rad + increment_rad * np.arange(beams)
+    cos_a, sin_a = np.cos(angles), np.sin(angles)
+    cos_a.setflags(write=False)
+    sin_a.setflags(write=False)
+    return cos_a, sin_a
+
+
+def _to_odom(r_i, cos_a, sin_a, cos_yaw, sin_yaw, offset_x, offset_y, center_x, center_y):
+    """Eq. 1: O_i = C + m + r_i (cos(yaw + a_i), sin(yaw + a_i)), and |C O_i|.
+
+    m is the sensor's offset from C in the odom frame. |C O_i| comes from r_i, m and the
+    beam direction (law of cosines), not from subtracting odom coordinates: it is exactly
+    r_i for a sensor at the centre and keeps its precision far from the odom origin.
+    Element-wise only (the yaw and offsets may be per-point arrays), so that one scan and a
+    batch of scans give the same bits.
+    """
+    ux = cos_a * cos_yaw
+    ux -= sin_a * sin_yaw
+    uy = sin_a * cos_yaw
+    uy += cos_a * sin_yaw
+    # |C O|^2 = r^2 + 2 r (m . u) + |m|^2
+    along = ux * offset_x
+    along += uy * offset_y
+    along *= 2.0
+    along += r_i
+    along *= r_i
+    along += offset_x * offset_x + offset_y * offset_y
+    distance = np.sqrt(np.maximum(along, 0.0, out=along), out=along)
+    ux *= r_i
+    ux += offset_x
+    ux += center_x
+    uy *= r_i
+    uy += offset_y
+    uy += center_y
+    points = np.empty((r_i.size, 2))
+    points[:, 0] = ux
+    points[:, 1] = uy
+    return points, distance
+
+
 def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
                                params: PlannerParams) -> ObstaclePointField:
     """Build Omega (eq. 1-3) from a scan taken with the robot at ``pose`` (base_link in odom)."""
@@ -111,7 +161,7 @@ def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
         ranges, beam = ranges[::-1], beam[::-1]
         angle_min, inc = angle_min + inc * (n - 1), -inc
     delta = inc
-    # Eq. 1: O_i = (r_i, theta_i); keep only real returns.
+    # Eq. 1: O_i = (r_i, theta_i); keep only real returns (REP 117).
     finite = np.isfinite(ranges)
     nan_count = 0
     if not finite.all():
@@ -124,14 +174,12 @@ def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
     index = np.flatnonzero(valid)
     r_i = ranges[index]
     sensor = pose.compose(Pose2D(params.laser_x_m, params.laser_y_m, params.laser_yaw_rad))
-    theta = (sensor.yaw_rad + angle_min) + inc * index
-    points = np.empty((index.size, 2))
-    np.multiply(r_i, np.cos(theta), out=points[:, 0])
-    np.multiply(r_i, np.sin(theta), out=points[:, 1])
-    points[:, 0] += sensor.x_m
-    points[:, 1] += sensor.y_m
+    cos_a, sin_a = beam_directions(angle_min, inc, n)
+    c, s = cos_a[index], sin_a[index]
+    points, distance = _to_odom(r_i, c, s, math.cos(sensor.yaw_rad), math.sin(sensor.yaw_rad),
+                                sensor.x_m - pose.x_m, sensor.y_m - pose.y_m, pose.x_m,
+                                pose.y_m)
     center = pose.xy
-    distance = np.hypot(points[:, 0] - center[0], points[:, 1] - center[1])
     u = uncertainty(r_i, distance, delta, params.effective_radius_m,
                     params.extra_range_uncertainty_m)
     full = n > 2 and delta * n >= 2 * math.pi - 0.5 * delta
@@ -142,3 +190,72 @@ def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
         full_circle=bool(full), beam_count=n, invalid_count=int(n - r_i.size),
         nan_count=nan_count,
         range_max_m=float(scan.range_max_m))
+
+
+def build_obstacle_point_fields(ranges_m: np.ndarray, geometry: LaserScan,
+                                poses: Sequence[Pose2D],
+                                params: PlannerParams) -> list[ObstaclePointField]:
+    """Build Omega (eq. 1-3) for many scans of one geometry at once (offline replay).
+
+    ``ranges_m`` is (M, N): M scans of N beams that share ``geometry``'s angles and range
+    limits (its own ranges are not used); ``poses`` are the M robot poses. Element for
+    element this does the arithmetic of :func:`build_obstacle_point_field`, so each field is
+    bit for bit the one that function gives for that scan alone; the arrays of the fields are
+    views into arrays shared by the batch.
+    """
+    check_scan(geometry)
+    ranges = np.asarray(ranges_m, dtype=float)
+    if ranges.ndim != 2 or ranges.shape[0] != len(poses):
+        raise ScanError(f'ranges must be (scans, beams) with one pose per scan, got shape '
+                        f'{ranges.shape} for {len(poses)} poses')
+    m, n = ranges.shape
+    if n != len(geometry.ranges_m):
+        raise ScanError(f'{n} beams per scan, but the geometry has {len(geometry.ranges_m)}')
+    inc = float(geometry.angle_increment_rad)
+    beam = np.arange(n)
+    angle_min = float(geometry.angle_min_rad)
+    if inc < 0.0:  # reversed scanner: make the indices counter-clockwise
+        ranges, beam = ranges[:, ::-1], beam[::-1]
+        angle_min, inc = angle_min + inc * (n - 1), -inc
+    delta = inc
+    finite = np.isfinite(ranges)                              # eq. 1: only real returns
+    nan_counts = np.zeros(m, dtype=int)
+    if not finite.all():
+        nan_counts = np.count_nonzero(np.isnan(ranges), axis=1)
+        too_close = np.isneginf(ranges)
+        if too_close.any():
+            ranges = np.where(too_close, geometry.range_min_m, ranges)
+            finite |= too_close
+    valid = finite & (ranges >= geometry.range_min_m) & (ranges < geometry.range_max_m)
+    flat = np.flatnonzero(valid)                               # scan by scan, ccw
+    counts = np.count_nonzero(valid, axis=1)
+    offsets = np.concatenate(([0], np.cumsum(counts)))
+    index = flat - np.repeat(np.arange(0, m * n, n), counts)   # the beam of each point
+    r_i = ranges.reshape(-1)[flat] if ranges.flags.c_contiguous else \
+        ranges[np.repeat(np.arange(m), counts), index]
+    mount = Pose2D(params.laser_x_m, params.laser_y_m, params.laser_yaw_rad)
+    sensors = [pose.compose(mount) for pose in poses]
+    per_scan = np.array([(math.cos(s.yaw_rad), math.sin(s.yaw_rad), s.x_m - pose.x_m,
+                          s.y_m - pose.y_m, pose.x_m, pose.y_m)
+                         for s, pose in zip(sensors, poses)], dtype=float)
+    per_scan = per_scan.reshape(m, 6)
+    cos_a, sin_a = beam_directions(angle_min, inc, n)
+    points, distance = _to_odom(r_i, cos_a[index], sin_a[index],   # per point, contiguous
+                                *(np.repeat(per_scan[:, j], counts) for j in range(6)))
+    center = per_scan[:, 4:6]
+    u = uncertainty(r_i, distance, delta, params.effective_radius_m,
+                    params.extra_range_uncertainty_m)
+    beams = beam[index]
+    full = bool(n > 2 and delta * n >= 2 * math.pi - 0.5 * delta)
+    angle_max = angle_min + inc * max(n - 1, 0)
+    fields = []
+    for k in range(m):
+        a, b = int(offsets[k]), int(offsets[k + 1])
+        fields.append(ObstaclePointField(
+            points_xy=points[a:b], beam_index=beams[a:b], range_m=r_i[a:b],
+            distance_m=distance[a:b], uncertainty_m=u[a:b], center_xy=center[k].copy(),
+            sensor_pose=sensors[k], angle_min_rad=angle_min, angle_max_rad=angle_max,
+            angular_resolution_rad=delta, full_circle=full, beam_count=n,
+            invalid_count=n - (b - a), nan_count=int(nan_counts[k]),
+            range_max_m=float(geometry.range_max_m)))
+    return fields

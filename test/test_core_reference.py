@@ -52,6 +52,23 @@ EXIT_TOL = 1e-9
 U_TOL = 1e-12
 
 
+def exit_tolerance(ref, i, eps: float = 0.0) -> float:
+    """EXIT_TOL, widened where the tangent from C is ill-conditioned (|C O_i| ~ r + u_i).
+
+    The core and the reference compute |C O_i| with different, exact formulas (law of
+    cosines; subtracted odom coordinates), which agree to an absolute e of a few ulps of the
+    coordinates. The tangent half-angle asin(R / d) then moves by about e / |C T|, and by at
+    most sqrt(2 e / d) as |C T| -> 0 (a circle through C, eq. 2's second term); the exit lies
+    d + eps from C.
+    """
+    d = math.hypot(ref.xs[i] - ref.cx, ref.ys[i] - ref.cy)
+    e = 1e-15 * (abs(ref.cx) + abs(ref.cy) + d + 1.0)
+    tangent = math.sqrt(max(d * d - ref.expanded(i) ** 2, 0.0))
+    angle = min(math.sqrt(2.0 * e / d) if d > 0.0 else math.inf,
+                e / tangent if tangent > 0.0 else math.inf)
+    return EXIT_TOL + 4.0 * angle * max(d + eps, 1.0)
+
+
 @dataclass
 class Case:
     """One random scan with everything both sides computed from it."""
@@ -309,7 +326,8 @@ def test_point_exits_match_reference(cases):
                 ex, ey, rphi = ref_point_exit(ref.cx, ref.cy, ref.xs[i], ref.ys[i],
                                               ref.expanded(i), eps, side)
                 dphi = abs(math.remainder(float(phi[i]) - rphi, 2.0 * math.pi))
-                if max(abs(exits[i, 0] - ex), abs(exits[i, 1] - ey), dphi) > EXIT_TOL:
+                if max(abs(exits[i, 0] - ex), abs(exits[i, 1] - ey),
+                       dphi) > exit_tolerance(ref, i):
                     failures.append(f'case {case.k}: point {i} side {side}: core '
                                     f'{exits[i]} ref {(ex, ey)}')
     _report(failures, 'point exits', count)
@@ -342,7 +360,7 @@ def test_boundary_exits_match_reference(cases):
                                         f'core point {core.obstacle_index}, ref point {i}')
                     continue
                 dxy = max(abs(core.exit_xy[0] - ex), abs(core.exit_xy[1] - ey))
-                if dphi > EXIT_TOL or dxy > EXIT_TOL:
+                if max(dphi, dxy) > exit_tolerance(case.ref, i):
                     failures.append(f'case {case.k}: boundary {number} side {side}: core '
                                     f'{core.exit_xy} bearing {core.bearing_rad} / ref '
                                     f'{(ex, ey)} bearing {phi}')
@@ -395,6 +413,20 @@ def _same_point(case, i, j) -> bool:
     return i == j or math.hypot(ref.xs[i] - ref.xs[j], ref.ys[i] - ref.ys[j]) <= TIE
 
 
+def _subgoal_tolerance(case, s) -> float:
+    """Return exit_tolerance for the point whose exit (either side) subgoal S is."""
+    opf, eps = case.opf, case.params.exit_clearance_m
+    radii = opf.expanded_radius_m(case.params)
+    best, best_d = 0, math.inf
+    for side in (LEFT, RIGHT):
+        exits, _ = point_exits(opf.center_xy, opf.points_xy, radii, eps, side)
+        gaps = np.hypot(exits[:, 0] - s[0], exits[:, 1] - s[1])
+        i = int(np.argmin(gaps))
+        if gaps[i] < best_d:
+            best, best_d = i, float(gaps[i])
+    return exit_tolerance(case.ref, best, eps)
+
+
 def test_subgoal_pairs_match_literal_algorithm(cases):
     failures, compared, view_ahead, joined = [], 0, 0, 0
     for case in cases:
@@ -412,7 +444,7 @@ def test_subgoal_pairs_match_literal_algorithm(cases):
             if same and not core.closed:
                 s = ref['subgoal']
                 same = (max(abs(core.subgoal_xy[0] - s[0]), abs(core.subgoal_xy[1] - s[1]))
-                        <= EXIT_TOL and core.view_ahead == ref['view_ahead']
+                        <= _subgoal_tolerance(case, s) and core.view_ahead == ref['view_ahead']
                         and _same_point(case, core.obstacle_index, ref['obstacle']))
             if not same:
                 failures.append(f'case {case.k} side {side}: core closed {core.closed} S '
