@@ -35,9 +35,9 @@ from nav_subgoal.bag.recorder import (CMD_VEL_TOPIC, MARKER_ARRAY, MARKERS_TOPIC
                                       STRING, TWIST, BagWriter, params_custom_data,
                                       params_from_custom_data)
 from nav_subgoal.bag.markers import markers_cdr
-from nav_subgoal.boundaries import build_boundary_field
+from nav_subgoal.boundaries import BoundaryField, build_boundary_fields
 from nav_subgoal.navigator import Navigator
-from nav_subgoal.obstacle_points import build_obstacle_point_field
+from nav_subgoal.obstacle_points import build_obstacle_point_fields, ObstaclePointField
 from nav_subgoal.params import PlannerParams
 from nav_subgoal.ros_conversions import (GoalFrameError, goal_from_pose_stamped,
                                          pose_from_odometry, scan_from_msg, status_dict)
@@ -49,6 +49,7 @@ DEFAULT_DT_S = 0.025      # planner_node's dt for the first scan
 MAX_DT_S = 0.5            # planner_node's clamp
 STOP_AFTER_S = 0.2        # planner_node's scan_timeout_s: when the watchdog stops the robot
 CDR_LE = b'\x00\x01\x00\x00'
+CHUNK_SCANS = 256         # scans whose fields are built in one vectorised pass
 
 
 @dataclass
@@ -94,11 +95,14 @@ class PlannerFeed:
 
     def odom(self, msg) -> bool:
         """Take a nav_msgs/Odometry; False (and counted) when it is not usable."""
-        try:
-            self.pose = pose_from_odometry(msg)
-        except (ValueError, AttributeError):
+        return self.odom_pose(odom_pose_or_none(msg))
+
+    def odom_pose(self, pose: Pose2D | None) -> bool:
+        """Take the pose of an odometry message (None: it was not usable, and is counted)."""
+        if pose is None:
             self.odom_rejected += 1
             return False
+        self.pose = pose
         return True
 
     def goal(self, msg) -> str | None:
@@ -130,11 +134,18 @@ class PlannerFeed:
 
     def scan(self, msg, log_time_ns: int | None = None) -> Step:
         """Run one navigator step on a sensor_msgs/LaserScan; never raises on a bad scan."""
+        return self.scan_converted(scan_or_error(msg), log_time_ns)
+
+    def scan_converted(self, scan: LaserScan | ValueError, log_time_ns: int | None = None,
+                       fields: Perception | None = None) -> Step:
+        """Run one navigator step on a converted scan (or the error of its conversion).
+
+        ``fields``: the scan's OPF and OBF, built beforehand at the pose this feed now holds
+        (offline replay builds them for many scans at once); None builds them here.
+        """
         nav = self.navigator
-        try:
-            scan = scan_from_msg(msg)
-        except (ValueError, TypeError, AttributeError) as error:
-            return self._reject(f'bad scan: {error}', None)
+        if isinstance(scan, Exception):
+            return self._reject(f'bad scan: {scan}', None)
         dt, raw = self._dt(scan.stamp_s, log_time_ns)
         gap = raw if raw > self.gap_s else 0.0
         if gap:
@@ -144,7 +155,10 @@ class PlannerFeed:
             return Step(nav.stop_output('no odom yet'), ORIGIN, scan, gap_s=gap)
         tic = time.perf_counter()
         try:
-            out = nav.step(scan, pose, dt)
+            if fields is not None and fields.opf is not None:
+                out = nav.step_fields(fields.opf, fields.obf, pose, dt)
+            else:
+                out = nav.step(scan, pose, dt)
         except ValueError as error:           # the core refuses this scan's geometry
             return self._reject(f'bad scan: {error}', scan)
         ms = 1e3 * (time.perf_counter() - tic)
@@ -154,30 +168,88 @@ class PlannerFeed:
         out = self.navigator.stop_output(reason)
         return Step(out, self.pose or ORIGIN, scan, rejected=reason)
 
-    def seen(self, step: Step) -> Step:
-        """Fill in what the step saw (boundaries, invalid returns), building the OPF if needed."""
+    def seen(self, step: Step, fields: Perception | None = None) -> Step:
+        """Fill in what the step saw (boundaries, invalid returns), building the OPF if needed.
+
+        ``fields``: the scan's prepared Perception (replay), else it is computed here.
+        """
         scan = step.scan
         if scan is None:
             return step
-        r = scan.ranges_m
-        with np.errstate(invalid='ignore'):
-            finite = np.isfinite(r)
-            no_return = int(np.count_nonzero(r == np.inf)
-                            + np.count_nonzero(finite & (r >= scan.range_max_m)))
-            invalid = int(r.size - np.count_nonzero(finite & (r >= scan.range_min_m)
-                                                    & (r < scan.range_max_m))) - no_return
-        step.invalid_returns, step.no_returns = invalid, no_return
+        if fields is None:
+            fields = perceive([scan], [step.pose], self.params, fields=step.rejected is None)[0]
+        step.invalid_returns, step.no_returns = fields.invalid_returns, fields.no_returns
         out = step.output
-        if out.obf is None and step.rejected is None:
-            try:
-                opf = build_obstacle_point_field(scan, step.pose, self.params)
-                obf = build_boundary_field(opf, self.params)
-            except ValueError:
-                return step
-            step.output = replace(out, opf=opf, obf=obf)
+        if out.obf is None and step.rejected is None and fields.opf is not None:
+            step.output = replace(out, opf=fields.opf, obf=fields.obf)
         obf = step.output.obf
         step.boundaries = int(obf.count) if obf is not None else 0
         return step
+
+
+@dataclass
+class Perception:
+    """What one scan shows before any decision: its fields and its counts of bad readings."""
+
+    opf: ObstaclePointField | None     # None when the scan's geometry is refused
+    obf: BoundaryField | None
+    invalid_returns: int = 0            # NaN, -inf or below range_min (REP 117)
+    no_returns: int = 0                 # +inf or at/over range_max
+
+
+def perceive(scans: Sequence[LaserScan], poses: Sequence[Pose2D | None],
+             params: PlannerParams, fields: bool = True) -> list[Perception]:
+    """Return each scan's Perception; scans of one geometry are done together (eq. 1-6).
+
+    A scan without a pose (or ``fields`` False) gets only its counts; a group whose geometry
+    the core refuses gets ``opf`` None (the navigator step then refuses it with the reason).
+    """
+    out: list[Perception | None] = [None] * len(scans)
+    groups: dict[tuple, list[int]] = {}
+    for k, scan in enumerate(scans):
+        key = (scan.angle_min_rad, scan.angle_increment_rad, scan.range_min_m,
+               scan.range_max_m, len(scan.ranges_m))
+        groups.setdefault(key, []).append(k)
+    for members in groups.values():
+        first = scans[members[0]]
+        ranges = np.stack([scans[k].ranges_m for k in members])
+        with np.errstate(invalid='ignore'):
+            finite = np.isfinite(ranges)
+            no_return = (np.count_nonzero(ranges == np.inf, axis=1)
+                         + np.count_nonzero(finite & (ranges >= first.range_max_m), axis=1))
+            valid = np.count_nonzero(finite & (ranges >= first.range_min_m)
+                                     & (ranges < first.range_max_m), axis=1)
+        invalid = ranges.shape[1] - valid - no_return
+        posed = [i for i, k in enumerate(members) if fields and poses[k] is not None]
+        opfs: list = [None] * len(members)
+        obfs: list = [None] * len(members)
+        if posed:
+            try:
+                built = build_obstacle_point_fields(ranges[posed], first,
+                                                    [poses[members[i]] for i in posed], params)
+            except ValueError:      # the geometry is refused: the step says why, scan by scan
+                built = []
+            for i, opf, obf in zip(posed, built, build_boundary_fields(built, params)):
+                opfs[i], obfs[i] = opf, obf
+        for i, k in enumerate(members):
+            out[k] = Perception(opfs[i], obfs[i], int(invalid[i]), int(no_return[i]))
+    return out
+
+
+def scan_or_error(msg) -> LaserScan | ValueError:
+    """Return the core LaserScan of a message, or the ValueError that says why it is refused."""
+    try:
+        return scan_from_msg(msg)
+    except (ValueError, TypeError, AttributeError) as error:
+        return error if isinstance(error, ValueError) else ValueError(str(error))
+
+
+def odom_pose_or_none(msg) -> Pose2D | None:
+    """Return base_link's pose from a nav_msgs/Odometry, or None when it is not usable."""
+    try:
+        return pose_from_odometry(msg)
+    except (ValueError, AttributeError):
+        return None
 
 
 def twist_cdr(command: VelocityCommand) -> bytes:
@@ -329,21 +401,19 @@ def _run(bag, feed: PlannerFeed, summary: ReplaySummary, writer: BagWriter | Non
     first_ns = last_ns = None
     next_markers_ns = 0
     next_progress = time.monotonic() + 2.0
-    decode = bag.decode
-    for m in bag.messages(topics):
+    for m, item, fields in _prepared(bag, feed, topics, scan_topic):
         if first_ns is None:
             first_ns = m.log_time_ns
         last_ns = m.log_time_ns
         if writer is not None:
             writer.write(m.topic, m.log_time_ns, m.data)
         if m.topic != scan_topic:
-            msg = decode(m)
             if m.msgtype == ODOMETRY:
-                feed.odom(msg)
+                feed.odom_pose(item)
             else:
-                feed.goal(msg)
+                feed.goal(item)
             continue
-        step = feed.seen(feed.scan(decode(m), m.log_time_ns))
+        step = feed.seen(feed.scan_converted(item, m.log_time_ns, fields), fields)
         out = step.output
         if step.gap_s:
             summary.gaps += 1
@@ -409,6 +479,54 @@ def _run(bag, feed: PlannerFeed, summary: ReplaySummary, writer: BagWriter | Non
     from nav_subgoal.types import Mode
     summary.outcome = OUTCOME_BY_MODE.get(Mode(summary.final_mode), 'active') \
         if summary.final_mode else ''
+
+
+def _prepared(bag, feed: PlannerFeed, topics: list[str], scan_topic: str,
+              chunk_scans: int = CHUNK_SCANS):
+    """Yield (message, decoded item, Perception or None) in log-time order.
+
+    The item is the pose of an odometry message (None when unusable), the LaserScan of a scan
+    (or the ValueError that refuses it) and the decoded message otherwise. Messages are read
+    ``chunk_scans`` scans at a time, so that the OPF and OBF of a chunk's scans are built in
+    one vectorised pass (:func:`perceive`), each at the pose the feed will hold when its scan
+    comes: the newest usable odometry before it.
+    """
+    chunk: list = []
+    scans = 0
+    for m in bag.messages(topics):
+        chunk.append(m)
+        scans += m.topic == scan_topic
+        if scans >= chunk_scans:
+            yield from _prepare_chunk(bag, feed, chunk, scan_topic)
+            chunk, scans = [], 0
+    yield from _prepare_chunk(bag, feed, chunk, scan_topic)
+
+
+def _prepare_chunk(bag, feed: PlannerFeed, chunk: list, scan_topic: str) -> list:
+    pose = feed.pose
+    items: list = []
+    scans: list[LaserScan] = []
+    poses: list[Pose2D | None] = []
+    where: list[int] = []
+    for i, m in enumerate(chunk):
+        msg = bag.decode(m)
+        if m.topic == scan_topic:
+            item = scan_or_error(msg)
+            if isinstance(item, LaserScan):
+                scans.append(item)
+                poses.append(pose if pose is not None else
+                             (None if feed.odom_expected else ORIGIN))
+                where.append(i)
+        elif m.msgtype == ODOMETRY:
+            item = odom_pose_or_none(msg)
+            pose = item if item is not None else pose
+        else:
+            item = msg
+        items.append(item)
+    perceptions: list = [None] * len(chunk)
+    for i, fields in zip(where, perceive(scans, poses, feed.params)):
+        perceptions[i] = fields
+    return list(zip(chunk, items, perceptions))
 
 
 def _json(d: dict) -> str:
