@@ -18,6 +18,7 @@ import sys
 import tempfile
 import time
 
+from nav_subgoal.bag.io import open_bag
 from nav_subgoal.bag.offline import replay
 from nav_subgoal.bag.recorder import record_sim_run
 from nav_subgoal.sim.runner import laser_for_world, params_for_world
@@ -49,6 +50,13 @@ def main(argv: list[str] | None = None) -> int:
         duration = make_bag(bag)
         print(f'recorded {bag.name}: {duration:.1f} s of 1080-beam scans at 40 Hz '
               f'({time.perf_counter() - tic:.1f} s)', file=sys.stderr)
+        opens = []
+        for _ in range(5):   # the fixed cost of opening the bag (rosbags reads its index)
+            tic = time.perf_counter()
+            with open_bag(bag):
+                pass
+            opens.append(time.perf_counter() - tic)
+        open_s = min(opens)
         figures = {}
         for label, with_out in (('with_output', True), ('without_output', False)):
             best = None
@@ -69,7 +77,10 @@ def main(argv: list[str] | None = None) -> int:
                               'x_real_time_planner_only': round(
                                   best.duration_s / best.planner_s_total, 1),
                               'ms_per_scan': round(1e3 * best.wall_s / best.scans_processed,
-                                                   3)}
+                                                   3),
+                              'open_s': round(open_s, 4),
+                              'x_real_time_after_open': round(
+                                  best.duration_s / max(best.wall_s - open_s, 1e-9), 1)}
     targets = {'with_output': TARGET_WITH_OUTPUT, 'without_output': TARGET_WITHOUT_OUTPUT}
     print(f'{"case":<16} {"x real time":>12} {"target":>8} {"ms/scan":>9} '
           f'{"planner ms p50/p99":>20} {"planner share":>14} {"planner-only x":>15}')
@@ -81,6 +92,9 @@ def main(argv: list[str] | None = None) -> int:
               f'{f["x_real_time_planner_only"]:>14.1f}x')
     print('planner-only x: the bound set by Navigator.step alone (the core), whatever the '
           'bag I/O costs')
+    for label, f in figures.items():
+        print(f'{label}: opening the bag takes {1e3 * f["open_s"]:.0f} ms (rosbags reads the '
+              f'index and each topic\'s QoS); without it {f["x_real_time_after_open"]:.1f}x')
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=2) + '\n')
     return 0

@@ -44,12 +44,17 @@ def unwrap(bearing_rad: np.ndarray) -> np.ndarray:
     return out
 
 
-def tangent_angles(center_xy: np.ndarray, points_xy: np.ndarray,
-                   radii_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return (bearing of O_i, half-angle asin(R_i/d), tangent length) seen from C."""
+def tangent_angles(center_xy: np.ndarray, points_xy: np.ndarray, radii_m: np.ndarray,
+                   distance_m: np.ndarray | None = None,
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return (bearing of O_i, half-angle asin(R_i/d), tangent length) seen from C.
+
+    ``distance_m``: |C O_i| when known (the OPF's own, so that r + u_i = d of eq. 2's second
+    term compares with the very d it came from).
+    """
     vx = points_xy[:, 0] - center_xy[0]
     vy = points_xy[:, 1] - center_xy[1]
-    d = np.hypot(vx, vy)  # as |C O_i| of the OPF, so that r + u_i = d is exact (eq. 2)
+    d = np.hypot(vx, vy) if distance_m is None else distance_m
     bearing = np.arctan2(vy, vx)
     ratio = np.minimum(radii_m / np.maximum(d, 1e-12), 1.0)
     return bearing, np.arcsin(ratio), np.sqrt(np.maximum(d * d - radii_m * radii_m, 0.0))
@@ -82,7 +87,8 @@ def _tangents_from(opf: ObstaclePointField, params: PlannerParams, center_xy: np
         key = ('tangents', params.effective_radius_m)
         cached = opf._radius_cache.get(key)
         if cached is None:
-            cached = opf._radius_cache[key] = tangent_angles(opf.center_xy, opf.points_xy, radii)
+            cached = opf._radius_cache[key] = tangent_angles(opf.center_xy, opf.points_xy, radii,
+                                                             opf.distance_m)
         return cached[0][idx], cached[1][idx], cached[2][idx]
     return tangent_angles(center_xy, opf.points_xy[idx], radii[idx])
 

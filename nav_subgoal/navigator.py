@@ -380,7 +380,7 @@ class Navigator:
             d_min_m=self._d_min, distance_to_goal_m=d, opf=opf, obf=obf,
             blocking_set=() if chosen is None else chosen.blocking_set,
             left_exit_xy=left, right_exit_xy=right,
-            segment=None if plan is None else np.vstack((opf.center_xy, plan.subgoal_xy)),
+            segment=None if plan is None else np.array((opf.center_xy, plan.subgoal_xy)),
             replanned=replanned)
 
 
