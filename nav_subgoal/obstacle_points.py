@@ -21,6 +21,9 @@ from nav_subgoal.params import PlannerParams
 from nav_subgoal.types import LaserScan, Pose2D
 
 
+FROM_CENTER = 'from_center'   # cache key of O_i - C as two contiguous arrays (eq. 1 gives it)
+
+
 class ScanError(ValueError):
     """A scan that cannot be used (mismatched or non-finite fields)."""
 
@@ -116,7 +119,7 @@ def beam_directions(angle_min_rad: float, increment_rad: float,
 
 
 def _to_odom(r_i, cos_a, sin_a, cos_yaw, sin_yaw, offset_x, offset_y, center_x, center_y):
-    """Eq. 1: O_i = C + m + r_i (cos(yaw + a_i), sin(yaw + a_i)), and |C O_i|.
+    """Eq. 1: O_i = C + m + r_i (cos(yaw + a_i), sin(yaw + a_i)), |C O_i| and O_i - C.
 
     m is the sensor's offset from C in the odom frame. |C O_i| comes from r_i, m and the
     beam direction (law of cosines), not from subtracting odom coordinates: it is exactly
@@ -137,15 +140,13 @@ def _to_odom(r_i, cos_a, sin_a, cos_yaw, sin_yaw, offset_x, offset_y, center_x, 
     along += offset_x * offset_x + offset_y * offset_y
     distance = np.sqrt(np.maximum(along, 0.0, out=along), out=along)
     ux *= r_i
-    ux += offset_x
-    ux += center_x
+    ux += offset_x             # O_i - C, in the odom frame's axes
     uy *= r_i
     uy += offset_y
-    uy += center_y
     points = np.empty((r_i.size, 2))
-    points[:, 0] = ux
-    points[:, 1] = uy
-    return points, distance
+    np.add(ux, center_x, out=points[:, 0])
+    np.add(uy, center_y, out=points[:, 1])
+    return points, distance, (ux, uy)
 
 
 def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
@@ -176,9 +177,9 @@ def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
     sensor = pose.compose(Pose2D(params.laser_x_m, params.laser_y_m, params.laser_yaw_rad))
     cos_a, sin_a = beam_directions(angle_min, inc, n)
     c, s = cos_a[index], sin_a[index]
-    points, distance = _to_odom(r_i, c, s, math.cos(sensor.yaw_rad), math.sin(sensor.yaw_rad),
-                                sensor.x_m - pose.x_m, sensor.y_m - pose.y_m, pose.x_m,
-                                pose.y_m)
+    points, distance, local = _to_odom(r_i, c, s, math.cos(sensor.yaw_rad),
+                                       math.sin(sensor.yaw_rad), sensor.x_m - pose.x_m,
+                                       sensor.y_m - pose.y_m, pose.x_m, pose.y_m)
     center = pose.xy
     u = uncertainty(r_i, distance, delta, params.effective_radius_m,
                     params.extra_range_uncertainty_m)
@@ -188,8 +189,8 @@ def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
         uncertainty_m=u, center_xy=center, sensor_pose=sensor, angle_min_rad=angle_min,
         angle_max_rad=angle_min + inc * max(n - 1, 0), angular_resolution_rad=delta,
         full_circle=bool(full), beam_count=n, invalid_count=int(n - r_i.size),
-        nan_count=nan_count,
-        range_max_m=float(scan.range_max_m))
+        nan_count=nan_count, range_max_m=float(scan.range_max_m),
+        _radius_cache={FROM_CENTER: local})
 
 
 def build_obstacle_point_fields(ranges_m: np.ndarray, geometry: LaserScan,
@@ -240,8 +241,9 @@ def build_obstacle_point_fields(ranges_m: np.ndarray, geometry: LaserScan,
                          for s, pose in zip(sensors, poses)], dtype=float)
     per_scan = per_scan.reshape(m, 6)
     cos_a, sin_a = beam_directions(angle_min, inc, n)
-    points, distance = _to_odom(r_i, cos_a[index], sin_a[index],   # per point, contiguous
-                                *(np.repeat(per_scan[:, j], counts) for j in range(6)))
+    points, distance, (local_x, local_y) = _to_odom(
+        r_i, cos_a[index], sin_a[index],                        # per point, contiguous
+        *(np.repeat(per_scan[:, j], counts) for j in range(6)))
     center = per_scan[:, 4:6]
     u = uncertainty(r_i, distance, delta, params.effective_radius_m,
                     params.extra_range_uncertainty_m)
@@ -257,5 +259,6 @@ def build_obstacle_point_fields(ranges_m: np.ndarray, geometry: LaserScan,
             sensor_pose=sensors[k], angle_min_rad=angle_min, angle_max_rad=angle_max,
             angular_resolution_rad=delta, full_circle=full, beam_count=n,
             invalid_count=n - (b - a), nan_count=int(nan_counts[k]),
-            range_max_m=float(geometry.range_max_m)))
+            range_max_m=float(geometry.range_max_m),
+            _radius_cache={FROM_CENTER: (local_x[a:b], local_y[a:b])}))
     return fields

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from nav_subgoal.boundaries import BoundaryField
-from nav_subgoal.obstacle_points import ObstaclePointField
+from nav_subgoal.obstacle_points import FROM_CENTER, ObstaclePointField
 from nav_subgoal.params import PlannerParams
 
 LANE_TOLERANCE_M = 1e-9
@@ -70,11 +70,11 @@ def unsafe_mask(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarray
 
 def _from_center(opf: ObstaclePointField) -> tuple[np.ndarray, np.ndarray]:
     """Return O_i - C as two contiguous arrays, cached on the OPF."""
-    cached = opf._radius_cache.get('from_center')
-    if cached is None:
+    cached = opf._radius_cache.get(FROM_CENTER)
+    if cached is None:   # a field built elsewhere (scan memory, tests): subtract
         v = opf.points_xy - opf.center_xy
-        cached = opf._radius_cache['from_center'] = (np.ascontiguousarray(v[:, 0]),
-                                                     np.ascontiguousarray(v[:, 1]))
+        cached = opf._radius_cache[FROM_CENTER] = (np.ascontiguousarray(v[:, 0]),
+                                                   np.ascontiguousarray(v[:, 1]))
     return cached
 
 

@@ -6,7 +6,7 @@ import pytest
 
 from nav_subgoal.boundaries import build_boundary_field, build_boundary_fields
 from nav_subgoal.obstacle_points import (build_obstacle_point_field,
-                                         build_obstacle_point_fields, ScanError)
+                                         build_obstacle_point_fields, FROM_CENTER, ScanError)
 from nav_subgoal.params import PlannerParams
 from nav_subgoal.types import LaserScan, Pose2D
 
@@ -56,6 +56,12 @@ def test_batch_equals_one_scan_at_a_time(beams, angle_min, increment, mount):
             assert a.tobytes() == b.tobytes(), name
         for name in OPF_VALUES:
             assert getattr(opf, name) == getattr(one, name), name
+        # O_i - C as eq. 1 gives it, which the lanes of Sec. 3 start from
+        for a, b in zip(opf._radius_cache[FROM_CENTER], one._radius_cache[FROM_CENTER]):
+            assert a.tobytes() == b.tobytes()
+            assert np.allclose(a, b) and a.flags.c_contiguous
+        assert np.allclose(np.column_stack(one._radius_cache[FROM_CENTER]),
+                           one.points_xy - one.center_xy, atol=1e-12)
         one_obf = build_boundary_field(one, params)
         for name in ('labels', 'starts', 'stops'):
             assert np.array_equal(getattr(obf, name), getattr(one_obf, name)), name
