@@ -75,19 +75,34 @@ def build_boundary_field(opf: ObstaclePointField, params: PlannerParams) -> Boun
 
 def build_boundary_fields(opfs: Sequence[ObstaclePointField],
                           params: PlannerParams) -> list[BoundaryField]:
-    """Partition many OPFs at once (eq. 4), bit for bit as :func:`build_boundary_field`.
-
-    The gaps and thresholds of every scan are computed in one pass over the points of all
-    ``opfs`` joined end to end; only the cutting into boundaries is done scan by scan.
-    """
+    """Partition many OPFs at once (eq. 4), bit for bit as :func:`build_boundary_field`."""
+    if not opfs:
+        return []
     sizes = np.array([opf.size for opf in opfs], dtype=int)
-    if sizes.size == 0 or not sizes.any():
-        return [_EMPTY for _ in opfs]
-    nonempty = [opf for opf in opfs if opf.size]
-    p = np.concatenate([opf.points_xy for opf in nonempty])
-    u = np.concatenate([opf.uncertainty_m for opf in nonempty])
-    stops = np.cumsum(sizes[sizes > 0])
-    firsts, lasts = stops - sizes[sizes > 0], stops - 1
+    return boundary_fields_flat(np.concatenate([opf.points_xy for opf in opfs]),
+                                np.concatenate([opf.uncertainty_m for opf in opfs]),
+                                np.concatenate(([0], np.cumsum(sizes))),
+                                [opf.full_circle for opf in opfs], params)
+
+
+def boundary_fields_flat(points_xy: np.ndarray, uncertainty_m: np.ndarray,
+                         offsets: np.ndarray, full_circle: Sequence[bool],
+                         params: PlannerParams) -> list[BoundaryField]:
+    """Partition the points of many scans, laid end to end, into boundaries (eq. 4-6).
+
+    Scan k holds the points ``offsets[k] .. offsets[k + 1] - 1``. The gaps, the thresholds
+    and the cuts of every scan are computed in one pass over all points; each scan's field is
+    bit for bit the one :func:`build_boundary_field` gives for it alone.
+    """
+    m = len(offsets) - 1
+    out = [_EMPTY] * m
+    sizes = np.diff(offsets)
+    scans = np.flatnonzero(sizes)
+    if scans.size == 0:
+        return out
+    p, u = points_xy, uncertainty_m
+    firsts, stops = offsets[scans], offsets[scans + 1]
+    lasts = stops - 1
     step = np.empty_like(p)
     step[:-1] = p[1:] - p[:-1]
     step[lasts] = p[firsts] - p[lasts]         # each scan's own pair across its wrap
@@ -97,14 +112,29 @@ def build_boundary_fields(opfs: Sequence[ObstaclePointField],
     following[:-1] = u[1:]
     following[lasts] = u[firsts]
     threshold += following
-    joined = gaps < threshold
-    out, k = [], 0
-    for opf in opfs:
-        if not opf.size:
-            out.append(_EMPTY)
+    joined = gaps < threshold                  # eq. 4: adjacent points on one boundary
+    new = np.empty(joined.size, dtype=bool)    # a boundary starts here (eq. 6)
+    new[1:] = ~joined[:-1]
+    new[firsts] = True
+    starts_all = np.flatnonzero(new)
+    labels_all = np.cumsum(new) - 1
+    begin = np.searchsorted(starts_all, firsts)
+    end = np.searchsorted(starts_all, stops)
+    for j, k in enumerate(scans.tolist()):
+        a, b = int(firsts[j]), int(stops[j])
+        n = b - a
+        starts = starts_all[begin[j]:end[j]] - a
+        wrap_joined = bool(full_circle[k] and joined[b - 1])  # partial scans never wrap
+        if starts.size == 1 and wrap_joined:   # an unbroken ring around the robot
+            out[k] = BoundaryField(np.zeros(n, dtype=int), np.array([0]), np.array([n]),
+                                   closed=True)
             continue
-        out.append(_from_joined(joined[firsts[k]:stops[k]], opf.full_circle))
-        k += 1
+        labels = labels_all[a:b] - labels_all[a]
+        stops_k = np.append(starts[1:], n)
+        if wrap_joined:  # the last run continues into the first: merge it into boundary 0
+            labels[starts[-1]:] = 0
+            starts, stops_k = np.concatenate((starts[-1:], starts[1:-1])), stops_k[:-1]
+        out[k] = BoundaryField(labels, starts, stops_k, wraps=wrap_joined)
     return out
 
 

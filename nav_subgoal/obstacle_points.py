@@ -198,6 +198,25 @@ def build_obstacle_point_fields(ranges_m: np.ndarray, geometry: LaserScan,
                                 params: PlannerParams) -> list[ObstaclePointField]:
     """Build Omega (eq. 1-3) for many scans of one geometry at once (offline replay).
 
+    See :func:`obstacle_point_fields_flat`, which also returns the arrays they share.
+    """
+    return obstacle_point_fields_flat(ranges_m, geometry, poses, params).fields
+
+
+@dataclass(frozen=True)
+class FlatFields:
+    """The OPFs of a batch and the arrays their own arrays are slices of."""
+
+    fields: list            # ObstaclePointField per scan
+    points_xy: np.ndarray   # (P, 2) every scan's points, scan after scan
+    uncertainty_m: np.ndarray
+    offsets: np.ndarray     # (M + 1,): scan k holds points offsets[k] .. offsets[k + 1] - 1
+
+
+def obstacle_point_fields_flat(ranges_m: np.ndarray, geometry: LaserScan,
+                               poses: Sequence[Pose2D], params: PlannerParams) -> FlatFields:
+    """Build Omega (eq. 1-3) for many scans of one geometry at once (offline replay).
+
     ``ranges_m`` is (M, N): M scans of N beams that share ``geometry``'s angles and range
     limits (its own ranges are not used); ``poses`` are the M robot poses. Element for
     element this does the arithmetic of :func:`build_obstacle_point_field`, so each field is
@@ -261,4 +280,4 @@ def build_obstacle_point_fields(ranges_m: np.ndarray, geometry: LaserScan,
             invalid_count=n - (b - a), nan_count=int(nan_counts[k]),
             range_max_m=float(geometry.range_max_m),
             _radius_cache={FROM_CENTER: (local_x[a:b], local_y[a:b])}))
-    return fields
+    return FlatFields(fields, points, u, offsets)

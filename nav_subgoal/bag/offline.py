@@ -35,9 +35,9 @@ from nav_subgoal.bag.recorder import (CMD_VEL_TOPIC, MARKER_ARRAY, MARKERS_TOPIC
                                       STRING, TWIST, BagWriter, params_custom_data,
                                       params_from_custom_data)
 from nav_subgoal.bag.markers import markers_cdr
-from nav_subgoal.boundaries import BoundaryField, build_boundary_fields
+from nav_subgoal.boundaries import boundary_fields_flat, BoundaryField
 from nav_subgoal.navigator import Navigator
-from nav_subgoal.obstacle_points import build_obstacle_point_fields, ObstaclePointField
+from nav_subgoal.obstacle_points import obstacle_point_fields_flat, ObstaclePointField
 from nav_subgoal.params import PlannerParams
 from nav_subgoal.ros_conversions import (GoalFrameError, goal_from_pose_stamped,
                                          pose_from_odometry, scan_from_msg, status_dict)
@@ -49,7 +49,7 @@ DEFAULT_DT_S = 0.025      # planner_node's dt for the first scan
 MAX_DT_S = 0.5            # planner_node's clamp
 STOP_AFTER_S = 0.2        # planner_node's scan_timeout_s: when the watchdog stops the robot
 CDR_LE = b'\x00\x01\x00\x00'
-CHUNK_SCANS = 256         # scans whose fields are built in one vectorised pass
+CHUNK_SCANS = 32          # scans whose fields are built in one vectorised pass (cache-sized)
 
 
 @dataclass
@@ -225,12 +225,15 @@ def perceive(scans: Sequence[LaserScan], poses: Sequence[Pose2D | None],
         obfs: list = [None] * len(members)
         if posed:
             try:
-                built = build_obstacle_point_fields(ranges[posed], first,
-                                                    [poses[members[i]] for i in posed], params)
+                flat = obstacle_point_fields_flat(ranges[posed], first,
+                                                  [poses[members[i]] for i in posed], params)
             except ValueError:      # the geometry is refused: the step says why, scan by scan
-                built = []
-            for i, opf, obf in zip(posed, built, build_boundary_fields(built, params)):
-                opfs[i], obfs[i] = opf, obf
+                flat = None
+            if flat is not None:
+                built = boundary_fields_flat(flat.points_xy, flat.uncertainty_m, flat.offsets,
+                                             [f.full_circle for f in flat.fields], params)
+                for i, opf, obf in zip(posed, flat.fields, built):
+                    opfs[i], obfs[i] = opf, obf
         for i, k in enumerate(members):
             out[k] = Perception(opfs[i], obfs[i], int(invalid[i]), int(no_return[i]))
     return out
