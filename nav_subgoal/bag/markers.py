@@ -125,6 +125,8 @@ class _Markers:
         self.count += 1
 
 
+_RING_T = np.linspace(0.0, 2.0 * math.pi, 33)   # the robot's outline, as markers_from_output
+_RING_COS, _RING_SIN = np.cos(_RING_T), np.sin(_RING_T)
 _STAMP = struct.Struct('<iI')
 _U32 = struct.Struct('<I')
 _ID_TYPE_ACTION = struct.Struct('<3i')
@@ -142,8 +144,7 @@ def markers_cdr(output: NavigatorOutput, *, pose: Pose2D | None, radius_m: float
     arr.add('', 0, 0, (0.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), action=DELETEALL,
             orientation=(0.0, 0.0, 0.0, 1.0))
     if pose is not None:
-        t = np.linspace(0.0, 2.0 * math.pi, 33)
-        ring = np.column_stack([pose.x_m + radius_m * np.cos(t), pose.y_m + radius_m * np.sin(t)])
+        ring = np.column_stack([pose.x_m + radius_m * _RING_COS, pose.y_m + radius_m * _RING_SIN])
         ring = np.vstack([ring, [pose.x_m, pose.y_m],
                           [pose.x_m + radius_m * math.cos(pose.yaw_rad),
                            pose.y_m + radius_m * math.sin(pose.yaw_rad)]])
@@ -158,7 +159,8 @@ def markers_cdr(output: NavigatorOutput, *, pose: Pose2D | None, radius_m: float
         arr.add('obstacle_points', 0, POINTS, (0.7, 0.7, 0.7, 1.0), (0.02, 0.02, 0.0),
                 points=_xyz(pts))
         u = np.asarray(getattr(opf, 'uncertainty_m', np.zeros(len(pts))), dtype=float)
-        centre = np.asarray(getattr(opf, 'center_xy', pts.mean(axis=0)), dtype=float)
+        centre = getattr(opf, 'center_xy', None)
+        centre = pts.mean(axis=0) if centre is None else np.asarray(centre, dtype=float)
         d = pts - centre
         norm = np.linalg.norm(d, axis=1, keepdims=True)
         unit = np.divide(d, norm, out=np.zeros_like(d), where=norm > 0)
