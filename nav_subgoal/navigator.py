@@ -16,7 +16,8 @@ Readings (../shared/paper-notes.md):
 - A scanner of less than 360 degrees: the robot drives only toward a direction it sees;
   otherwise it turns in place (always safe for a disc) to look first.
 - A return closer than r to C: stop planning and move away from the returns, never across one.
-- A scan whose beams are mostly invalid (NaN) shows nothing safe: the robot stops.
+- A run of NaN beams (REP 117: no information) is a sector the scan did not see: as with a
+  partial scanner, the robot drives only toward what it sees and turns to look otherwise.
 """
 from __future__ import annotations
 
@@ -43,7 +44,8 @@ from nav_subgoal.types import LaserScan, Mode, NavigatorOutput, Pose2D, Velocity
 
 VIEW_MARGIN_RAD = 0.2       # a direction counts as seen this far inside the scanned sector
 RECOVERY_SPEED_FRACTION = 0.25
-MAX_INVALID_FRACTION = 0.5  # more NaN beams than this and the robot stops
+BLIND_REASON = ('the way to the subgoal lies in a run of NaN beams (not seen): '
+                'not driving until it is seen')
 
 
 @dataclass
@@ -166,11 +168,6 @@ class Navigator:
         d = float(np.hypot(*(g - c)))
         if d <= p.goal_tolerance_m:                                   # Alg. 3 Step 1(a)
             return self._finish(Mode.GOAL_REACHED, 'goal reached', opf, obf, d)
-        if opf.nan_count > MAX_INVALID_FRACTION * max(opf.beam_count, 1):
-            # Most beams say nothing (REP 117 NaN): the scan cannot show that a path is safe.
-            self._reason = (f'{opf.nan_count} of {opf.beam_count} beams are invalid (NaN): '
-                            'stopped until the scan is usable')
-            return self._output(STOP, opf, obf, d, False)
         close = opf.distance_m < p.effective_radius_m
         if close.any():
             return self._recover(opf, obf, pose, close, d, dt_s)
@@ -208,8 +205,13 @@ class Navigator:
             if plan is None:
                 return self._finish(Mode.UNREACHABLE, self._reason, opf, obf, d)
         heading = math.atan2(*(plan.subgoal_xy - c)[::-1])
+        seen = opf.in_view(heading, VIEW_MARGIN_RAD)
+        if not seen and opf.blind_toward(heading, VIEW_MARGIN_RAD):
+            self._reason = BLIND_REASON       # REP 117 NaN: nothing is known that way
+        elif self._reason == BLIND_REASON:
+            self._reason = _describe(self._mode)
         command = track_segment(pose, plan.start_xy, plan.subgoal_xy, p, self._command, dt_s,
-                                may_drive=opf.in_view(heading, VIEW_MARGIN_RAD))
+                                may_drive=seen)
         return self._output(command, opf, obf, d, replanned)
 
     def _reached(self, plan: _Plan, c: np.ndarray) -> bool:

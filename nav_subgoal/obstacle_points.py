@@ -48,6 +48,7 @@ class ObstaclePointField:
     range_max_m: float = math.inf
     nan_count: int = 0          # beams with no valid reading at all (NaN)
     remembered_count: int = 0   # points from the scan memory, appended after the scan's own
+    blind_beams: np.ndarray | None = None  # (beam_count,) ccw: in a run of NaN beams (or None)
     _radius_cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
@@ -70,11 +71,32 @@ class ObstaclePointField:
         return self.angle_max_rad - self.angle_min_rad + delta >= 2 * math.pi - 0.5 * delta
 
     def in_view(self, direction_rad: float, margin_rad: float = 0.0) -> bool:
-        """Return True if a bearing in the odom frame lies inside the scanned sector."""
-        if self.sees_all_round:
-            return True
+        """Return True if a bearing in the odom frame lies inside the scanned sector.
+
+        A bearing within ``margin_rad`` of a run of NaN beams (see :attr:`blind_beams`) is not
+        in view either: those beams said nothing about what lies there.
+        """
         rel = (direction_rad - self.sensor_pose.yaw_rad - self.angle_min_rad) % (2 * math.pi)
-        return margin_rad <= rel <= (self.angle_max_rad - self.angle_min_rad) - margin_rad
+        if not self.sees_all_round and not \
+                margin_rad <= rel <= (self.angle_max_rad - self.angle_min_rad) - margin_rad:
+            return False
+        return not self.blind_toward(direction_rad, margin_rad)
+
+    def blind_toward(self, direction_rad: float, margin_rad: float = 0.0) -> bool:
+        """Return True if a run of NaN beams lies within ``margin_rad`` of a bearing (odom)."""
+        blind = self.blind_beams
+        if blind is None:
+            return False
+        n, delta = blind.size, self.angular_resolution_rad
+        rel = (direction_rad - self.sensor_pose.yaw_rad - self.angle_min_rad) % (2 * math.pi)
+        half = int(math.ceil(margin_rad / delta)) if delta > 0.0 else n
+        middle = int(round(rel / delta)) if delta > 0.0 else 0
+        window = np.arange(middle - half, middle + half + 1)
+        if self.sees_all_round:
+            window %= n
+        else:
+            window = window[(window >= 0) & (window < n)]
+        return bool(blind[window].any())
 
 
 def uncertainty(range_m: np.ndarray, distance_m: np.ndarray, delta_rad: float,
@@ -85,6 +107,36 @@ def uncertainty(range_m: np.ndarray, distance_m: np.ndarray, delta_rad: float,
     than r to C gives 0 (contact), never a negative radius.
     """
     return np.maximum(np.minimum(range_m * delta_rad + extra_m, distance_m - radius_m), 0.0)
+
+
+BLIND_RUN_BEAMS = 3   # NaN beams in a row that make a blind sector (single dropouts do not)
+
+
+def blind_beams(nan: np.ndarray, full_circle: bool) -> np.ndarray:
+    """Mark the NaN beams that lie in a run of at least BLIND_RUN_BEAMS (last axis, ccw).
+
+    An isolated NaN is a dropout between two returns that eq. 2's angular term already
+    spans; a longer run is a sector that the scan did not see, into which the robot must
+    not drive. A full circle's runs continue across the wrap.
+    """
+    k = BLIND_RUN_BEAMS
+    n = nan.shape[-1]
+    if full_circle:
+        ext = np.concatenate((nan[..., n - (k - 1):], nan, nan[..., :k - 1]), axis=-1) \
+            if n >= k else nan
+    else:
+        pad = np.zeros(nan.shape[:-1] + (k - 1,), dtype=bool)
+        ext = np.concatenate((pad, nan, pad), axis=-1)
+    if ext.shape[-1] < k:
+        return np.zeros_like(nan)
+    # a run of k starts at each j with ext[j .. j+k-1] all NaN; mark every beam it covers
+    starts = ext[..., :ext.shape[-1] - k + 1].copy()
+    for i in range(1, k):
+        starts &= ext[..., i:ext.shape[-1] - k + 1 + i]
+    covered = starts.copy()
+    for i in range(1, k):
+        covered[..., i:] |= starts[..., :starts.shape[-1] - i]
+    return covered[..., k - 1:k - 1 + n] if ext is not nan else covered[..., :n]
 
 
 def check_scan(scan: LaserScan) -> None:
@@ -165,8 +217,13 @@ def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
     # Eq. 1: O_i = (r_i, theta_i); keep only real returns (REP 117).
     finite = np.isfinite(ranges)
     nan_count = 0
+    blind = None
+    full = n > 2 and delta * n >= 2 * math.pi - 0.5 * delta
     if not finite.all():
-        nan_count = int(np.isnan(ranges).sum())
+        nan = np.isnan(ranges)
+        nan_count = int(nan.sum())
+        if nan_count >= BLIND_RUN_BEAMS:
+            blind = blind_beams(nan, bool(full))
         too_close = np.isneginf(ranges)
         if too_close.any():
             ranges = np.where(too_close, scan.range_min_m, ranges)
@@ -183,13 +240,12 @@ def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
     center = pose.xy
     u = uncertainty(r_i, distance, delta, params.effective_radius_m,
                     params.extra_range_uncertainty_m)
-    full = n > 2 and delta * n >= 2 * math.pi - 0.5 * delta
     return ObstaclePointField(
         points_xy=points, beam_index=beam[index], range_m=r_i, distance_m=distance,
         uncertainty_m=u, center_xy=center, sensor_pose=sensor, angle_min_rad=angle_min,
         angle_max_rad=angle_min + inc * max(n - 1, 0), angular_resolution_rad=delta,
         full_circle=bool(full), beam_count=n, invalid_count=int(n - r_i.size),
-        nan_count=nan_count, range_max_m=float(scan.range_max_m),
+        nan_count=nan_count, range_max_m=float(scan.range_max_m), blind_beams=blind,
         _radius_cache={FROM_CENTER: local})
 
 
@@ -240,8 +296,13 @@ def obstacle_point_fields_flat(ranges_m: np.ndarray, geometry: LaserScan,
     delta = inc
     finite = np.isfinite(ranges)                              # eq. 1: only real returns
     nan_counts = np.zeros(m, dtype=int)
+    full = bool(n > 2 and delta * n >= 2 * math.pi - 0.5 * delta)
+    blind = None
     if not finite.all():
-        nan_counts = np.count_nonzero(np.isnan(ranges), axis=1)
+        nan = np.isnan(ranges)
+        nan_counts = np.count_nonzero(nan, axis=1)
+        if nan_counts.max() >= BLIND_RUN_BEAMS:
+            blind = blind_beams(nan, full)
         too_close = np.isneginf(ranges)
         if too_close.any():
             ranges = np.where(too_close, geometry.range_min_m, ranges)
@@ -267,7 +328,6 @@ def obstacle_point_fields_flat(ranges_m: np.ndarray, geometry: LaserScan,
     u = uncertainty(r_i, distance, delta, params.effective_radius_m,
                     params.extra_range_uncertainty_m)
     beams = beam[index]
-    full = bool(n > 2 and delta * n >= 2 * math.pi - 0.5 * delta)
     angle_max = angle_min + inc * max(n - 1, 0)
     fields = []
     for k in range(m):
@@ -279,5 +339,7 @@ def obstacle_point_fields_flat(ranges_m: np.ndarray, geometry: LaserScan,
             angular_resolution_rad=delta, full_circle=full, beam_count=n,
             invalid_count=n - (b - a), nan_count=int(nan_counts[k]),
             range_max_m=float(geometry.range_max_m),
+            blind_beams=blind[k] if blind is not None and nan_counts[k] >= BLIND_RUN_BEAMS
+            else None,
             _radius_cache={FROM_CENTER: (local_x[a:b], local_y[a:b])}))
     return FlatFields(fields, points, u, offsets)

@@ -24,6 +24,9 @@ def _scans(rng, count: int, beams: int, angle_min: float, increment: float):
     ranges[(special >= 0.1) & (special < 0.12)] = -np.inf
     ranges[(special >= 0.12) & (special < 0.15)] = 10.0          # exactly range_max
     ranges[0] = np.inf                                           # a scan with no return
+    ranges[3::4, beams // 2: beams // 2 + 5] = np.nan            # blind sectors
+    ranges[5::6, :2] = np.nan                                    # ... across the wrap
+    ranges[5::6, -2:] = np.nan
     if count > 2:
         ranges[2] = np.nan                                       # one with nothing valid
     # Clusters so that boundaries form, break and wrap.
@@ -56,6 +59,9 @@ def test_batch_equals_one_scan_at_a_time(beams, angle_min, increment, mount):
             assert a.tobytes() == b.tobytes(), name
         for name in OPF_VALUES:
             assert getattr(opf, name) == getattr(one, name), name
+        assert (opf.blind_beams is None) == (one.blind_beams is None)
+        if one.blind_beams is not None:
+            assert np.array_equal(opf.blind_beams, one.blind_beams)
         # O_i - C as eq. 1 gives it, which the lanes of Sec. 3 start from
         for a, b in zip(opf._radius_cache[FROM_CENTER], one._radius_cache[FROM_CENTER]):
             assert a.tobytes() == b.tobytes()
@@ -70,6 +76,7 @@ def test_batch_equals_one_scan_at_a_time(beams, angle_min, increment, mount):
     assert min(o.size for o in batch) == 0 and max(b.count for b in batch_obf) > 1
     if beams == 1080:
         assert any(b.wraps for b in batch_obf)
+    assert any(o.blind_beams is not None and o.blind_beams.any() for o in batch)
 
 
 def test_eq1_rotates_beam_directions_by_the_sensor_yaw():

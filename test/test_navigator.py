@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scenes import box, cast, drive, polyline
 
-from nav_subgoal.navigator import Navigator
+from nav_subgoal.navigator import BLIND_REASON, Navigator
 from nav_subgoal.params import ParameterError, PlannerParams
 from nav_subgoal.types import LaserScan, Mode, Pose2D
 
@@ -249,3 +249,56 @@ def test_a_non_finite_pose_or_period_is_refused_with_a_clear_error(pose, dt):
     nav.set_goal(3.0, 0.0)
     with pytest.raises(ValueError, match='finite'):
         nav.step(cast(Pose2D(), WALL), pose, dt)
+
+
+def _nan_scan(nan_beams, beams: int = 360, increment: float | None = None) -> LaserScan:
+    """Return a clear 360 degree scan (no return anywhere) with NaN at ``nan_beams``."""
+    ranges = np.full(beams, np.inf)
+    ranges[np.asarray(nan_beams, dtype=int) % beams] = np.nan
+    inc = 2 * math.pi / beams
+    if increment is not None and increment < 0:   # the same beams listed clockwise
+        return LaserScan(math.pi - inc, -inc, 0.05, 8.0, ranges[::-1].copy())
+    return LaserScan(-math.pi, inc, 0.05, 8.0, ranges)
+
+
+@pytest.mark.parametrize('increment', [1.0, -1.0])
+def test_a_run_of_nan_beams_is_not_in_view_a_single_dropout_is(increment):
+    from nav_subgoal.obstacle_points import build_obstacle_point_field
+    params = PlannerParams()
+    # beam 180 looks along +x (angle 0); a run of 5 NaN beams there, and one across the wrap
+    opf = build_obstacle_point_field(_nan_scan([178, 179, 180, 181, 182, 358, 359, 0, 1],
+                                               increment=increment), Pose2D(), params)
+    assert not opf.in_view(0.0, 0.2) and opf.blind_toward(0.0, 0.2)
+    assert not opf.in_view(math.pi, 0.2)                     # the run across the wrap
+    assert opf.in_view(math.pi / 2, 0.2) and opf.in_view(-math.pi / 2, 0.2)
+    assert not opf.in_view(math.radians(10), 0.2)            # within the margin of the run
+    assert opf.in_view(math.radians(16), 0.2)                # beyond it (2 + 11.5 degrees)
+    # single dropouts, even many, are gaps between returns, not blind sectors
+    sparse = build_obstacle_point_field(_nan_scan(range(0, 360, 2), increment=increment),
+                                        Pose2D(), params)
+    assert sparse.blind_beams is None or not sparse.blind_beams.any()
+    assert sparse.in_view(0.0, 0.2)
+    # a 180 degree scanner: its own sector limits and its NaN runs both count
+    ranges = np.full(181, np.inf)
+    ranges[150:160] = np.nan                                 # 60..69 degrees left
+    half = build_obstacle_point_field(LaserScan(-math.pi / 2, math.pi / 180, 0.05, 8.0, ranges),
+                                      Pose2D(), params)
+    assert half.in_view(0.0, 0.2) and not half.in_view(math.radians(65), 0.2)
+    assert not half.in_view(math.pi, 0.2)
+
+
+def test_nan_behind_the_robot_does_not_stop_it_nan_ahead_does():
+    """Most beams NaN, but not toward the goal: it drives; a NaN run toward the goal: it waits."""
+    behind = _nan_scan(list(range(0, 120)) + list(range(240, 360)))   # 2/3 of the beams
+    nav = Navigator(PlannerParams())
+    nav.set_goal(3.0, 0.0)
+    outs = [nav.step(behind, Pose2D(), 0.1) for _ in range(10)]
+    assert outs[-1].command.linear_mps > 0.0 and outs[-1].mode is Mode.MOVING_TO_GOAL
+    ahead = _nan_scan(range(170, 191))                                # +/- 10 degrees of +x
+    nav = Navigator(PlannerParams())
+    nav.set_goal(3.0, 0.0)
+    outs = [nav.step(ahead, Pose2D(), 0.1) for _ in range(10)]
+    assert all(o.command.linear_mps == 0.0 for o in outs)
+    assert outs[-1].reason == BLIND_REASON
+    outs = [nav.step(_nan_scan([]), Pose2D(), 0.1) for _ in range(10)]  # the way clears
+    assert outs[-1].command.linear_mps > 0.0 and outs[-1].reason != BLIND_REASON

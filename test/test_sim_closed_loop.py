@@ -197,3 +197,29 @@ def test_a_contact_ends_the_run_as_a_collision(monkeypatch):
     assert 'touched an obstacle' in result.reason
     assert result.final_pose[0] == pytest.approx(3.9 - 0.1, abs=0.03)
     assert result.min_clearance_m >= 0.0
+
+
+@pytest.mark.parametrize('name', ['default', 'u_trap', 'rooms'])
+def test_a_masked_sector_of_nan_beams_still_reaches_the_goal_without_contact(name, monkeypatch):
+    """A 360 degree scanner whose rear 120 degrees read NaN (a mast, a driver's mask).
+
+    Two thirds of the beams are valid, one third NaN, in one run fixed to the sensor: the robot
+    must not drive into that sector, turns to look instead, and still reaches the goal.
+    """
+    scan = LaserModel.scan
+    masked_scans = []
+
+    def masked(self, world_, robot_pose, stamp_s=0.0):
+        out = scan(self, world_, robot_pose, stamp_s)
+        angles = out.angle_min_rad + out.angle_increment_rad * np.arange(len(out.ranges_m))
+        ranges = out.ranges_m.copy()
+        rear = np.abs(np.angle(np.exp(1j * (angles - math.pi)))) < math.radians(60)
+        ranges[rear] = np.nan
+        masked_scans.append(np.count_nonzero(rear) / len(ranges))
+        return dataclasses.replace(out, ranges_m=ranges)
+
+    monkeypatch.setattr(LaserModel, 'scan', masked)
+    result = run(name, 'left')
+    assert masked_scans and min(masked_scans) > 0.3
+    assert result.outcome == 'reached', result.reason
+    assert result.contacts == 0 and result.min_clearance_m > 0.0
