@@ -39,7 +39,7 @@ from nav_subgoal.safety import (
     match_boundary,
     segment_is_safe,
 )
-from nav_subgoal.subgoals import SubgoalPair, subgoal_pair
+from nav_subgoal.subgoals import ExitCache, SubgoalPair, subgoal_pair
 from nav_subgoal.types import LaserScan, Mode, NavigatorOutput, Pose2D, VelocityCommand, wrap_angle
 
 VIEW_MARGIN_RAD = 0.2       # a direction counts as seen this far inside the scanned sector
@@ -305,7 +305,9 @@ class Navigator:
         if blocked is None:
             return True
         sides = self._strategy_sides()
-        pairs = [subgoal_pair(opf, obf, self._params, c, blocked[0], side) for side in sides]
+        exits = ExitCache(opf, obf, self._params, c)   # both sides share one cycle's exits
+        pairs = [subgoal_pair(opf, obf, self._params, c, blocked[0], side, exits)
+                 for side in sides]
         return any(not q.closed and float(np.hypot(*(q.subgoal_xy - self._goal))) < d
                    for q in pairs)
 
@@ -314,7 +316,9 @@ class Navigator:
             self._params.strategy]
 
     def _pairs(self, opf, obf, c, b_star: int, sides) -> tuple[SubgoalPair, ...] | None:
-        pairs = tuple(subgoal_pair(opf, obf, self._params, c, b_star, side) for side in sides)
+        exits = ExitCache(opf, obf, self._params, c)
+        pairs = tuple(subgoal_pair(opf, obf, self._params, c, b_star, side, exits)
+                      for side in sides)
         open_pairs = tuple(q for q in pairs if not q.closed)
         if not open_pairs:
             self._reason = 'the blocking boundary set is closed (no safe subgoal)'
