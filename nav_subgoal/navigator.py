@@ -164,18 +164,16 @@ class Navigator:
         opf = self._memory.merge(scan_opf, self._clock_s, p)
         obf = scan_obf if scan_obf is not None and opf is scan_opf else \
             build_boundary_field(opf, p)
-        c, g = pose.xy, self._goal
-        d = float(np.hypot(*(g - c)))
+        c, g = opf.center_xy, self._goal          # C is base_link's position, as pose.xy
+        d = math.hypot(g[0] - c[0], g[1] - c[1])
         if d <= p.goal_tolerance_m:                                   # Alg. 3 Step 1(a)
             return self._finish(Mode.GOAL_REACHED, 'goal reached', opf, obf, d)
-        close = opf.distance_m < p.effective_radius_m
-        if close.any():
+        if opf.size and opf.distance_m.min() < p.effective_radius_m:
+            close = opf.distance_m < p.effective_radius_m
             return self._recover(opf, obf, pose, close, d, dt_s)
         if self._mode is Mode.CONTACT:
             self._mode = self._resume_mode   # re-plan, from the last plan's OPAS (Step 5)
-        inside = np.hypot(*(opf.points_xy - g).T) + p.goal_tolerance_m < \
-            opf.expanded_radius_m(p)
-        if inside.any():
+        if self._goal_inside(opf, d):
             return self._finish(Mode.UNREACHABLE, "the goal lies inside an obstacle's "
                                 'expanded circle', opf, obf, d)
         following = self._mode in (Mode.FOLLOWING_LEFT, Mode.FOLLOWING_RIGHT)
@@ -204,7 +202,7 @@ class Navigator:
             replanned = True
             if plan is None:
                 return self._finish(Mode.UNREACHABLE, self._reason, opf, obf, d)
-        heading = math.atan2(*(plan.subgoal_xy - c)[::-1])
+        heading = math.atan2(plan.subgoal_xy[1] - c[1], plan.subgoal_xy[0] - c[0])
         seen = opf.in_view(heading, VIEW_MARGIN_RAD)
         if not seen and opf.blind_toward(heading, VIEW_MARGIN_RAD):
             self._reason = BLIND_REASON       # REP 117 NaN: nothing is known that way
@@ -216,7 +214,26 @@ class Navigator:
 
     def _reached(self, plan: _Plan, c: np.ndarray) -> bool:
         tolerance = min(self._params.subgoal_tolerance_m, 0.5 * plan.length_m)
-        return float(np.hypot(*(plan.subgoal_xy - c))) <= max(tolerance, 1e-3)
+        s = plan.subgoal_xy
+        return math.hypot(s[0] - c[0], s[1] - c[1]) <= max(tolerance, 1e-3)
+
+    def _goal_inside(self, opf: ObstaclePointField, d: float) -> bool:
+        """Return True if |O_i G| + goal tolerance < r + u_i for some point (unreachable).
+
+        Only points with abs(d - |C O_i|) < r + u_i - tolerance can pass (triangle
+        inequality), so the exact test runs on those alone.
+        """
+        if opf.size == 0:
+            return False
+        p = self._params
+        tol = p.goal_tolerance_m
+        radius = opf.expanded_radius_m(p)
+        near = np.flatnonzero(np.abs(opf.distance_m - d) < radius - tol)
+        if near.size == 0:
+            return False
+        o = opf.points_xy[near]
+        g = self._goal
+        return bool((np.hypot(o[:, 0] - g[0], o[:, 1] - g[1]) + tol < radius[near]).any())
 
     # -- planning ------------------------------------------------------------------------
     def _replan(self, opf: ObstaclePointField, obf: BoundaryField, c: np.ndarray,
