@@ -389,7 +389,8 @@ class Navigator:
         plan = None if self._mode is Mode.CONTACT else self._plan
         if plan is not None and self._mode in (Mode.MOVING_TO_GOAL, Mode.FOLLOWING_LEFT,
                                                Mode.FOLLOWING_RIGHT):
-            if replanned or self._reason in ('new goal', 'goal cancelled'):
+            if (replanned and self._reason != BLIND_REASON) or \
+                    self._reason in ('new goal', 'goal cancelled'):
                 self._reason = _describe(self._mode)
         pairs = plan.pairs if plan is not None else ()
         left = next((q.subgoal_xy for q in pairs if q.side == LEFT), None)

@@ -299,6 +299,6 @@ def test_nan_behind_the_robot_does_not_stop_it_nan_ahead_does():
     nav.set_goal(3.0, 0.0)
     outs = [nav.step(ahead, Pose2D(), 0.1) for _ in range(10)]
     assert all(o.command.linear_mps == 0.0 for o in outs)
-    assert outs[-1].reason == BLIND_REASON
+    assert all(o.reason == BLIND_REASON for o in outs)   # the first, planning, step too
     outs = [nav.step(_nan_scan([]), Pose2D(), 0.1) for _ in range(10)]  # the way clears
     assert outs[-1].command.linear_mps > 0.0 and outs[-1].reason != BLIND_REASON
