@@ -234,3 +234,24 @@ def test_sim_cli_bag_replays_to_the_same_cmd_vel(tmp_path):
     recorded = commands(bag)
     assert len(recorded) > 50 and any(v > 0 for v, _ in recorded)
     assert commands(out) == recorded
+
+
+def test_a_sqlite3_rosbag2_directory_replays_like_the_same_scans_in_mcap():
+    """Humble-era `ros2 bag record` writes .db3 by default: such a directory is accepted too."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+    d = tmp_dir()
+    mcap_bag = _mcap_scans(d / 'scans.mcap', 15)
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    msgtype = 'sensor_msgs/msg/LaserScan'
+    with Writer(d / 'scans_db3', version=8, storage_plugin=StoragePlugin.SQLITE3) as writer:
+        conn = writer.add_connection('/scan', msgtype, typestore=store)
+        for _topic, log_ns, data in read_messages(mcap_bag, ['/scan'], decode=False):
+            msg = store.deserialize_cdr(bytes(data), msgtype)
+            writer.write(conn, log_ns, store.serialize_cdr(msg, msgtype))
+    assert list((d / 'scans_db3').glob('*.db3'))
+    a = replay(mcap_bag, goal=(3.0, 1.0), out=d / 'a')
+    b = replay(d / 'scans_db3', goal=(3.0, 1.0), out=d / 'b')
+    assert a.scans_processed == b.scans_processed == 15 and b.scans_rejected == 0
+    assert commands(d / 'a') == commands(d / 'b')
+    assert a.modes == b.modes and a.boundaries_per_scan_median == b.boundaries_per_scan_median
