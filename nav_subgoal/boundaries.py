@@ -49,14 +49,25 @@ class BoundaryField:
         return tuple(self.members(k) for k in range(self.count))
 
 
-def partition_thresholds(opf: ObstaclePointField, params: PlannerParams) -> np.ndarray:
-    """Return rho + u_i + u_(i+1) for each adjacent pair (i, i+1), cyclic (eq. 4-5)."""
-    u = opf.uncertainty_m
-    threshold = u + params.rho_m
-    if u.size:
-        threshold[:-1] += u[1:]
-        threshold[-1] += u[0]
-    return threshold
+def _joined(points_xy: np.ndarray, uncertainty_m: np.ndarray, firsts, lasts,
+            rho_m: float) -> np.ndarray:
+    """Eq. 4-5: for each point and the next, whether |O_i O_i+1| < rho + u_i + u_i+1.
+
+    The points of one or more scans lie end to end; ``firsts`` and ``lasts`` are each scan's
+    first and last indices, and a scan's last point is paired with its own first (the pair
+    across the wrap, which only a full circle uses).
+    """
+    p, u = points_xy, uncertainty_m
+    step = np.empty_like(p)
+    step[:-1] = p[1:] - p[:-1]
+    step[lasts] = p[firsts] - p[lasts]
+    gaps = np.sqrt(np.einsum('ij,ij->i', step, step))
+    threshold = u + rho_m
+    following = np.empty_like(u)
+    following[:-1] = u[1:]
+    following[lasts] = u[firsts]
+    threshold += following
+    return gaps < threshold
 
 
 def build_boundary_field(opf: ObstaclePointField, params: PlannerParams) -> BoundaryField:
@@ -64,25 +75,8 @@ def build_boundary_field(opf: ObstaclePointField, params: PlannerParams) -> Boun
     n = opf.size
     if n == 0:
         return _EMPTY
-    p = opf.points_xy
-    step = np.empty_like(p)
-    step[:-1] = p[1:] - p[:-1]
-    step[-1] = p[0] - p[-1]                    # |O_n O_1|: the pair across the wrap
-    gaps = np.sqrt(np.einsum('ij,ij->i', step, step))
-    joined = gaps < partition_thresholds(opf, params)  # eq. 4: adjacent points on one boundary
-    return _from_joined(joined, opf.full_circle)
-
-
-def build_boundary_fields(opfs: Sequence[ObstaclePointField],
-                          params: PlannerParams) -> list[BoundaryField]:
-    """Partition many OPFs at once (eq. 4), bit for bit as :func:`build_boundary_field`."""
-    if not opfs:
-        return []
-    sizes = np.array([opf.size for opf in opfs], dtype=int)
-    return boundary_fields_flat(np.concatenate([opf.points_xy for opf in opfs]),
-                                np.concatenate([opf.uncertainty_m for opf in opfs]),
-                                np.concatenate(([0], np.cumsum(sizes))),
-                                [opf.full_circle for opf in opfs], params)
+    return _from_joined(_joined(opf.points_xy, opf.uncertainty_m, 0, n - 1, params.rho_m),
+                        opf.full_circle)
 
 
 def boundary_fields_flat(points_xy: np.ndarray, uncertainty_m: np.ndarray,
@@ -90,51 +84,18 @@ def boundary_fields_flat(points_xy: np.ndarray, uncertainty_m: np.ndarray,
                          params: PlannerParams) -> list[BoundaryField]:
     """Partition the points of many scans, laid end to end, into boundaries (eq. 4-6).
 
-    Scan k holds the points ``offsets[k] .. offsets[k + 1] - 1``. The gaps, the thresholds
-    and the cuts of every scan are computed in one pass over all points; each scan's field is
-    bit for bit the one :func:`build_boundary_field` gives for it alone.
+    Scan k holds the points ``offsets[k] .. offsets[k + 1] - 1``. The gaps and thresholds of
+    every scan are computed in one pass over all points, then each scan is cut as
+    :func:`build_boundary_field` cuts it.
     """
-    m = len(offsets) - 1
-    out = [_EMPTY] * m
-    sizes = np.diff(offsets)
-    scans = np.flatnonzero(sizes)
+    out = [_EMPTY] * (len(offsets) - 1)
+    scans = np.flatnonzero(np.diff(offsets))
     if scans.size == 0:
         return out
-    p, u = points_xy, uncertainty_m
     firsts, stops = offsets[scans], offsets[scans + 1]
-    lasts = stops - 1
-    step = np.empty_like(p)
-    step[:-1] = p[1:] - p[:-1]
-    step[lasts] = p[firsts] - p[lasts]         # each scan's own pair across its wrap
-    gaps = np.sqrt(np.einsum('ij,ij->i', step, step))
-    threshold = u + params.rho_m               # eq. 5: rho + u_i + u_(i+1), cyclic per scan
-    following = np.empty_like(u)
-    following[:-1] = u[1:]
-    following[lasts] = u[firsts]
-    threshold += following
-    joined = gaps < threshold                  # eq. 4: adjacent points on one boundary
-    new = np.empty(joined.size, dtype=bool)    # a boundary starts here (eq. 6)
-    new[1:] = ~joined[:-1]
-    new[firsts] = True
-    starts_all = np.flatnonzero(new)
-    labels_all = np.cumsum(new) - 1
-    begin = np.searchsorted(starts_all, firsts)
-    end = np.searchsorted(starts_all, stops)
-    for j, k in enumerate(scans.tolist()):
-        a, b = int(firsts[j]), int(stops[j])
-        n = b - a
-        starts = starts_all[begin[j]:end[j]] - a
-        wrap_joined = bool(full_circle[k] and joined[b - 1])  # partial scans never wrap
-        if starts.size == 1 and wrap_joined:   # an unbroken ring around the robot
-            out[k] = BoundaryField(np.zeros(n, dtype=int), np.array([0]), np.array([n]),
-                                   closed=True)
-            continue
-        labels = labels_all[a:b] - labels_all[a]
-        stops_k = np.append(starts[1:], n)
-        if wrap_joined:  # the last run continues into the first: merge it into boundary 0
-            labels[starts[-1]:] = 0
-            starts, stops_k = np.concatenate((starts[-1:], starts[1:-1])), stops_k[:-1]
-        out[k] = BoundaryField(labels, starts, stops_k, wraps=wrap_joined)
+    joined = _joined(points_xy, uncertainty_m, firsts, stops - 1, params.rho_m)
+    for k, a, b in zip(scans.tolist(), firsts.tolist(), stops.tolist()):
+        out[k] = _from_joined(joined[a:b], full_circle[k])
     return out
 
 

@@ -141,7 +141,7 @@ class Navigator:
 
         ``opf`` and ``obf`` must be what build_obstacle_point_field(scan, pose, params) and
         build_boundary_field give with this navigator's parameters; offline replay builds them
-        for many scans at once (build_obstacle_point_fields). ``obf`` may be None.
+        for many scans at once (obstacle_point_fields_flat). ``obf`` may be None.
         """
         if not self._active(pose, dt_s):
             return self.stop_output(self._reason)

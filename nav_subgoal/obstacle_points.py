@@ -201,38 +201,58 @@ def _to_odom(r_i, cos_a, sin_a, cos_yaw, sin_yaw, offset_x, offset_y, center_x, 
     return points, distance, (ux, uy)
 
 
+@dataclass(frozen=True)
+class _Returns:
+    """A scan's (or a batch's) readings in ccw order, filtered by REP 117 (last axis)."""
+
+    ranges: np.ndarray          # -inf replaced by range_min
+    beam: np.ndarray            # the message's index of each ccw beam
+    angle_min_rad: float
+    delta_rad: float            # |angle_increment|
+    full_circle: bool
+    valid: np.ndarray           # finite and within [range_min, range_max): obstacle points
+    nan: np.ndarray | None      # NaN readings (None when there is none)
+
+
+def _returns(ranges: np.ndarray, geometry: LaserScan) -> _Returns:
+    """Eq. 1's input: ccw order (a negative increment reversed) and the valid returns.
+
+    REP 117: +inf is no return, NaN invalid, -inf "too close", i.e. a point at range_min; a
+    reading at range_max is the scanner's "no echo". One scan or a batch (last axis).
+    """
+    n = ranges.shape[-1]
+    inc = float(geometry.angle_increment_rad)
+    beam = np.arange(n)
+    angle_min = float(geometry.angle_min_rad)
+    if inc < 0.0:  # reversed scanner: make the indices counter-clockwise
+        ranges, beam = ranges[..., ::-1], beam[::-1]
+        angle_min, inc = angle_min + inc * (n - 1), -inc
+    full = bool(n > 2 and inc * n >= 2 * math.pi - 0.5 * inc)
+    finite = np.isfinite(ranges)
+    nan = None
+    if not finite.all():
+        nan = np.isnan(ranges)
+        too_close = np.isneginf(ranges)
+        if too_close.any():
+            ranges = np.where(too_close, geometry.range_min_m, ranges)
+            finite |= too_close
+    valid = finite & (ranges >= geometry.range_min_m) & (ranges < geometry.range_max_m)
+    return _Returns(ranges, beam, angle_min, inc, full, valid, nan)
+
+
 def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
                                params: PlannerParams) -> ObstaclePointField:
     """Build Omega (eq. 1-3) from a scan taken with the robot at ``pose`` (base_link in odom)."""
     check_scan(scan)
-    ranges = np.asarray(scan.ranges_m, dtype=float)
-    n = ranges.size
-    inc = float(scan.angle_increment_rad)
-    beam = np.arange(n)
-    angle_min = float(scan.angle_min_rad)
-    if inc < 0.0:  # reversed scanner: make the indices counter-clockwise
-        ranges, beam = ranges[::-1], beam[::-1]
-        angle_min, inc = angle_min + inc * (n - 1), -inc
-    delta = inc
-    # Eq. 1: O_i = (r_i, theta_i); keep only real returns (REP 117).
-    finite = np.isfinite(ranges)
-    nan_count = 0
-    blind = None
-    full = n > 2 and delta * n >= 2 * math.pi - 0.5 * delta
-    if not finite.all():
-        nan = np.isnan(ranges)
-        nan_count = int(nan.sum())
-        if nan_count >= BLIND_RUN_BEAMS:
-            blind = blind_beams(nan, bool(full))
-        too_close = np.isneginf(ranges)
-        if too_close.any():
-            ranges = np.where(too_close, scan.range_min_m, ranges)
-            finite |= too_close
-    valid = finite & (ranges >= scan.range_min_m) & (ranges < scan.range_max_m)
-    index = np.flatnonzero(valid)
-    r_i = ranges[index]
+    ret = _returns(np.asarray(scan.ranges_m, dtype=float), scan)
+    n, angle_min, delta, full = ret.beam.size, ret.angle_min_rad, ret.delta_rad, ret.full_circle
+    nan_count = 0 if ret.nan is None else int(ret.nan.sum())
+    blind = blind_beams(ret.nan, full) if nan_count >= BLIND_RUN_BEAMS else None
+    index = np.flatnonzero(ret.valid)              # eq. 1: O_i = (r_i, theta_i), real returns
+    r_i = ret.ranges[index]
+    beam = ret.beam
     sensor = pose.compose(Pose2D(params.laser_x_m, params.laser_y_m, params.laser_yaw_rad))
-    cos_a, sin_a = beam_directions(angle_min, inc, n)
+    cos_a, sin_a = beam_directions(angle_min, delta, n)
     c, s = cos_a[index], sin_a[index]
     points, distance, local = _to_odom(r_i, c, s, math.cos(sensor.yaw_rad),
                                        math.sin(sensor.yaw_rad), sensor.x_m - pose.x_m,
@@ -243,20 +263,10 @@ def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
     return ObstaclePointField(
         points_xy=points, beam_index=beam[index], range_m=r_i, distance_m=distance,
         uncertainty_m=u, center_xy=center, sensor_pose=sensor, angle_min_rad=angle_min,
-        angle_max_rad=angle_min + inc * max(n - 1, 0), angular_resolution_rad=delta,
-        full_circle=bool(full), beam_count=n, invalid_count=int(n - r_i.size),
+        angle_max_rad=angle_min + delta * max(n - 1, 0), angular_resolution_rad=delta,
+        full_circle=full, beam_count=n, invalid_count=int(n - r_i.size),
         nan_count=nan_count, range_max_m=float(scan.range_max_m), blind_beams=blind,
         _radius_cache={FROM_CENTER: local})
-
-
-def build_obstacle_point_fields(ranges_m: np.ndarray, geometry: LaserScan,
-                                poses: Sequence[Pose2D],
-                                params: PlannerParams) -> list[ObstaclePointField]:
-    """Build Omega (eq. 1-3) for many scans of one geometry at once (offline replay).
-
-    See :func:`obstacle_point_fields_flat`, which also returns the arrays they share.
-    """
-    return obstacle_point_fields_flat(ranges_m, geometry, poses, params).fields
 
 
 @dataclass(frozen=True)
@@ -287,27 +297,12 @@ def obstacle_point_fields_flat(ranges_m: np.ndarray, geometry: LaserScan,
     m, n = ranges.shape
     if n != len(geometry.ranges_m):
         raise ScanError(f'{n} beams per scan, but the geometry has {len(geometry.ranges_m)}')
-    inc = float(geometry.angle_increment_rad)
-    beam = np.arange(n)
-    angle_min = float(geometry.angle_min_rad)
-    if inc < 0.0:  # reversed scanner: make the indices counter-clockwise
-        ranges, beam = ranges[:, ::-1], beam[::-1]
-        angle_min, inc = angle_min + inc * (n - 1), -inc
-    delta = inc
-    finite = np.isfinite(ranges)                              # eq. 1: only real returns
-    nan_counts = np.zeros(m, dtype=int)
-    full = bool(n > 2 and delta * n >= 2 * math.pi - 0.5 * delta)
-    blind = None
-    if not finite.all():
-        nan = np.isnan(ranges)
-        nan_counts = np.count_nonzero(nan, axis=1)
-        if nan_counts.max() >= BLIND_RUN_BEAMS:
-            blind = blind_beams(nan, full)
-        too_close = np.isneginf(ranges)
-        if too_close.any():
-            ranges = np.where(too_close, geometry.range_min_m, ranges)
-            finite |= too_close
-    valid = finite & (ranges >= geometry.range_min_m) & (ranges < geometry.range_max_m)
+    ret = _returns(ranges, geometry)
+    ranges, beam, valid = ret.ranges, ret.beam, ret.valid
+    angle_min, delta, full = ret.angle_min_rad, ret.delta_rad, ret.full_circle
+    nan_counts = np.zeros(m, dtype=int) if ret.nan is None else \
+        np.count_nonzero(ret.nan, axis=1)
+    blind = blind_beams(ret.nan, full) if nan_counts.max() >= BLIND_RUN_BEAMS else None
     flat = np.flatnonzero(valid)                               # scan by scan, ccw
     counts = np.count_nonzero(valid, axis=1)
     offsets = np.concatenate(([0], np.cumsum(counts)))
@@ -320,7 +315,7 @@ def obstacle_point_fields_flat(ranges_m: np.ndarray, geometry: LaserScan,
                           s.y_m - pose.y_m, pose.x_m, pose.y_m)
                          for s, pose in zip(sensors, poses)], dtype=float)
     per_scan = per_scan.reshape(m, 6)
-    cos_a, sin_a = beam_directions(angle_min, inc, n)
+    cos_a, sin_a = beam_directions(angle_min, delta, n)
     points, distance, (local_x, local_y) = _to_odom(
         r_i, cos_a[index], sin_a[index],                        # per point, contiguous
         *(np.repeat(per_scan[:, j], counts) for j in range(6)))
@@ -328,7 +323,7 @@ def obstacle_point_fields_flat(ranges_m: np.ndarray, geometry: LaserScan,
     u = uncertainty(r_i, distance, delta, params.effective_radius_m,
                     params.extra_range_uncertainty_m)
     beams = beam[index]
-    angle_max = angle_min + inc * max(n - 1, 0)
+    angle_max = angle_min + delta * max(n - 1, 0)
     fields = []
     for k in range(m):
         a, b = int(offsets[k]), int(offsets[k + 1])

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from contextlib import contextmanager
 import itertools
+import json
 import os
 from pathlib import Path
 import signal
@@ -132,6 +133,18 @@ class Probe:
         self.node.create_subscription(msg_type, topic,
                                       lambda m: received.append((time.monotonic(), m)), qos)
         return received
+
+    def spin_until_active(self, timeout_s: float = 20.0) -> tuple[bool, list]:
+        """Collect planner_node/status until the newest says the run is active.
+
+        Returns (whether it did within the timeout, the (t, String) messages received).
+        """
+        from std_msgs.msg import String
+        status = self.collect(String, 'planner_node/status', 10)
+
+        def active() -> bool:
+            return bool(status) and json.loads(status[-1][1].data)['outcome'] == 'active'
+        return self.spin_until(active, timeout_s), status
 
 
 @contextmanager

@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from nav_subgoal.boundaries import build_boundary_field, build_boundary_fields
+from nav_subgoal.boundaries import boundary_fields_flat, build_boundary_field
 from nav_subgoal.obstacle_points import (build_obstacle_point_field,
-                                         build_obstacle_point_fields, FROM_CENTER, ScanError)
+                                         FROM_CENTER, obstacle_point_fields_flat, ScanError)
 from nav_subgoal.params import PlannerParams
 from nav_subgoal.types import LaserScan, Pose2D
 
@@ -48,8 +48,10 @@ def test_batch_equals_one_scan_at_a_time(beams, angle_min, increment, mount):
     scans = _scans(rng, 12, beams, angle_min, increment)
     poses = [Pose2D(*rng.uniform(-5, 5, 2), rng.uniform(-4, 4)) for _ in scans]
     ranges = np.stack([s.ranges_m for s in scans])
-    batch = build_obstacle_point_fields(ranges, scans[0], poses, params)
-    batch_obf = build_boundary_fields(batch, params)
+    flat = obstacle_point_fields_flat(ranges, scans[0], poses, params)
+    batch = flat.fields
+    batch_obf = boundary_fields_flat(flat.points_xy, flat.uncertainty_m, flat.offsets,
+                                     [o.full_circle for o in batch], params)
     assert len(batch) == len(batch_obf) == len(scans)
     for scan, pose, opf, obf in zip(scans, poses, batch, batch_obf):
         one = build_obstacle_point_field(scan, pose, params)
@@ -85,7 +87,8 @@ def test_eq1_rotates_beam_directions_by_the_sensor_yaw():
     scan = LaserScan(-math.pi / 2, math.pi / 2, 0.05, 10.0, np.array([1.0, 2.0, np.inf]))
     pose = Pose2D(1.0, 2.0, math.pi / 2)   # facing +y
     for opf in (build_obstacle_point_field(scan, pose, params),
-                build_obstacle_point_fields(scan.ranges_m[None, :], scan, [pose], params)[0]):
+                obstacle_point_fields_flat(scan.ranges_m[None, :], scan, [pose],
+                                           params).fields[0]):
         # beam 0 points to the robot's right (+x in odom), beam 1 straight ahead (+y)
         assert np.allclose(opf.points_xy, [[2.0, 2.1], [1.0, 4.1]], atol=1e-12)
         assert np.allclose(opf.distance_m, [math.hypot(1.0, 0.1), 2.1], atol=1e-12)
@@ -96,7 +99,7 @@ def test_batch_refuses_mismatched_shapes():
     params = PlannerParams()
     scan = LaserScan(-1.0, 0.5, 0.05, 10.0, np.ones(5))
     with pytest.raises(ScanError, match='one pose per scan'):
-        build_obstacle_point_fields(np.ones((2, 5)), scan, [Pose2D()], params)
+        obstacle_point_fields_flat(np.ones((2, 5)), scan, [Pose2D()], params)
     with pytest.raises(ScanError, match='beams per scan'):
-        build_obstacle_point_fields(np.ones((1, 4)), scan, [Pose2D()], params)
-    assert build_boundary_fields([], params) == []
+        obstacle_point_fields_flat(np.ones((1, 4)), scan, [Pose2D()], params)
+    assert boundary_fields_flat(np.zeros((0, 2)), np.zeros(0), np.array([0]), [], params) == []

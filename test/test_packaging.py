@@ -6,7 +6,6 @@ a copy of the tracked files (never the repo's .venv), found through ament_index_
 ``ros2 run`` finds it, and its installed executables are started from there and talk.
 """
 import ast
-import json
 import os
 from pathlib import Path
 import shutil
@@ -14,7 +13,6 @@ import subprocess
 import sys
 
 import pytest
-from std_msgs.msg import String
 
 import rosutil
 
@@ -78,11 +76,8 @@ def test_installed_executables_talk(installed, tmp_path):
                                   domain, 'planner', env=env)
     try:
         with rosutil.probe(domain) as probe:
-            status = probe.collect(String, 'planner_node/status', 10)
-
-            def driving():
-                return status and json.loads(status[-1][1].data)['outcome'] == 'active'
-            assert probe.spin_until(driving, 20.0), laser.output() + planner.output()
+            driving, _status = probe.spin_until_active(20.0)
+            assert driving, laser.output() + planner.output()
             assert str(share / 'config' / 'worlds' / 'default.yaml') in laser.output()
     finally:
         planner.stop()

@@ -236,11 +236,8 @@ def test_use_sim_time_with_the_fake_laser_clock():
         'nav_subgoal.planner_node', domain, rosutil.planner_args('use_sim_time:=true'))
     try:
         with rosutil.probe(domain) as probe:
-            status = probe.collect(String, 'planner_node/status', 10)
-
-            def active():
-                return status and json.loads(status[-1][1].data)['outcome'] == 'active'
-            assert probe.spin_until(active, 20.0), laser.output() + planner.output()
+            active, status = probe.spin_until_active(20.0)
+            assert active, laser.output() + planner.output()
             stamp = json.loads(status[-1][1].data)['stamp']
             assert 0.0 < stamp < 60.0            # the planner's clock is the simulated one
     finally:
