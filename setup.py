@@ -37,8 +37,8 @@ setup(
     entry_points={
         'console_scripts': [
             'nav-subgoal = nav_subgoal.cli:main',
-            'planner_node = nav_subgoal.planner_node:main',
-            'fake_laser_node = nav_subgoal.fake_laser_node:main',
+            'planner_node = nav_subgoal.ros.planner_node:main',
+            'fake_laser_node = nav_subgoal.ros.fake_laser_node:main',
         ],
     },
 )

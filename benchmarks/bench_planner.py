@@ -34,12 +34,12 @@ from reference_impl import (  # noqa: E402
     ref_subgoal_pair,
 )
 
-from nav_subgoal.boundaries import build_boundary_field  # noqa: E402
-from nav_subgoal.obstacle_points import build_obstacle_point_field  # noqa: E402
-from nav_subgoal.params import PlannerParams  # noqa: E402
-from nav_subgoal.safety import blocking_boundary  # noqa: E402
-from nav_subgoal.subgoals import subgoal_pair  # noqa: E402
-from nav_subgoal.types import LaserScan, Pose2D  # noqa: E402
+from nav_subgoal.planner.boundaries import build_boundary_field  # noqa: E402
+from nav_subgoal.planner.obstacle_points import build_obstacle_point_field  # noqa: E402
+from nav_subgoal.planner.params import PlannerParams  # noqa: E402
+from nav_subgoal.planner.safety import blocking_boundary  # noqa: E402
+from nav_subgoal.planner.subgoals import subgoal_pair  # noqa: E402
+from nav_subgoal.planner.types import LaserScan, Pose2D  # noqa: E402
 
 BEAMS = (400, 1080, 10_000)
 CORE_REPS = {400: 2000, 1080: 2000, 10_000: 300}

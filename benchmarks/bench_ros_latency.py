@@ -76,12 +76,12 @@ def main(argv: list[str] | None = None) -> int:
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     world = load_world(args.world)
     common = ['--params-file', str(CONFIG), '-p', 'use_stamped_cmd_vel:=true']
-    laser = _start('nav_subgoal.fake_laser_node', [
+    laser = _start('nav_subgoal.ros.fake_laser_node', [
         *common, '-p', f'world_file:={args.world}', '-p', 'publish_goal:=true',
         '-p', f'beams:={args.beams}', '-p', f'fov_deg:={float(args.fov_deg)}',
         '-p', f'scan_rate_hz:={float(args.rate_hz)}'], env)
     overrides = [a for p in planner_overrides(world) for a in ('-p', p)]
-    planner = _start('nav_subgoal.planner_node', [*common, *overrides], env)
+    planner = _start('nav_subgoal.ros.planner_node', [*common, *overrides], env)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('bench_ros_latency', context=context)

@@ -23,7 +23,7 @@ from nav_subgoal.sim.runner import (  # noqa: E402
     run_closed_loop,
 )
 from nav_subgoal.sim.world import load_world, OccupancyGrid, World  # noqa: E402
-from nav_subgoal.types import Pose2D  # noqa: E402
+from nav_subgoal.planner.types import Pose2D  # noqa: E402
 
 
 def _per_call_ms(fn, repeats: int) -> float:

@@ -62,7 +62,7 @@ def _planner_params(world, extra: list[str]):
 
     import yaml
 
-    from nav_subgoal.params import PlannerParams
+    from nav_subgoal.planner.params import PlannerParams
     known = {f.name for f in fields(PlannerParams)}
     values = {k: float(v) if k != 'strategy' else v for k, v in planner_values(world).items()}
     for item in extra:

@@ -177,7 +177,7 @@ class SensorFeeder:
         from rclpy.qos import qos_profile_sensor_data
         from sensor_msgs.msg import LaserScan as LaserScanMsg
 
-        from nav_subgoal import ros_conversions as conv
+        from nav_subgoal.ros import conversions as conv
         from nav_subgoal.sim.laser import LaserModel, LaserSettings
         self.conv = conv
         self.node = probe.node
@@ -202,7 +202,7 @@ class SensorFeeder:
         self.last_scan_t = time.monotonic()
 
     def _odom(self) -> None:
-        from nav_subgoal.types import VelocityCommand
+        from nav_subgoal.planner.types import VelocityCommand
         stamp = self.node.get_clock().now().to_msg()
         self.odom_pub.publish(self.conv.odometry_msg(self.pose, VelocityCommand(), stamp))
 

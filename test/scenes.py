@@ -8,9 +8,9 @@ import math
 
 import numpy as np
 
-from nav_subgoal.navigator import Navigator
-from nav_subgoal.obstacle_points import ObstaclePointField
-from nav_subgoal.types import LaserScan, Mode, Pose2D
+from nav_subgoal.planner.navigator import Navigator
+from nav_subgoal.planner.obstacle_points import ObstaclePointField
+from nav_subgoal.planner.types import LaserScan, Mode, Pose2D
 
 
 def cast(sensor: Pose2D, segments: np.ndarray, *, beams: int = 360, fov_rad: float = 2 * math.pi,

@@ -39,7 +39,7 @@ def test_played_bag_drives_planner_node_the_same_way():
     bag = sim_bag()
     recorded = [(m.linear.x, m.angular.z) for _, _, m in read_messages(bag, ['/cmd_vel'])]
     domain = rosutil.new_domain_id()
-    planner = rosutil.NodeProcess.module('nav_subgoal.planner_node', domain,
+    planner = rosutil.NodeProcess.module('nav_subgoal.ros.planner_node', domain,
                                          rosutil.planner_args(*_params(bag)))
     player = None
     try:

@@ -17,7 +17,7 @@ from bagutil import BAGS, scan_dict, sim_bag, tmp_dir, wall_ranges, write_mcap_r
 from nav_subgoal.bag.io import BagError, open_bag
 from nav_subgoal.bag.player import message_class
 from nav_subgoal.bag.recorder import BagWriter, RunRecorder
-from nav_subgoal.types import LaserScan, Mode, NavigatorOutput, Pose2D, VelocityCommand
+from nav_subgoal.planner.types import LaserScan, Mode, NavigatorOutput, Pose2D, VelocityCommand
 
 TOPICS = {'/scan': 'sensor_msgs/msg/LaserScan', '/odom': 'nav_msgs/msg/Odometry',
           '/cmd_vel': 'geometry_msgs/msg/Twist', '/goal_pose': 'geometry_msgs/msg/PoseStamped',
@@ -112,7 +112,7 @@ def test_single_mcap_of_ours_keeps_its_metadata():
     shutil.copyfile(bag / f'{bag.name}_0.mcap', single)
     with open_bag(single) as b:
         assert b.ros_distro == 'jazzy'
-        assert 'nav_subgoal.params' in b.custom_data
+        assert 'nav_subgoal.planner.params' in b.custom_data
         assert b.custom_data == open_bag(bag).custom_data
 
 

@@ -12,13 +12,13 @@ from visualization_msgs.msg import MarkerArray
 
 from bagutil import BAGS, scan_dict, sim_bag, tmp_dir, wall_ranges, write_mcap_ros2
 from nav_subgoal.bag.io import read_messages
-from nav_subgoal.bag.markers import markers_cdr
+from nav_subgoal.ros.markers import markers_cdr
 from nav_subgoal.bag.offline import replay, string_cdr, twist_cdr
 from nav_subgoal.bag.recorder import s_to_ns
-from nav_subgoal.ros_conversions import markers_from_output, s_to_stamp
+from nav_subgoal.ros.conversions import markers_from_output, s_to_stamp
 from nav_subgoal.sim.runner import laser_for_world, params_for_world, run_closed_loop
 from nav_subgoal.sim.world import load_world
-from nav_subgoal.types import VelocityCommand
+from nav_subgoal.planner.types import VelocityCommand
 
 KEYS = ('scans_processed', 'scans_rejected', 'invalid_returns', 'boundaries_per_scan_median',
         'planner_ms_median', 'planner_ms_p99', 'modes')

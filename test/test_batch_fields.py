@@ -4,11 +4,11 @@ import math
 import numpy as np
 import pytest
 
-from nav_subgoal.boundaries import boundary_fields_flat, build_boundary_field
-from nav_subgoal.obstacle_points import (build_obstacle_point_field,
+from nav_subgoal.planner.boundaries import boundary_fields_flat, build_boundary_field
+from nav_subgoal.planner.obstacle_points import (build_obstacle_point_field,
                                          FROM_CENTER, obstacle_point_fields_flat, ScanError)
-from nav_subgoal.params import PlannerParams
-from nav_subgoal.types import LaserScan, Pose2D
+from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.types import LaserScan, Pose2D
 
 OPF_ARRAYS = ('points_xy', 'beam_index', 'range_m', 'distance_m', 'uncertainty_m', 'center_xy')
 OPF_VALUES = ('sensor_pose', 'angle_min_rad', 'angle_max_rad', 'angular_resolution_rad',

@@ -5,14 +5,14 @@ import numpy as np
 import pytest
 from scenes import opf_from_points
 
-from nav_subgoal.boundaries import build_boundary_field
-from nav_subgoal.exits import LEFT, RIGHT, boundary_exit, point_exits
-from nav_subgoal.obstacle_points import (ScanError, build_obstacle_point_field,
+from nav_subgoal.planner.boundaries import build_boundary_field
+from nav_subgoal.planner.exits import LEFT, RIGHT, boundary_exit, point_exits
+from nav_subgoal.planner.obstacle_points import (ScanError, build_obstacle_point_field,
                                          uncertainty)
-from nav_subgoal.params import PlannerParams
-from nav_subgoal.safety import (hit_obstacle, lane_distances, match_boundary,
+from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.safety import (hit_obstacle, lane_distances, match_boundary,
                                 segment_is_safe, unsafe_mask)
-from nav_subgoal.types import LaserScan, Pose2D
+from nav_subgoal.planner.types import LaserScan, Pose2D
 
 P = PlannerParams(body_radius_m=0.10, safety_clearance_m=0.03)  # r = 0.13, rho = 0.26
 R = 0.13

@@ -37,13 +37,13 @@ from reference_impl import (
     RIGHT,
 )
 
-from nav_subgoal.boundaries import build_boundary_field
-from nav_subgoal.exits import boundary_exit, point_exits
-from nav_subgoal.obstacle_points import build_obstacle_point_field
-from nav_subgoal.params import PlannerParams
-from nav_subgoal.safety import hit_obstacle, match_boundary, segment_is_safe
-from nav_subgoal.subgoals import subgoal_pair
-from nav_subgoal.types import LaserScan, Pose2D
+from nav_subgoal.planner.boundaries import build_boundary_field
+from nav_subgoal.planner.exits import boundary_exit, point_exits
+from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
+from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.safety import hit_obstacle, match_boundary, segment_is_safe
+from nav_subgoal.planner.subgoals import subgoal_pair
+from nav_subgoal.planner.types import LaserScan, Pose2D
 
 CASES = 2000
 SEED = 573

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from scenes import box, cast, drive, polyline
 
-from nav_subgoal.navigator import BLIND_REASON, Navigator
-from nav_subgoal.params import ParameterError, PlannerParams
-from nav_subgoal.types import LaserScan, Mode, Pose2D
+from nav_subgoal.planner.navigator import BLIND_REASON, Navigator
+from nav_subgoal.planner.params import ParameterError, PlannerParams
+from nav_subgoal.planner.types import LaserScan, Mode, Pose2D
 
 WALL = polyline((1.5, -1.0), (1.5, 1.2))
 U_TRAP = polyline((0.0, -1.0), (2.0, -1.0), (2.0, 1.0), (0.0, 1.0))   # open toward -x
@@ -236,7 +236,7 @@ def test_a_scan_of_invalid_or_too_close_readings_never_lets_the_robot_drive(fill
 def test_too_close_readings_are_obstacle_points_at_range_min():
     ranges = np.full(360, np.inf)
     ranges[0] = -math.inf                        # REP 117: something inside range_min
-    from nav_subgoal.obstacle_points import build_obstacle_point_field
+    from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
     opf = build_obstacle_point_field(LaserScan(-math.pi, 2 * math.pi / 360, 0.05, 8.0, ranges),
                                      Pose2D(), PlannerParams())
     np.testing.assert_allclose(opf.points_xy, [[-0.05, 0.0]], atol=1e-12)
@@ -263,7 +263,7 @@ def _nan_scan(nan_beams, beams: int = 360, increment: float | None = None) -> La
 
 @pytest.mark.parametrize('increment', [1.0, -1.0])
 def test_a_run_of_nan_beams_is_not_in_view_a_single_dropout_is(increment):
-    from nav_subgoal.obstacle_points import build_obstacle_point_field
+    from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
     params = PlannerParams()
     # beam 180 looks along +x (angle 0); a run of 5 NaN beams there, and one across the wrap
     opf = build_obstacle_point_field(_nan_scan([178, 179, 180, 181, 182, 358, 359, 0, 1],

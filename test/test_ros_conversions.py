@@ -1,4 +1,4 @@
-"""Unit tests of nav_subgoal.ros_conversions: messages <-> core types, no DDS."""
+"""Unit tests of nav_subgoal.ros.conversions: messages <-> core types, no DDS."""
 import json
 import math
 from types import SimpleNamespace
@@ -10,8 +10,8 @@ import pytest
 from sensor_msgs.msg import LaserScan as LaserScanMsg
 from visualization_msgs.msg import Marker
 
-from nav_subgoal import ros_conversions as conv
-from nav_subgoal.types import LaserScan, Mode, NavigatorOutput, Pose2D, VelocityCommand
+from nav_subgoal.ros import conversions as conv
+from nav_subgoal.planner.types import LaserScan, Mode, NavigatorOutput, Pose2D, VelocityCommand
 
 
 def make_scan_msg(n=360, inc=2 * math.pi / 360, rng=2.0, frame='laser'):
@@ -172,9 +172,9 @@ def test_every_planner_parameter_is_documented_and_in_the_shipped_yaml():
 
     import yaml
 
-    from nav_subgoal.params import PlannerParams
-    from nav_subgoal.planner_node import NODE_PARAMS
-    from nav_subgoal.ros_common import FIELD_DOCS
+    from nav_subgoal.planner.params import PlannerParams
+    from nav_subgoal.ros.planner_node import NODE_PARAMS
+    from nav_subgoal.ros.common import FIELD_DOCS
     import rosutil
     names = [f.name for f in fields(PlannerParams)]
     assert sorted(FIELD_DOCS) == sorted(names)
@@ -189,7 +189,7 @@ def test_every_planner_parameter_is_documented_and_in_the_shipped_yaml():
 def test_shipped_fake_laser_parameters_exist():
     import yaml
 
-    from nav_subgoal import fake_laser_node as fl
+    from nav_subgoal.ros import fake_laser_node as fl
     import rosutil
     shipped = yaml.safe_load(rosutil.CONFIG.read_text())['fake_laser_node']['ros__parameters']
     known = {p.name for p in fl.NODE_PARAMS} | set(fl.LASER_PARAMS) | {'robot_radius_m'}

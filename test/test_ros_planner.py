@@ -19,9 +19,9 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
-from nav_subgoal import ros_conversions as conv
+from nav_subgoal.ros import conversions as conv
 from nav_subgoal.sim.world import World
-from nav_subgoal.types import Pose2D
+from nav_subgoal.planner.types import Pose2D
 import rosutil
 
 OPEN = World(bounds=(-10.0, -10.0, 10.0, 10.0))
@@ -35,7 +35,7 @@ RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 def planner_session(*params, world=OPEN, feed=True):
     """Start planner_node (shipped YAML + overrides), a probe and a sensor feeder."""
     domain = rosutil.new_domain_id()
-    proc = rosutil.NodeProcess.module('nav_subgoal.planner_node', domain,
+    proc = rosutil.NodeProcess.module('nav_subgoal.ros.planner_node', domain,
                                       rosutil.planner_args(*params))
     try:
         with rosutil.probe(domain) as probe:
@@ -152,7 +152,7 @@ def test_parameters_at_start_and_at_run_time_and_invalid_ones_refused():
 
 def test_invalid_parameter_at_start_is_one_clear_line():
     domain = rosutil.new_domain_id()
-    proc = rosutil.NodeProcess.module('nav_subgoal.planner_node', domain,
+    proc = rosutil.NodeProcess.module('nav_subgoal.ros.planner_node', domain,
                                       rosutil.planner_args('exit_clearance_m:=0.5'))
     try:
         proc.proc.wait(20.0)

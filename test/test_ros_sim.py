@@ -17,7 +17,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 import yaml
 
-from nav_subgoal import ros_conversions as conv
+from nav_subgoal.ros import conversions as conv
 from nav_subgoal.demo import planner_overrides
 from nav_subgoal.sim.world import load_world
 import rosutil
@@ -131,10 +131,10 @@ def test_planner_killed_then_fake_laser_stops_the_robot():
     world_file = rosutil.WORLDS / 'default.yaml'
     world = load_world(world_file)
     laser = rosutil.NodeProcess.module(
-        'nav_subgoal.fake_laser_node', domain,
+        'nav_subgoal.ros.fake_laser_node', domain,
         ['--params-file', str(rosutil.CONFIG), '-p', f'world_file:={world_file}',
          '-p', 'publish_goal:=true', '-p', 'cmd_vel_timeout_s:=0.5'])
-    planner = rosutil.NodeProcess.module('nav_subgoal.planner_node', domain,
+    planner = rosutil.NodeProcess.module('nav_subgoal.ros.planner_node', domain,
                                          rosutil.planner_args(*planner_overrides(world)))
     try:
         with rosutil.probe(domain) as probe:
@@ -162,7 +162,7 @@ def test_planner_killed_then_fake_laser_stops_the_robot():
 def test_fake_laser_topics_qos_frames_stamps_world_markers_and_clock():
     domain = rosutil.new_domain_id()
     laser = rosutil.NodeProcess.module(
-        'nav_subgoal.fake_laser_node', domain,
+        'nav_subgoal.ros.fake_laser_node', domain,
         ['--params-file', str(rosutil.CONFIG), '-p', 'beams:=1080', '-p', 'fov_deg:=270.0'])
     try:
         with rosutil.probe(domain) as probe:
@@ -190,7 +190,7 @@ def test_fake_laser_topics_qos_frames_stamps_world_markers_and_clock():
         laser.stop()
     domain = rosutil.new_domain_id()
     laser = rosutil.NodeProcess.module(
-        'nav_subgoal.fake_laser_node', domain,
+        'nav_subgoal.ros.fake_laser_node', domain,
         ['--params-file', str(rosutil.CONFIG), '-p', 'publish_clock:=true',
          '-p', f'world_file:={rosutil.WORLDS / "maze.yaml"}'])        # a map_server map
     try:
@@ -212,7 +212,7 @@ def test_fake_laser_topics_qos_frames_stamps_world_markers_and_clock():
 
 def test_status_line_is_json_a_user_can_read():
     domain = rosutil.new_domain_id()
-    planner = rosutil.NodeProcess.module('nav_subgoal.planner_node', domain,
+    planner = rosutil.NodeProcess.module('nav_subgoal.ros.planner_node', domain,
                                          rosutil.planner_args())
     try:
         with rosutil.probe(domain) as probe:
@@ -229,11 +229,11 @@ def test_use_sim_time_with_the_fake_laser_clock():
     domain = rosutil.new_domain_id()
     world_file = rosutil.WORLDS / 'default.yaml'
     laser = rosutil.NodeProcess.module(
-        'nav_subgoal.fake_laser_node', domain,
+        'nav_subgoal.ros.fake_laser_node', domain,
         ['--params-file', str(rosutil.CONFIG), '-p', f'world_file:={world_file}',
          '-p', 'publish_goal:=true', '-p', 'publish_clock:=true', '-p', 'use_sim_time:=true'])
     planner = rosutil.NodeProcess.module(
-        'nav_subgoal.planner_node', domain, rosutil.planner_args('use_sim_time:=true'))
+        'nav_subgoal.ros.planner_node', domain, rosutil.planner_args('use_sim_time:=true'))
     try:
         with rosutil.probe(domain) as probe:
             active, status = probe.spin_until_active(20.0)
@@ -249,10 +249,10 @@ def test_fake_laser_replay_mode_drives_the_planner_then_exits():
     domain = rosutil.new_domain_id()
     bag = rosutil.REPO / 'bags' / 'default_world'
     laser = rosutil.NodeProcess.module(
-        'nav_subgoal.fake_laser_node', domain,
+        'nav_subgoal.ros.fake_laser_node', domain,
         ['--params-file', str(rosutil.CONFIG), '-p', 'mode:=replay', '-p', f'bag:={bag}',
          '-p', 'replay_rate:=4.0', '-p', "replay_topics:=['/scan', '/odom', '/goal_pose']"])
-    planner = rosutil.NodeProcess.module('nav_subgoal.planner_node', domain,
+    planner = rosutil.NodeProcess.module('nav_subgoal.ros.planner_node', domain,
                                          rosutil.planner_args())
     try:
         with rosutil.probe(domain) as probe:

@@ -4,11 +4,11 @@ import math
 import numpy as np
 from scenes import cast, drive, polyline
 
-from nav_subgoal.navigator import Navigator
-from nav_subgoal.obstacle_points import build_obstacle_point_field
-from nav_subgoal.params import PlannerParams
-from nav_subgoal.scan_memory import ScanMemory
-from nav_subgoal.types import Mode, Pose2D
+from nav_subgoal.planner.navigator import Navigator
+from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
+from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.scan_memory import ScanMemory
+from nav_subgoal.planner.types import Mode, Pose2D
 
 P = PlannerParams()
 WALLS = np.concatenate([polyline((1.0, -1.0), (1.0, 1.0)), polyline((-1.0, -1.0), (-1.0, 1.0))])

@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from nav_subgoal.cli import main
-from nav_subgoal.exits import LEFT, RIGHT
+from nav_subgoal.planner.exits import LEFT, RIGHT
 from nav_subgoal.sim.figures import make_figures
 from nav_subgoal.sim.plot import both_pairs, plot_run, plot_world
 from nav_subgoal.sim.runner import JSON_KEYS, laser_for_world, params_for_world, run_closed_loop

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nav_subgoal.boundaries import build_boundary_field
-from nav_subgoal.obstacle_points import build_obstacle_point_field
+from nav_subgoal.planner.boundaries import build_boundary_field
+from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
 from nav_subgoal.sim import runner as runner_module
 from nav_subgoal.sim.laser import LaserModel
 from nav_subgoal.sim.runner import (
@@ -22,7 +22,7 @@ from nav_subgoal.sim.runner import (
     run_closed_loop,
 )
 from nav_subgoal.sim.world import load_world, World, WorldError
-from nav_subgoal.types import Mode, NavigatorOutput, Pose2D, VelocityCommand
+from nav_subgoal.planner.types import Mode, NavigatorOutput, Pose2D, VelocityCommand
 
 WORLDS = Path(__file__).resolve().parents[1] / 'config' / 'worlds'
 PERIOD_S = 0.2

@@ -14,7 +14,7 @@ from nav_subgoal.sim.laser import (
     LaserSettingsError,
 )
 from nav_subgoal.sim.world import OccupancyGrid, World
-from nav_subgoal.types import Pose2D
+from nav_subgoal.planner.types import Pose2D
 
 BOX = [[1.0, -1.0], [2.0, -1.0], [2.0, 1.0], [1.0, 1.0]]
 

@@ -6,7 +6,7 @@ import pytest
 
 from nav_subgoal.sim.robot import DiffDriveRobot, integrate_arc
 from nav_subgoal.sim.world import OccupancyGrid, World
-from nav_subgoal.types import Pose2D, VelocityCommand
+from nav_subgoal.planner.types import Pose2D, VelocityCommand
 
 OPEN = World(bounds=(-10, -10, 10, 10), walls=False)
 

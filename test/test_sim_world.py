@@ -15,7 +15,7 @@ from nav_subgoal.sim.world import (
     World,
     WorldError,
 )
-from nav_subgoal.types import Pose2D
+from nav_subgoal.planner.types import Pose2D
 
 WORLDS = Path(__file__).resolve().parents[1] / 'config' / 'worlds'
 SHIPPED = sorted(p for p in WORLDS.glob('*.yaml'))

@@ -4,13 +4,13 @@ import math
 import numpy as np
 from scenes import cast, opf_from_points, polyline
 
-from nav_subgoal.boundaries import build_boundary_field
-from nav_subgoal.exits import LEFT, RIGHT, boundary_exit
-from nav_subgoal.obstacle_points import build_obstacle_point_field
-from nav_subgoal.params import PlannerParams
-from nav_subgoal.safety import blocking_boundary, hit_obstacle, segment_is_safe
-from nav_subgoal.subgoals import subgoal_pair
-from nav_subgoal.types import Pose2D
+from nav_subgoal.planner.boundaries import build_boundary_field
+from nav_subgoal.planner.exits import LEFT, RIGHT, boundary_exit
+from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
+from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.safety import blocking_boundary, hit_obstacle, segment_is_safe
+from nav_subgoal.planner.subgoals import subgoal_pair
+from nav_subgoal.planner.types import Pose2D
 
 P = PlannerParams()
 C = Pose2D(0.0, 0.0, 0.0)

@@ -2,7 +2,7 @@ rosbag2_bagfile_information:
   compression_format: ''
   compression_mode: ''
   custom_data:
-    nav_subgoal.params: '{"body_radius_m": 0.1, "exit_clearance_m": 0.02, "extra_range_uncertainty_m":
+    nav_subgoal.planner.params: '{"body_radius_m": 0.1, "exit_clearance_m": 0.02, "extra_range_uncertainty_m":
       0.0, "goal_tolerance_m": 0.05, "heading_tolerance_rad": 0.05, "laser_x_m": 0.0,
       "laser_y_m": 0.0, "laser_yaw_rad": 0.0, "max_angular_accel_radps2": 4.0, "max_angular_speed_radps":
       1.5, "max_linear_accel_mps2": 1.0, "max_linear_speed_mps": 0.4, "rho_factor":

@@ -4,7 +4,7 @@ Fast CDR decoders for the message types that offline replay reads: scans, odomet
 rosbags' generic decoder costs about 0.3 ms for a 1080-beam sensor_msgs/LaserScan; these read
 the little-endian CDR (XCDR1, as rmw_fastrtps writes it) with ``struct`` and numpy in a few
 microseconds. They return light objects with the same field names as the messages (what
-``ros_conversions`` reads), and raise ValueError on a payload that does not fit the layout;
+``ros.conversions`` reads), and raise ValueError on a payload that does not fit the layout;
 anything else (big-endian, XCDR2) is left to rosbags (:func:`decoder` returns None).
 """
 from __future__ import annotations

@@ -34,14 +34,14 @@ from nav_subgoal.bag.io import ODOMETRY, POSE_STAMPED, BagError, open_bag
 from nav_subgoal.bag.recorder import (CMD_VEL_TOPIC, MARKER_ARRAY, MARKERS_TOPIC, STATUS_TOPIC,
                                       STRING, TWIST, BagWriter, params_custom_data,
                                       params_from_custom_data)
-from nav_subgoal.bag.markers import markers_cdr
-from nav_subgoal.boundaries import boundary_fields_flat, BoundaryField
-from nav_subgoal.navigator import Navigator
-from nav_subgoal.obstacle_points import obstacle_point_fields_flat, ObstaclePointField
-from nav_subgoal.params import PlannerParams
-from nav_subgoal.ros_conversions import (GoalFrameError, goal_from_pose_stamped,
+from nav_subgoal.ros.markers import markers_cdr
+from nav_subgoal.planner.boundaries import boundary_fields_flat, BoundaryField
+from nav_subgoal.planner.navigator import Navigator
+from nav_subgoal.planner.obstacle_points import obstacle_point_fields_flat, ObstaclePointField
+from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.ros.conversions import (GoalFrameError, goal_from_pose_stamped,
                                          pose_from_odometry, scan_from_msg, status_dict)
-from nav_subgoal.types import (json_numbers, LaserScan, NavigatorOutput, Pose2D,
+from nav_subgoal.planner.types import (json_numbers, LaserScan, NavigatorOutput, Pose2D,
                                VelocityCommand)
 
 ORIGIN = Pose2D(0.0, 0.0, 0.0)
@@ -478,8 +478,8 @@ def _run(bag, feed: PlannerFeed, summary: ReplaySummary, writer: BagWriter | Non
     summary.goals_refused = feed.goals_refused[:10]
     if feed.goal_xy is not None:
         summary.goal = [float(feed.goal_xy[0]), float(feed.goal_xy[1])]
-    from nav_subgoal.ros_conversions import OUTCOME_BY_MODE
-    from nav_subgoal.types import Mode
+    from nav_subgoal.ros.conversions import OUTCOME_BY_MODE
+    from nav_subgoal.planner.types import Mode
     summary.outcome = OUTCOME_BY_MODE.get(Mode(summary.final_mode), 'active') \
         if summary.final_mode else ''
 

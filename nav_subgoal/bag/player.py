@@ -119,7 +119,7 @@ class BagPlayer:
     def _publish_clock(self, bag_ns: int) -> None:
         from rosgraph_msgs.msg import Clock
 
-        from nav_subgoal.ros_conversions import s_to_stamp
+        from nav_subgoal.ros.conversions import s_to_stamp
         self._clock_pub.publish(Clock(clock=s_to_stamp(bag_ns * 1e-9)))
 
     def _wait_until(self, wall_target: float, wall0: float, bag0_ns: int) -> bool:

@@ -31,8 +31,8 @@ from typing import Sequence
 import numpy as np
 
 from nav_subgoal.bag.io import LASER_SCAN, ODOMETRY, POSE_STAMPED, BagError, typestore
-from nav_subgoal.params import PlannerParams
-from nav_subgoal.types import LaserScan, NavigatorOutput, Pose2D, VelocityCommand
+from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.types import LaserScan, NavigatorOutput, Pose2D, VelocityCommand
 
 TWIST = 'geometry_msgs/msg/Twist'
 STRING = 'std_msgs/msg/String'
@@ -48,7 +48,7 @@ MARKERS_TOPIC = '/planner_node/markers'
 WORLD_TOPIC = '/fake_laser_node/world'
 
 #: custom_data key holding the planner parameters of the run (JSON), read back by replay.
-PARAMS_KEY = 'nav_subgoal.params'
+PARAMS_KEY = 'nav_subgoal.planner.params'
 
 #: Offered QoS by kind: sensor data (best effort), reliable, and latched (transient local).
 QOS_KINDS = ('sensor', 'reliable', 'latched')
@@ -389,7 +389,7 @@ class RunRecorder(_Atomic):
 
         Return the sensor_msgs/LaserScan as the bag holds it.
         """
-        from nav_subgoal.ros_conversions import scan_to_msg
+        from nav_subgoal.ros.conversions import scan_to_msg
         t_ns = s_to_ns(t_s)
         msg = scan_to_msg(scan, _stamp_ns(t_ns), scan.frame_id or self.laser_frame,
                           scan_time_s=scan_time_s)
@@ -404,7 +404,7 @@ class RunRecorder(_Atomic):
 
     def odom(self, t_s: float, pose: Pose2D, twist: VelocityCommand | None = None):
         """Record odometry of base_link in odom at ``t_s``; return it as the bag holds it."""
-        from nav_subgoal.ros_conversions import odometry_msg
+        from nav_subgoal.ros.conversions import odometry_msg
         t_ns = s_to_ns(t_s)
         msg = odometry_msg(pose, twist or VelocityCommand(), _stamp_ns(t_ns),
                            odom_frame=self.odom_frame, base_frame=self.base_frame)
@@ -413,7 +413,7 @@ class RunRecorder(_Atomic):
 
     def cmd_vel(self, t_s: float, command: VelocityCommand) -> None:
         """Record a velocity command (geometry_msgs/Twist) at ``t_s``."""
-        from nav_subgoal.ros_conversions import twist_from_command
+        from nav_subgoal.ros.conversions import twist_from_command
         self._writer.write_msg(CMD_VEL_TOPIC, s_to_ns(t_s), twist_from_command(command))
 
     def goal(self, t_s: float, xy: Sequence[float]):
@@ -434,8 +434,8 @@ class RunRecorder(_Atomic):
         """Record the status line and (rate-limited) the markers of one planner step."""
         from std_msgs.msg import String
 
-        from nav_subgoal.bag.markers import markers_cdr
-        from nav_subgoal.ros_conversions import status_text
+        from nav_subgoal.ros.markers import markers_cdr
+        from nav_subgoal.ros.conversions import status_text
         t_ns = s_to_ns(t_s)
         self._writer.write_msg(STATUS_TOPIC, t_ns, String(data=status_text(
             output, outcome=outcome, reason=reason, goal_xy=self._goal_xy, stamp_s=t_s)))
@@ -447,7 +447,7 @@ class RunRecorder(_Atomic):
 
     def world(self, t_s: float, world) -> None:
         """Record the world's markers once, on a latched topic (as fake_laser_node does)."""
-        from nav_subgoal.ros_conversions import world_markers
+        from nav_subgoal.ros.conversions import world_markers
         self._writer.add_topic(WORLD_TOPIC, MARKER_ARRAY, qos='latched')
         t_ns = s_to_ns(t_s)
         self._writer.write_msg(WORLD_TOPIC, t_ns, world_markers(world, _stamp_ns(t_ns),

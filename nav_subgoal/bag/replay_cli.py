@@ -17,7 +17,7 @@ import sys
 
 from nav_subgoal.bag.io import BagError, open_bag
 from nav_subgoal.bag.offline import default_output_path, replay
-from nav_subgoal.params import PlannerParams
+from nav_subgoal.planner.params import PlannerParams
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

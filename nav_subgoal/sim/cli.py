@@ -11,8 +11,8 @@ import math
 from pathlib import Path
 import sys
 
-from nav_subgoal.params import STRATEGIES
-from nav_subgoal.types import Pose2D
+from nav_subgoal.planner.params import STRATEGIES
+from nav_subgoal.planner.types import Pose2D
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

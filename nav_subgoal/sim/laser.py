@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from nav_subgoal.types import LaserScan, Pose2D
+from nav_subgoal.planner.types import LaserScan, Pose2D
 
 if TYPE_CHECKING:  # pragma: no cover
     from nav_subgoal.sim.world import OccupancyGrid, World

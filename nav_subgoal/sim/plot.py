@@ -18,13 +18,13 @@ from matplotlib.patches import Circle, Polygon  # noqa: E402
 import matplotlib.transforms as mtransforms  # noqa: E402
 import numpy as np  # noqa: E402
 
-from nav_subgoal.exits import LEFT, RIGHT  # noqa: E402
-from nav_subgoal.params import PlannerParams  # noqa: E402
-from nav_subgoal.safety import blocking_boundary  # noqa: E402
+from nav_subgoal.planner.exits import LEFT, RIGHT  # noqa: E402
+from nav_subgoal.planner.params import PlannerParams  # noqa: E402
+from nav_subgoal.planner.safety import blocking_boundary  # noqa: E402
 from nav_subgoal.sim.runner import RunResult, Snapshot  # noqa: E402
 from nav_subgoal.sim.world import World  # noqa: E402
-from nav_subgoal.subgoals import subgoal_pair  # noqa: E402
-from nav_subgoal.types import Pose2D  # noqa: E402
+from nav_subgoal.planner.subgoals import subgoal_pair  # noqa: E402
+from nav_subgoal.planner.types import Pose2D  # noqa: E402
 
 _OBSTACLE = '#8c8c8c'
 

@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from nav_subgoal.types import Pose2D, VelocityCommand, wrap_angle
+from nav_subgoal.planner.types import Pose2D, VelocityCommand, wrap_angle
 
 if TYPE_CHECKING:  # pragma: no cover
     from nav_subgoal.sim.world import World

@@ -15,12 +15,12 @@ from typing import Callable
 
 import numpy as np
 
-from nav_subgoal.navigator import Navigator
-from nav_subgoal.params import PlannerParams
+from nav_subgoal.planner.navigator import Navigator
+from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.sim.laser import LaserModel, LaserSettings
 from nav_subgoal.sim.robot import DiffDriveRobot
 from nav_subgoal.sim.world import World, WorldError
-from nav_subgoal.types import json_numbers, Mode, NavigatorOutput, Pose2D
+from nav_subgoal.planner.types import json_numbers, Mode, NavigatorOutput, Pose2D
 
 OUTCOMES = ('reached', 'unreachable', 'collision', 'timeout')
 JSON_KEYS = ('outcome', 'reason', 'path_length_m', 'time_s', 'cycles', 'subgoals',

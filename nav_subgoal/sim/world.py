@@ -35,8 +35,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from nav_subgoal.params import PlannerParams
-from nav_subgoal.types import Pose2D
+from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.types import Pose2D
 
 # Beyond this distance the grid distance transform is not computed exactly (it is a lower bound).
 GRID_CLEARANCE_CAP_M = 5.0

@@ -6,8 +6,8 @@ from typing import Sequence
 
 import numpy as np
 
-from nav_subgoal.obstacle_points import ObstaclePointField
-from nav_subgoal.params import PlannerParams
+from nav_subgoal.planner.obstacle_points import ObstaclePointField
+from nav_subgoal.planner.params import PlannerParams
 
 
 @dataclass(frozen=True)

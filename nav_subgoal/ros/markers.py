@@ -1,7 +1,7 @@
 """
 The planner's markers as CDR bytes, fast: numpy arrays in, serialised MarkerArray out.
 
-``ros_conversions.markers_from_output`` builds one rclpy Point per obstacle point, which costs
+``conversions.markers_from_output`` builds one rclpy Point per obstacle point, which costs
 tens of milliseconds per scan of 1000 beams; a bag writer does not need the message objects,
 only their bytes. :func:`markers_cdr` writes the very bytes that
 ``rclpy.serialization.serialize_message(markers_from_output(...))`` gives (same namespaces,
@@ -15,8 +15,8 @@ from typing import Sequence
 
 import numpy as np
 
-from nav_subgoal.ros_conversions import boundary_colour, lane_outline
-from nav_subgoal.types import NavigatorOutput, Pose2D
+from nav_subgoal.ros.conversions import boundary_colour, lane_outline
+from nav_subgoal.planner.types import NavigatorOutput, Pose2D
 
 ADD, DELETEALL = 0, 3
 CYLINDER, SPHERE, LINE_STRIP, LINE_LIST, POINTS = 3, 2, 4, 5, 8

@@ -14,11 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nav_subgoal.boundaries import BoundaryField
-from nav_subgoal.exits import boundary_exits, Exit, LEFT, RIGHT
-from nav_subgoal.obstacle_points import ObstaclePointField
-from nav_subgoal.params import PlannerParams
-from nav_subgoal.safety import first_hit, unsafe_indices, unsafe_mask
+from nav_subgoal.planner.boundaries import BoundaryField
+from nav_subgoal.planner.exits import boundary_exits, Exit, LEFT, RIGHT
+from nav_subgoal.planner.obstacle_points import ObstaclePointField
+from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.safety import first_hit, unsafe_indices, unsafe_mask
 
 
 @dataclass(frozen=True)

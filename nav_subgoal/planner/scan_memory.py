@@ -15,8 +15,8 @@ import math
 
 import numpy as np
 
-from nav_subgoal.obstacle_points import ObstaclePointField, uncertainty
-from nav_subgoal.params import PlannerParams
+from nav_subgoal.planner.obstacle_points import ObstaclePointField, uncertainty
+from nav_subgoal.planner.params import PlannerParams
 
 
 class ScanMemory:

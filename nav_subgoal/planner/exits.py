@@ -16,9 +16,9 @@ import math
 
 import numpy as np
 
-from nav_subgoal.boundaries import BoundaryField
-from nav_subgoal.obstacle_points import ObstaclePointField
-from nav_subgoal.params import PlannerParams
+from nav_subgoal.planner.boundaries import BoundaryField
+from nav_subgoal.planner.obstacle_points import ObstaclePointField
+from nav_subgoal.planner.params import PlannerParams
 
 LEFT = 1
 RIGHT = -1

@@ -26,21 +26,28 @@ import math
 
 import numpy as np
 
-from nav_subgoal.boundaries import BoundaryField, build_boundary_field
-from nav_subgoal.controller import STOP, limit, track_segment
-from nav_subgoal.exits import LEFT, RIGHT
-from nav_subgoal.obstacle_points import ObstaclePointField, build_obstacle_point_field
-from nav_subgoal.params import PlannerParams
-from nav_subgoal.scan_memory import ScanMemory
-from nav_subgoal.safety import (
+from nav_subgoal.planner.boundaries import BoundaryField, build_boundary_field
+from nav_subgoal.planner.controller import STOP, limit, track_segment
+from nav_subgoal.planner.exits import LEFT, RIGHT
+from nav_subgoal.planner.obstacle_points import ObstaclePointField, build_obstacle_point_field
+from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.scan_memory import ScanMemory
+from nav_subgoal.planner.safety import (
     blocking_boundary,
     hit_obstacle,
     lane_distances,
     match_boundary,
     segment_is_safe,
 )
-from nav_subgoal.subgoals import ExitCache, SubgoalPair, subgoal_pair
-from nav_subgoal.types import LaserScan, Mode, NavigatorOutput, Pose2D, VelocityCommand, wrap_angle
+from nav_subgoal.planner.subgoals import ExitCache, SubgoalPair, subgoal_pair
+from nav_subgoal.planner.types import (
+    LaserScan,
+    Mode,
+    NavigatorOutput,
+    Pose2D,
+    VelocityCommand,
+    wrap_angle,
+)
 
 VIEW_MARGIN_RAD = 0.2       # a direction counts as seen this far inside the scanned sector
 RECOVERY_SPEED_FRACTION = 0.25

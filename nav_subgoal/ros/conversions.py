@@ -17,7 +17,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from nav_subgoal.types import LaserScan, Mode, NavigatorOutput, Pose2D, VelocityCommand
+from nav_subgoal.planner.types import LaserScan, Mode, NavigatorOutput, Pose2D, VelocityCommand
 
 #: Status ``outcome`` values, by navigator mode (``cancelled`` and ``stopped`` come from the node).
 OUTCOME_BY_MODE = {

@@ -25,7 +25,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from nav_subgoal.params import STRATEGIES, PlannerParams
+from nav_subgoal.planner.params import STRATEGIES, PlannerParams
 
 #: (description, (low, high) or None) per PlannerParams field.
 FIELD_DOCS: dict[str, tuple[str, tuple[float, float] | None]] = {

@@ -10,8 +10,8 @@ import math
 
 import numpy as np
 
-from nav_subgoal.params import PlannerParams
-from nav_subgoal.types import Pose2D, VelocityCommand, wrap_angle
+from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.types import Pose2D, VelocityCommand, wrap_angle
 
 TURN_GAIN = 2.5      # 1/s, yaw rate per radian of heading error
 LOOKAHEAD_M = 0.25   # look-ahead along the segment while driving

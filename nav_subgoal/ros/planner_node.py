@@ -1,5 +1,5 @@
 """
-planner_node: the subgoal planner (nav_subgoal.navigator.Navigator) on ROS 2 topics.
+planner_node: the subgoal planner (nav_subgoal.planner.navigator.Navigator) on ROS 2 topics.
 
 Topics (relative, so ``__ns`` and remappings work):
 
@@ -16,7 +16,7 @@ Topics (relative, so ``__ns`` and remappings work):
   the watchdog, the cancel service and shutdown carry the current time), one per scan while
   a goal is active, and a zero command whenever the robot is to stop;
 - publishes ``~/markers`` (visualization_msgs/MarkerArray, in odom, at ``markers_rate_hz``
-  while subscribed): see nav_subgoal.ros_conversions.markers_from_output for the namespaces;
+  while subscribed): see nav_subgoal.ros.conversions.markers_from_output for the namespaces;
 - publishes ``~/path`` (nav_msgs/Path, in odom): the travelled path, then the active subgoal
   (the end of the lane being checked) when there is one;
 - publishes ``~/status`` (std_msgs/String): one compact JSON line, e.g.
@@ -48,11 +48,11 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
-from nav_subgoal import ros_conversions as conv
-from nav_subgoal.bag.markers import markers_cdr
-from nav_subgoal.navigator import Navigator
-from nav_subgoal.params import ParameterError
-from nav_subgoal.ros_common import (
+from nav_subgoal.ros import conversions as conv
+from nav_subgoal.ros.markers import markers_cdr
+from nav_subgoal.planner.navigator import Navigator
+from nav_subgoal.planner.params import ParameterError
+from nav_subgoal.ros.common import (
     NodeParam,
     run_node,
     declare_node_params,
@@ -60,7 +60,7 @@ from nav_subgoal.ros_common import (
     planner_field_names,
     planner_params_from_node,
 )
-from nav_subgoal.types import NavigatorOutput, Pose2D, VelocityCommand
+from nav_subgoal.planner.types import NavigatorOutput, Pose2D, VelocityCommand
 
 NODE_PARAMS = (
     NodeParam('scan_timeout_s', 0.2, 'Stop when the newest scan is older than this, s.',

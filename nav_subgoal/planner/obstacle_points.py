@@ -17,8 +17,8 @@ from typing import Sequence
 
 import numpy as np
 
-from nav_subgoal.params import PlannerParams
-from nav_subgoal.types import LaserScan, Pose2D
+from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.types import LaserScan, Pose2D
 
 
 FROM_CENTER = 'from_center'   # cache key of O_i - C as two contiguous arrays (eq. 1 gives it)

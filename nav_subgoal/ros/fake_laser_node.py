@@ -53,14 +53,14 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan as LaserScanMsg
 from visualization_msgs.msg import MarkerArray
 
-from nav_subgoal import ros_conversions as conv
-from nav_subgoal.params import PlannerParams
-from nav_subgoal.ros_common import (NodeParam, declare_node_params, descriptor,
+from nav_subgoal.ros import conversions as conv
+from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.ros.common import (NodeParam, declare_node_params, descriptor,
                                     run_node)
 from nav_subgoal.sim.laser import LaserModel, LaserSettings
 from nav_subgoal.sim.robot import DiffDriveRobot
 from nav_subgoal.sim.world import default_world_path, load_world
-from nav_subgoal.types import Pose2D, VelocityCommand
+from nav_subgoal.planner.types import Pose2D, VelocityCommand
 
 try:  # tf2_msgs comes with a full ROS install (geometry2), not with the PyPI wheels
     from tf2_msgs.msg import TFMessage

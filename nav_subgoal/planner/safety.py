@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from nav_subgoal.boundaries import BoundaryField
-from nav_subgoal.obstacle_points import FROM_CENTER, ObstaclePointField
-from nav_subgoal.params import PlannerParams
+from nav_subgoal.planner.boundaries import BoundaryField
+from nav_subgoal.planner.obstacle_points import FROM_CENTER, ObstaclePointField
+from nav_subgoal.planner.params import PlannerParams
 
 LANE_TOLERANCE_M = 1e-9
 
