@@ -20,7 +20,7 @@ EXPECTED = {
     'passage_wide': 'reached', 'passage_narrow': 'reached',
     'passage_narrow_closed': 'unreachable', 'enclosed_goal': 'unreachable',
     'goal_in_obstacle': 'unreachable', 'maze': 'reached', 'rooms': 'reached',
-    'clutter': 'reached', 'clutter_map': 'reached',
+    'clutter': 'reached', 'clutter_map': 'reached', 'pillar_forest': 'reached',
 }
 LASERS = {
     'ideal': {},

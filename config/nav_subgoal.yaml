@@ -8,7 +8,7 @@ planner_node:
     safety_clearance_m: 0.03
     exit_clearance_m: 0.02
     rho_factor: 2.0
-    extra_range_uncertainty_m: 0.0
+    range_noise_sigma_m: 0.0  # scanner's 1-sigma range noise (README: SICK, Hokuyo)
     goal_tolerance_m: 0.05
     subgoal_tolerance_m: 0.03
     max_linear_speed_mps: 0.4

@@ -30,6 +30,8 @@ import math
 
 import numpy as np
 
+from nav_subgoal.planner.params import RANGE_NOISE_SIGMAS
+
 LEFT = 1
 RIGHT = -1
 
@@ -61,12 +63,22 @@ class RefOPF:
 
 # -- eq. 1-3 and eq. 2 ---------------------------------------------------------------------
 
-def ref_uncertainty(range_m, distance_m, delta, radius, extra=0.0):
-    """Eq. 2 as the notes read it: min(r_i delta + extra, |C O_i| - r), never negative."""
-    angular = range_m * delta + extra
+def ref_noise_terms(params):
+    """Return (k sigma, contact radius - r, epsilon + k sigma) of the range-noise model."""
+    radius = params.body_radius_m + params.safety_clearance_m
+    margin = RANGE_NOISE_SIGMAS * params.range_noise_sigma_m
+    contact = radius - margin
+    if contact < params.body_radius_m:
+        contact = params.body_radius_m
+    return margin, contact - radius, params.exit_clearance_m + margin
+
+
+def ref_uncertainty(range_m, distance_m, delta, radius, margin=0.0, floor=0.0):
+    """Eq. 2 extended: min(r_i delta + k sigma, |C O_i| - r), at least ``floor`` (<= 0)."""
+    angular = range_m * delta + margin
     safety = distance_m - radius
     u = angular if angular < safety else safety
-    return u if u > 0.0 else 0.0
+    return u if u > floor else floor
 
 
 def ref_obstacle_points(scan, pose, params):
@@ -105,10 +117,10 @@ def ref_obstacle_points(scan, pose, params):
         opf.ys.append(y)
         opf.ranges.append(r_j)
         opf.dists.append(d)
-        u = ref_uncertainty(r_j, d, delta, radius, params.extra_range_uncertainty_m)
+        margin, floor, _eps = ref_noise_terms(params)
+        u = ref_uncertainty(r_j, d, delta, radius, margin, floor)
         opf.us.append(u)
-        opf.through_c.append(0.0 <= d - radius <= r_j * delta
-                             + params.extra_range_uncertainty_m)
+        opf.through_c.append(floor <= d - radius <= r_j * delta + margin)
     return opf
 
 
@@ -351,7 +363,7 @@ def ref_planning_cycle(scan, pose, params, goal_xy, side=LEFT):
     if hit is None:
         return opf, boundaries, None, None
     blocking = next(k for k, b in enumerate(boundaries) if hit in b)
-    pair = ref_subgoal_pair(opf, boundaries, params.exit_clearance_m, blocking, side)
+    pair = ref_subgoal_pair(opf, boundaries, ref_noise_terms(params)[2], blocking, side)
     return opf, boundaries, blocking, pair
 
 

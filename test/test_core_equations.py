@@ -38,7 +38,7 @@ def test_eq2_uncertainty_takes_the_smaller_term_with_sick_resolution():
     delta = math.pi / 360  # SICK: 360 beams per half circle, delta = 0.008727
     assert delta == pytest.approx(0.008727, abs=1e-6)
     u = uncertainty(np.array([2.0, 0.135, 0.131, 0.12]), np.array([2.0, 0.135, 0.131, 0.12]),
-                    delta, R)
+                    delta, P)
     np.testing.assert_allclose(u, [2.0 * delta, 0.135 * delta, 0.001, 0.0], atol=1e-12)
 
 
@@ -64,10 +64,34 @@ def test_eq2_delta_is_the_magnitude_of_a_negative_increment_and_u_is_never_negat
     np.testing.assert_allclose(opf.uncertainty_m, [0.01, 0.0, 0.03], atol=1e-12)
 
 
-def test_eq2_extra_uncertainty_term_is_added_to_the_angular_term():
-    params = P.with_changes(extra_range_uncertainty_m=0.01)
+def test_eq2_extended_range_noise_adds_three_sigma_to_the_angular_term():
+    params = P.with_changes(range_noise_sigma_m=0.01)
+    assert params.range_noise_margin_m == pytest.approx(0.03)
     opf = build_obstacle_point_field(scan([2.0]), Pose2D(), params)
-    assert opf.uncertainty_m[0] == pytest.approx(2.0 * math.pi / 360 + 0.01)
+    assert opf.uncertainty_m[0] == pytest.approx(2.0 * math.pi / 360 + 0.03)
+    # the second term still keeps the circle off C: a point 0.15 m from C gets 0.15 - r
+    delta = math.pi / 360
+    u = uncertainty(np.array([0.15, 0.12, 0.11, 0.09]), np.array([0.15, 0.12, 0.11, 0.09]),
+                    delta, params)
+    # r = 0.13, contact radius = max(0.13 - 0.03, 0.10) = 0.10: between it and r, u < 0 (the
+    # circle through C); below it, u is floored at contact - r (contact, recovery)
+    np.testing.assert_allclose(u, [0.02, -0.01, -0.02, -0.03], atol=1e-12)
+    assert P.contact_radius_m == R                       # no noise: the paper's r
+    assert params.contact_radius_m == pytest.approx(0.10)
+    assert P.with_changes(range_noise_sigma_m=0.05).contact_radius_m == 0.10   # body radius
+
+
+def test_exits_keep_epsilon_plus_three_sigma_outside_the_widened_circle():
+    params = P.with_changes(range_noise_sigma_m=0.01)
+    assert params.exit_margin_m == pytest.approx(0.02 + 0.03)
+    assert P.exit_margin_m == P.exit_clearance_m
+    opf = build_obstacle_point_field(scan([1.0, 1.0, 1.0], angle_min=-0.01, inc=0.01), Pose2D(),
+                                     params)
+    obf = build_boundary_field(opf, params)
+    left = boundary_exit(opf, obf, params, opf.center_xy, 0, LEFT)
+    o = opf.points_xy[left.obstacle_index]
+    radius = R + opf.uncertainty_m[left.obstacle_index]
+    assert np.hypot(*(left.exit_xy - o)) == pytest.approx(radius + 0.05)
 
 
 def test_eq3_rep117_values_and_out_of_range_returns_are_not_points():

@@ -28,6 +28,7 @@ from reference_impl import (
     ref_hit_obstacle,
     ref_lane_distance,
     ref_match,
+    ref_noise_terms,
     ref_obstacle_points,
     ref_partition_margin,
     ref_point_exit,
@@ -95,7 +96,7 @@ def _random_params(rng) -> PlannerParams:
         body_radius_m=body, safety_clearance_m=clearance,
         exit_clearance_m=rng.uniform(0.001, min(0.1, 0.9 * r)),
         rho_factor=rng.uniform(1.0, 3.0),
-        extra_range_uncertainty_m=0.0 if rng.random() < 0.7 else rng.uniform(0.0, 0.05),
+        range_noise_sigma_m=0.0 if rng.random() < 0.7 else rng.uniform(0.0, 0.02),
         laser_x_m=rng.uniform(-0.7, 0.7) * body if mount else 0.0,  # on the body
         laser_y_m=rng.uniform(-0.7, 0.7) * body if mount else 0.0,
         laser_yaw_rad=rng.uniform(-math.pi, math.pi) if rng.random() < 0.6 else 0.0)
@@ -234,8 +235,11 @@ def test_obstacle_points_match_reference(cases):
             du = np.abs(opf.uncertainty_m - np.array(ref.us)).max()
             if dp > 1e-12 or du > U_TOL:
                 failures.append(f'case {case.k}: |dO| {dp:.3g} |du| {du:.3g}')
-        if not np.all(opf.uncertainty_m >= 0.0):
-            failures.append(f'case {case.k}: negative u_i')
+        # u_i >= 0 as the paper reads it; with range noise, r + u_i >= the contact radius
+        floor = case.params.contact_radius_m - case.params.effective_radius_m
+        if not np.all(opf.uncertainty_m >= floor) or not floor <= 0.0 or \
+                (case.params.range_noise_sigma_m == 0.0 and floor != 0.0):
+            failures.append(f'case {case.k}: u_i below {floor}')
     _report(failures, 'obstacle point fields', len(cases))
 
 
@@ -315,7 +319,7 @@ def test_match_matches_reference(cases):
 def test_point_exits_match_reference(cases):
     failures, count = [], 0
     for case in cases:
-        opf, ref, eps = case.opf, case.ref, case.params.exit_clearance_m
+        opf, ref, eps = case.opf, case.ref, ref_noise_terms(case.params)[2]
         if not len(ref):
             continue
         radii = opf.expanded_radius_m(case.params)
@@ -344,7 +348,7 @@ def test_boundary_exits_match_reference(cases):
     for case in cases:
         if not _comparable(case):
             continue
-        eps = case.params.exit_clearance_m
+        eps = ref_noise_terms(case.params)[2]
         for number, boundary in enumerate(case.ref_b):
             k = _core_boundary_number(case, number)
             for side in (LEFT, RIGHT):
@@ -377,7 +381,7 @@ def _pairs(case):
     ref_blocking = next(n for n, b in enumerate(case.ref_b) if hit in b)
     for side in (LEFT, RIGHT):
         core = subgoal_pair(case.opf, case.obf, case.params, c, blocking, side)
-        ref = ref_subgoal_pair(case.ref, case.ref_b, case.params.exit_clearance_m,
+        ref = ref_subgoal_pair(case.ref, case.ref_b, ref_noise_terms(case.params)[2],
                                ref_blocking, side)
         yield side, core, ref
 
@@ -415,7 +419,7 @@ def _same_point(case, i, j) -> bool:
 
 def _subgoal_tolerance(case, s) -> float:
     """Return exit_tolerance for the point whose exit (either side) subgoal S is."""
-    opf, eps = case.opf, case.params.exit_clearance_m
+    opf, eps = case.opf, ref_noise_terms(case.params)[2]
     radii = opf.expanded_radius_m(case.params)
     best, best_d = 0, math.inf
     for side in (LEFT, RIGHT):

@@ -302,3 +302,25 @@ def test_nan_behind_the_robot_does_not_stop_it_nan_ahead_does():
     assert all(o.reason == BLIND_REASON for o in outs)   # the first, planning, step too
     outs = [nav.step(_nan_scan([]), Pose2D(), 0.1) for _ in range(10)]  # the way clears
     assert outs[-1].command.linear_mps > 0.0 and outs[-1].reason != BLIND_REASON
+
+
+def test_range_noise_a_return_inside_r_by_less_than_the_noise_is_no_contact():
+    """Eq. 2 extended: a return inside r by less than 3 sigma is no contact.
+
+    With sigma = 1 cm, a wall 0.115 m from C (inside r = 0.13, outside r - 3 sigma = 0.10) is
+    no contact; its circles pass through C, so the robot drives on but never toward it. Without
+    noise the same wall is a contact (recovery).
+    """
+    wall = polyline((-1.0, 0.115), (1.0, 0.115))
+    paper = Navigator(PlannerParams())
+    paper.set_goal(3.0, 0.0)
+    assert paper.step(cast(Pose2D(), wall), Pose2D(), 0.1).mode is Mode.CONTACT
+    nav = Navigator(PlannerParams(range_noise_sigma_m=0.01))
+    nav.set_goal(3.0, 0.0)
+    r = drive(nav, wall, Pose2D(), max_steps=600)
+    assert r['final'] is Mode.GOAL_REACHED and not r['contact']
+    assert np.all(np.diff(np.abs(r['path'][:40, 1] - 0.115)) >= -1e-9)  # never toward the wall
+    closer = polyline((-1.0, 0.095), (1.0, 0.095))     # inside r - 3 sigma: a contact
+    nav = Navigator(PlannerParams(range_noise_sigma_m=0.01))
+    nav.set_goal(3.0, 0.0)
+    assert nav.step(cast(Pose2D(), closer), Pose2D(), 0.1).mode is Mode.CONTACT

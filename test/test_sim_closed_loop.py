@@ -42,6 +42,7 @@ EXPECTED = {
     'rooms': 'reached',
     'clutter': 'reached',
     'clutter_map': 'reached',
+    'pillar_forest': 'reached',
 }
 _CACHE = {}
 
@@ -110,7 +111,7 @@ def test_noisy_laser_at_the_default_period(name, strategy):
     check(name, result)
 
 
-FOV_WORLDS = sorted(set(EXPECTED) - {'spiral', 'maze', 'clutter_map'})
+FOV_WORLDS = sorted(set(EXPECTED) - {'spiral', 'maze', 'clutter_map', 'pillar_forest'})
 
 
 @pytest.mark.parametrize('fov, beams', [(180, 361), (270, 541)])
@@ -223,3 +224,27 @@ def test_a_masked_sector_of_nan_beams_still_reaches_the_goal_without_contact(nam
     assert masked_scans and min(masked_scans) > 0.3
     assert result.outcome == 'reached', result.reason
     assert result.contacts == 0 and result.min_clearance_m > 0.0
+
+
+@pytest.mark.parametrize('name, seed', [('clutter', 3), ('default', 2)])
+def test_range_noise_sigma_keeps_noise_out_of_contact_recovery(name, seed):
+    """Issue 11: sigma 2 cm, 2 % dropouts, with and without range_noise_sigma_m.
+
+    With the paper's parameters the noise alone puts returns inside r (contact recovery
+    although the disc of radius r is clear); with range_noise_sigma_m set to the laser's sigma
+    there is none, and the time to the goal stays within 1.3x of the noiseless run.
+    """
+    w = world(name)
+    laser = laser_for_world(w, noise_sigma_m=0.02, dropout_prob=0.02)
+
+    def go(params, laser_settings):
+        return run_closed_loop(w, params, laser_settings, max_time_s=MAX_TIME_S,
+                               control_period_s=0.1, seed=seed)
+    paper = go(params_for_world(w, strategy='right'), laser)
+    assert any(m == Mode.CONTACT.value for _t, m in paper.modes)     # the issue's symptom
+    params = params_for_world(w, strategy='right', range_noise_sigma_m=0.02)
+    noisy = go(params, laser)
+    check(name, noisy)
+    assert all(m != Mode.CONTACT.value for _t, m in noisy.modes), noisy.modes
+    clean = go(params_for_world(w, strategy='right'), laser_for_world(w))
+    assert noisy.time_s <= 1.3 * clean.time_s, (noisy.time_s, clean.time_s)

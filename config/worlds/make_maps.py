@@ -1,9 +1,9 @@
-"""Regenerate the shipped map_server maps and the random-clutter world (deterministic).
+"""Regenerate the shipped map_server maps and the random worlds (deterministic).
 
 Run from the repository root: ``.venv/bin/python config/worlds/make_maps.py``. It writes
-maze.pgm/.yaml, rooms.pgm/.yaml, clutter.yaml and clutter_map.png/.yaml next to itself. The
-maps are drawn as rectangles in a World and rasterised at the pixel centres, in the
-conventions of map_saver: 0 = occupied, 254 = free, 205 = unknown.
+maze.pgm/.yaml, rooms.pgm/.yaml, clutter.yaml, clutter_map.png/.yaml and pillar_forest.yaml
+next to itself. The maps are drawn as rectangles in a World and rasterised at the pixel
+centres, in the conventions of map_saver: 0 = occupied, 254 = free, 205 = unknown.
 """
 from __future__ import annotations
 
@@ -47,6 +47,16 @@ def write_map(name: str, img: np.ndarray, resolution_m: float, origin_xyz, start
             'free_thresh': 0.196, 'start': list(start), 'goal': list(goal)}
     text = ''.join(f'# {line}\n' for line in comment.splitlines())
     (HERE / f'{name}.yaml').write_text(text + yaml.safe_dump(meta, sort_keys=False))
+
+
+def write_room(name: str, start, goal, obstacles: list, comment: str) -> None:
+    """Write NAME.yaml: our world format, a walled 10 m x 8 m room with the obstacles."""
+    data = {'name': name, 'bounds': [0.0, 0.0, 10.0, 8.0], 'walls': True,
+            'start': list(start), 'goal': list(goal), 'obstacles': obstacles}
+    head = ''.join(f'# {line}\n' for line in comment.splitlines())
+    head += '# Regenerate with config/worlds/make_maps.py.\n'
+    (HERE / f'{name}.yaml').write_text(head + yaml.safe_dump(data, sort_keys=False,
+                                                             default_flow_style=None))
 
 
 def walls_of_maze(n: int, cell_m: float, thick_m: float, seed: int):
@@ -138,12 +148,8 @@ def main() -> None:
                                             'size': [round(float(1.4 * size), 2),
                                                      round(float(0.9 * size), 2)],
                                             'yaw': yaw}})
-    data = {'name': 'clutter', 'bounds': [0.0, 0.0, 10.0, 8.0], 'walls': True,
-            'start': [0.8, 0.8, 0.0], 'goal': [9.2, 7.2], 'obstacles': obstacles}
-    head = ('# Random clutter (seeded): 22 circles and boxes in a walled 10 m x 8 m room.\n'
-            '# Regenerate with config/worlds/make_maps.py.\n')
-    (HERE / 'clutter.yaml').write_text(head + yaml.safe_dump(data, sort_keys=False,
-                                                             default_flow_style=None))
+    write_room('clutter', [0.8, 0.8, 0.0], [9.2, 7.2], obstacles,
+               'Random clutter (seeded): 22 circles and boxes in a walled 10 m x 8 m room.')
     from nav_subgoal.sim.world import load_world
     world = load_world(HERE / 'clutter.yaml')
     img = rasterise(world, 0.04, (-0.2, -0.2), (10.4, 8.4))
@@ -151,6 +157,29 @@ def main() -> None:
               goal=(9.2, 7.2), suffix='.png',
               comment='The random clutter world rasterised at 4 cm (a map_server map, PNG).\n'
                       'Regenerate with config/worlds/make_maps.py.')
+
+    # A pillar forest: 123 thin pillars on a jittered triangular lattice (0.8 m), seeded; the
+    # gaps are 0.2 to 0.7 m for a robot of r = 0.13 m.
+    rng = np.random.default_rng(5)
+    start, goal = np.array([0.6, 0.6]), np.array([9.4, 7.4])
+    obstacles = []
+    spacing, row, y = 0.8, 0, 0.5
+    while y < 7.6:
+        x = 0.5 + (spacing / 2 if row % 2 else 0.0)
+        while x < 9.6:
+            c = np.array([x, y]) + rng.uniform(-0.12, 0.12, 2)
+            r = rng.uniform(0.06, 0.14)
+            if min(np.hypot(*(c - start)), np.hypot(*(c - goal))) > r + 0.45 and \
+                    0.3 + r < c[0] < 9.7 - r and 0.3 + r < c[1] < 7.7 - r:
+                obstacles.append({'circle': {'center': [round(float(c[0]), 2),
+                                                        round(float(c[1]), 2)],
+                                             'radius': round(float(r), 2)}})
+            x += spacing
+        y += spacing * 0.866
+        row += 1
+    write_room('pillar_forest', [0.6, 0.6, 0.0], [9.4, 7.4], obstacles,
+               'A pillar forest (seeded): thin pillars on a jittered 0.8 m triangular lattice\n'
+               'in a walled 10 m x 8 m room.')
 
 
 if __name__ == '__main__':

@@ -2,7 +2,9 @@
 
 For the circle (O_i, R_i = r + u_i) seen from C at distance d, the tangent points lie at
 +-asin(R_i / d) from the bearing of O_i (left = counter-clockwise); the exit is the tangent
-point pushed outward along the radius by epsilon: E = T + eps * (T - O_i) / R_i.
+point pushed outward along the radius by epsilon: E = T + eps * (T - O_i) / R_i, where eps is
+``params.exit_margin_m``: the paper's epsilon, plus 3 sigma with range noise (the next scan reads
+the same surface with new noise, eq. 2 extended).
 
 The left exit of a boundary is the point exit with the most counter-clockwise bearing. The
 bearings are unwrapped along the boundary's counter-clockwise points, so that a boundary
@@ -106,7 +108,7 @@ def boundary_exits(opf: ObstaclePointField, obf: BoundaryField, params: PlannerP
         phi = base + side * half
         j = int(np.argmax(phi) if side == LEFT else np.argmin(phi))
         e = _exit(center_xy, p[j], float(radii[j]), float(tangent[j]), float(phi[j]),
-                  params.exit_clearance_m)
+                  params.exit_margin_m)
         out.append(Exit(e, int(idx[j]), float(phi[j])))
     return out[0], out[1]
 

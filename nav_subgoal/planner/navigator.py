@@ -29,7 +29,11 @@ import numpy as np
 from nav_subgoal.planner.boundaries import BoundaryField, build_boundary_field
 from nav_subgoal.planner.controller import STOP, limit, track_segment
 from nav_subgoal.planner.exits import LEFT, RIGHT
-from nav_subgoal.planner.obstacle_points import ObstaclePointField, build_obstacle_point_field
+from nav_subgoal.planner.obstacle_points import (
+    ObstaclePointField,
+    build_obstacle_point_field,
+    contact_points,
+)
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.scan_memory import ScanMemory
 from nav_subgoal.planner.safety import (
@@ -175,8 +179,8 @@ class Navigator:
         d = math.hypot(g[0] - c[0], g[1] - c[1])
         if d <= p.goal_tolerance_m:                                   # Alg. 3 Step 1(a)
             return self._finish(Mode.GOAL_REACHED, 'goal reached', opf, obf, d)
-        if opf.size and opf.distance_m.min() < p.effective_radius_m:
-            close = opf.distance_m < p.effective_radius_m
+        close = contact_points(opf, p)
+        if close is not None:
             return self._recover(opf, obf, pose, close, d, dt_s)
         if self._mode is Mode.CONTACT:
             self._mode = self._resume_mode   # re-plan, from the last plan's OPAS (Step 5)

@@ -100,13 +100,35 @@ class ObstaclePointField:
 
 
 def uncertainty(range_m: np.ndarray, distance_m: np.ndarray, delta_rad: float,
-                radius_m: float, extra_m: float = 0.0) -> np.ndarray:
-    """Eq. 2: u_i = min(r_i * delta (+ extra), |C O_i| - r), clamped at 0.
+                params: PlannerParams) -> np.ndarray:
+    """Eq. 2 extended: u_i = min(r_i * delta + k sigma, |C O_i| - r), at least c - r.
 
-    The second term keeps the expanded circle (O_i, r + u_i) off the centre C; a point closer
-    than r to C gives 0 (contact), never a negative radius.
+    r_i * delta is the paper's term (where a return may lie between two beams); k sigma
+    (``params.range_noise_margin_m``, 0 by default) is how far range noise may move it along
+    its beam. The second term keeps the expanded circle (O_i, r + u_i) off the centre C. Without
+    noise the floor c - r is 0 (c = r: a point closer than r to C gives 0, contact, never a
+    negative radius); with noise, c is ``params.contact_radius_m`` and a point between c and r
+    gets u_i = |C O_i| - r < 0, its circle through C, so that noise inside the safety
+    clearance does not stop the robot from moving away.
     """
-    return np.maximum(np.minimum(range_m * delta_rad + extra_m, distance_m - radius_m), 0.0)
+    r = params.effective_radius_m
+    return np.maximum(np.minimum(range_m * delta_rad + params.range_noise_margin_m,
+                                 distance_m - r), params.contact_radius_m - r)
+
+
+def contact_points(opf: ObstaclePointField, params: PlannerParams) -> np.ndarray | None:
+    """Return the mask of the returns in contact (closer to C than the contact radius), or None.
+
+    Contact is |C O_i| < ``params.contact_radius_m``: r as the paper reads it, r - k sigma
+    with range noise (never less than the body radius). The navigator then stops planning and
+    moves away from these returns (recovery).
+    """
+    if opf.size == 0:
+        return None
+    c = params.contact_radius_m
+    if opf.distance_m.min() >= c:
+        return None
+    return opf.distance_m < c
 
 
 BLIND_RUN_BEAMS = 3   # NaN beams in a row that make a blind sector (single dropouts do not)
@@ -258,8 +280,7 @@ def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
                                        math.sin(sensor.yaw_rad), sensor.x_m - pose.x_m,
                                        sensor.y_m - pose.y_m, pose.x_m, pose.y_m)
     center = pose.xy
-    u = uncertainty(r_i, distance, delta, params.effective_radius_m,
-                    params.extra_range_uncertainty_m)
+    u = uncertainty(r_i, distance, delta, params)
     return ObstaclePointField(
         points_xy=points, beam_index=beam[index], range_m=r_i, distance_m=distance,
         uncertainty_m=u, center_xy=center, sensor_pose=sensor, angle_min_rad=angle_min,
@@ -320,8 +341,7 @@ def obstacle_point_fields_flat(ranges_m: np.ndarray, geometry: LaserScan,
         r_i, cos_a[index], sin_a[index],                        # per point, contiguous
         *(np.repeat(per_scan[:, j], counts) for j in range(6)))
     center = per_scan[:, 4:6]
-    u = uncertainty(r_i, distance, delta, params.effective_radius_m,
-                    params.extra_range_uncertainty_m)
+    u = uncertainty(r_i, distance, delta, params)
     beams = beam[index]
     angle_max = angle_min + delta * max(n - 1, 0)
     fields = []

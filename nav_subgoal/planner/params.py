@@ -5,6 +5,10 @@ from dataclasses import asdict, dataclass, fields, replace
 import math
 
 STRATEGIES = ('left', 'right', 'closer')  # Fig. 12 (a)-(c)
+# k of the noise margin k * sigma: a Gaussian range reading lies within 3 sigma of the truth
+# 99.73 % of the time, so that a surface the path keeps r + u_i from is read inside r by noise
+# alone in about one beam in 10^4 cycles near it (see PlannerParams.range_noise_margin_m).
+RANGE_NOISE_SIGMAS = 3.0
 
 
 class ParameterError(ValueError):
@@ -20,14 +24,20 @@ class PlannerParams:
     """Every tunable of the planner core.
 
     The defaults are the paper's: r = body radius + safety clearance, rho = 2 r (eq. 5),
-    no extra range uncertainty (eq. 2 as written).
+    a scanner without range noise (eq. 2 as written).
+
+    Range errors of a real scanner are of two kinds, and each has one place here (its datasheet
+    gives both): the *systematic* error (a bias that is the same scan after scan) is a constant
+    margin around the body, i.e. part of ``safety_clearance_m``; the *statistical* error (1
+    sigma, new in every reading) is ``range_noise_sigma_m``, which widens u_i (eq. 2
+    extended), the exits and the contact test by ``range_noise_margin_m`` = 3 sigma.
     """
 
     body_radius_m: float = 0.10
     safety_clearance_m: float = 0.03
     exit_clearance_m: float = 0.02          # epsilon of Sec. 5
     rho_factor: float = 2.0                 # rho = rho_factor * r (eq. 5)
-    extra_range_uncertainty_m: float = 0.0  # added to u_i of eq. 2; 0 = paper-faithful
+    range_noise_sigma_m: float = 0.0        # 1-sigma random range error; 0 = paper-faithful
     goal_tolerance_m: float = 0.05
     subgoal_tolerance_m: float = 0.03
     max_linear_speed_mps: float = 0.4
@@ -50,6 +60,41 @@ class PlannerParams:
     def effective_radius_m(self) -> float:
         """Return r: body radius plus safety clearance (eq. 2)."""
         return self.body_radius_m + self.safety_clearance_m
+
+    @property
+    def range_noise_margin_m(self) -> float:
+        """Return k sigma (k = RANGE_NOISE_SIGMAS): how far noise may move a reading.
+
+        Eq. 2 extended: u_i = min(r_i delta + k sigma, |C O_i| - r). The paper's u_i covers
+        where a return may lie between two beams (r_i delta); a noisy range moves it along its
+        beam as well, by up to k sigma. The exits keep epsilon outside that (Sec. 5, via
+        ``exit_margin_m``) and the contact test allows it (``contact_radius_m``).
+        """
+        return RANGE_NOISE_SIGMAS * self.range_noise_sigma_m
+
+    @property
+    def exit_margin_m(self) -> float:
+        """Return how far outside r + u_i an exit is placed: epsilon + k sigma (Sec. 5).
+
+        A re-check of the segment to an exit against the next scan sees the same surface with
+        new noise; with epsilon alone, a reading a little nearer than the one the exit was
+        placed from makes the segment unsafe at once (a re-plan every few cycles). The exit
+        keeps epsilon beyond the noise band instead. Equal to epsilon without noise.
+        """
+        return self.exit_clearance_m + self.range_noise_margin_m
+
+    @property
+    def contact_radius_m(self) -> float:
+        """Return the distance from C inside which a return means contact (recovery).
+
+        The paper's reading is r: a return inside the safety clearance. With range noise, a
+        return up to k sigma inside r may be a surface at r read short, so contact is
+        r - k sigma, but never less than the body radius (a reading inside the body is a
+        contact whatever the noise). A return between this radius and r gets u_i = |C O_i| - r
+        < 0 (eq. 2's second term): its circle passes through C, so the robot may move away
+        from it but not toward it. Equal to r without noise.
+        """
+        return max(self.effective_radius_m - self.range_noise_margin_m, self.body_radius_m)
 
     @property
     def rho_m(self) -> float:
@@ -76,7 +121,7 @@ class PlannerParams:
         for name in positive:
             if getattr(self, name) <= 0.0:
                 raise ParameterError(name, f'must be > 0, got {getattr(self, name)!r}')
-        for name in ('safety_clearance_m', 'extra_range_uncertainty_m', 'scan_memory_s'):
+        for name in ('safety_clearance_m', 'range_noise_sigma_m', 'scan_memory_s'):
             if getattr(self, name) < 0.0:
                 raise ParameterError(name, f'must be >= 0, got {getattr(self, name)!r}')
         if self.heading_tolerance_rad >= math.pi / 2:

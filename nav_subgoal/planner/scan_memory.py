@@ -58,8 +58,7 @@ class ScanMemory:
             return opf
         c = opf.center_xy
         distance = np.hypot(*(old_xy - c).T)
-        u = uncertainty(rng[first], distance, delta, params.effective_radius_m,
-                        params.extra_range_uncertainty_m)
+        u = uncertainty(rng[first], distance, delta, params)
         return replace(
             opf, points_xy=np.concatenate((opf.points_xy, old_xy)),
             beam_index=np.concatenate((opf.beam_index, np.full(kept.size, -1))),

@@ -36,8 +36,9 @@ FIELD_DOCS: dict[str, tuple[str, tuple[float, float] | None]] = {
                          '(< r).', (0.0, 2.0)),
     'rho_factor': ('rho = rho_factor * r, the gap below which points join one boundary '
                    '(paper: 2).', (0.1, 20.0)),
-    'extra_range_uncertainty_m': ('Added to each point uncertainty u_i (0 = paper), m.',
-                                  (0.0, 2.0)),
+    'range_noise_sigma_m': ("1-sigma random range error of the scanner (its datasheet's "
+                            'statistical error); u_i, the exits and the contact test allow '
+                            '3 sigma for it (0 = paper), m.', (0.0, 0.5)),
     'goal_tolerance_m': ('Distance at which the goal counts as reached, m.', (0.001, 10.0)),
     'subgoal_tolerance_m': ('Distance at which a subgoal counts as reached, m.', (0.001, 5.0)),
     'max_linear_speed_mps': ('Largest forward speed commanded, m/s.', (0.001, 10.0)),
