@@ -25,6 +25,7 @@ planner_node:
     # Node.
     scan_timeout_s: 0.2
     odom_timeout_s: 0.2
+    scan_odom_skew_s: 0.2     # scan stamp vs newest odometry stamp: farther apart, stop (0 = off)
     watchdog_rate_hz: 50.0
     odom_frame: odom
     base_frame: base_link

@@ -12,7 +12,7 @@ from nav_subgoal.planner.types import LaserScan, Pose2D
 
 OPF_ARRAYS = ('points_xy', 'beam_index', 'range_m', 'distance_m', 'uncertainty_m', 'center_xy')
 OPF_VALUES = ('sensor_pose', 'angle_min_rad', 'angle_max_rad', 'angular_resolution_rad',
-              'full_circle', 'beam_count', 'invalid_count', 'nan_count', 'range_max_m')
+              'full_circle', 'beam_count', 'invalid_count', 'unknown_count', 'range_max_m')
 
 
 def _scans(rng, count: int, beams: int, angle_min: float, increment: float):
@@ -54,6 +54,13 @@ def test_batch_equals_one_scan_at_a_time(beams, angle_min, increment, mount):
                                      [o.full_circle for o in batch], params)
     assert len(batch) == len(batch_obf) == len(scans)
     for scan, pose, opf, obf in zip(scans, poses, batch, batch_obf):
+        if np.isnan(scan.ranges_m).all():
+            # one scan alone is refused (nothing known); offline replay refuses it when it
+            # converts the message, before any batch: the batch's field is never used
+            with pytest.raises(ScanError, match='invalid'):
+                build_obstacle_point_field(scan, pose, params)
+            assert opf.size == 0 and opf.unknown_count == scan.ranges_m.size
+            continue
         one = build_obstacle_point_field(scan, pose, params)
         for name in OPF_ARRAYS:   # bit for bit, not approximately
             a, b = getattr(opf, name), getattr(one, name)

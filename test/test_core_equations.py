@@ -101,7 +101,7 @@ def test_eq3_rep117_values_and_out_of_range_returns_are_not_points():
     # point at range_min, the nearest place the obstacle can be.
     assert list(opf.beam_index) == [0, 3, 7]
     assert opf.range_m[1] == pytest.approx(0.02)
-    assert opf.invalid_count == 5 and opf.nan_count == 1
+    assert opf.invalid_count == 5 and opf.unknown_count == 2
     assert opf.size == 3
 
 

@@ -40,7 +40,7 @@ from reference_impl import (
 
 from nav_subgoal.planner.boundaries import build_boundary_field
 from nav_subgoal.planner.exits import boundary_exit, point_exits
-from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
+from nav_subgoal.planner.obstacle_points import build_obstacle_point_field, ScanError
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import hit_obstacle, match_boundary, segment_is_safe
 from nav_subgoal.planner.subgoals import subgoal_pair
@@ -192,8 +192,17 @@ def make_case(k: int) -> Case:
 def cases():
     """Build all cases, with the core's and the reference's OPF and OBF."""
     built = []
+    refused = 0
     for k in range(CASES):
         case = make_case(k)
+        r = np.asarray(case.scan.ranges_m, dtype=float)
+        if all(math.isnan(v) or (math.isfinite(v) and v < case.scan.range_min_m) for v in r):
+            # REP 117: every reading invalid, nothing known: the core refuses the scan
+            with pytest.raises(ScanError) as refusal:
+                build_obstacle_point_field(case.scan, case.pose, case.params)
+            assert refusal.value.kind == 'all_invalid'
+            refused += 1
+            continue
         case.opf = build_obstacle_point_field(case.scan, case.pose, case.params)
         case.obf = build_boundary_field(case.opf, case.params)
         case.ref = ref_obstacle_points(case.scan, case.pose, case.params)
@@ -201,6 +210,7 @@ def cases():
                                               + case.params.safety_clearance_m)
         case.ref_b = ref_boundaries(case.ref, case.rho)
         built.append(case)
+    assert 0 < refused < CASES // 20
     return built
 
 

@@ -6,6 +6,7 @@ import pytest
 from scenes import box, cast, drive, polyline
 
 from nav_subgoal.planner.navigator import BLIND_REASON, Navigator
+from nav_subgoal.planner.obstacle_points import ScanError
 from nav_subgoal.planner.params import ParameterError, PlannerParams
 from nav_subgoal.planner.types import LaserScan, Mode, Pose2D
 
@@ -222,15 +223,44 @@ def test_leaves_following_only_where_moving_toward_the_goal_makes_progress():
     assert all(b <= a for a, b in zip(d_mins, d_mins[1:]))   # d_min never grows
 
 
-@pytest.mark.parametrize('fill', [math.nan, -math.inf])
-def test_a_scan_of_invalid_or_too_close_readings_never_lets_the_robot_drive(fill):
+@pytest.mark.parametrize('fill', [math.nan, 0.0, -1.0, 0.01])
+def test_a_scan_whose_every_reading_is_invalid_is_refused(fill):
+    """REP 117: NaN, 0, negative and below-range_min readings say nothing; all of them: refused."""
     nav = Navigator(PlannerParams())
     nav.set_goal(3.0, 0.0)
     bad = LaserScan(-math.pi, 2 * math.pi / 360, 0.05, 8.0, np.full(360, fill))
+    with pytest.raises(ScanError) as refusal:
+        nav.step(bad, Pose2D(), 0.1)
+    assert refusal.value.kind == 'all_invalid' and 'invalid' in str(refusal.value)
+
+
+def test_a_scan_of_too_close_readings_never_lets_the_robot_drive():
+    nav = Navigator(PlannerParams())
+    nav.set_goal(3.0, 0.0)
+    bad = LaserScan(-math.pi, 2 * math.pi / 360, 0.05, 8.0, np.full(360, -math.inf))
     for _ in range(5):
         out = nav.step(bad, Pose2D(), 0.1)
         assert out.command.linear_mps == 0.0
     assert out.reason
+
+
+@pytest.mark.parametrize('fill', [0.0, -0.5, -1e-3, 0.03])
+def test_zero_and_negative_readings_toward_the_goal_are_a_blind_sector(fill):
+    """The safety hole of issue 11: readings below range_min (0.0, negative) were dropped as
+    "no point", so the way looked free. They are invalid (REP 117), like NaN: a run of them is
+    a blind sector the robot does not drive into; once the way is seen, it drives."""
+    ranges = np.full(360, np.inf)
+    ranges[170:191] = fill                                  # +/- 10 degrees around +x
+    ahead = LaserScan(-math.pi, 2 * math.pi / 360, 0.05, 8.0, ranges)
+    nav = Navigator(PlannerParams())
+    nav.set_goal(3.0, 0.0)
+    outs = [nav.step(ahead, Pose2D(), 0.1) for _ in range(10)]
+    assert all(o.command.linear_mps == 0.0 for o in outs)
+    assert all(o.reason == BLIND_REASON for o in outs)
+    assert outs[-1].opf.unknown_count == 21 and outs[-1].opf.size == 0
+    clear = LaserScan(-math.pi, 2 * math.pi / 360, 0.05, 8.0, np.full(360, np.inf))
+    outs = [nav.step(clear, Pose2D(), 0.1) for _ in range(10)]
+    assert outs[-1].command.linear_mps > 0.0
 
 
 def test_too_close_readings_are_obstacle_points_at_range_min():

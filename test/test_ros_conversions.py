@@ -10,6 +10,7 @@ import pytest
 from sensor_msgs.msg import LaserScan as LaserScanMsg
 from visualization_msgs.msg import Marker
 
+from nav_subgoal.planner.obstacle_points import ScanError
 from nav_subgoal.ros import conversions as conv
 from nav_subgoal.planner.types import LaserScan, Mode, NavigatorOutput, Pose2D, VelocityCommand
 
@@ -52,21 +53,71 @@ def test_scan_from_duck_typed_message_like_rosbags():
     assert len(scan.ranges_m) == 181 and scan.stamp_s == 1.0
 
 
-@pytest.mark.parametrize('field, value, words', [
-    ('ranges', [], 'empty'),
-    ('angle_increment', 0.0, 'zero'),
-    ('angle_increment', math.nan, 'not finite'),
-    ('angle_min', math.inf, 'not finite'),
-    ('range_min', 20.0, 'range_min'),
-    ('range_min', -1.0, 'negative'),
-    ('angle_max', 0.0, 'give'),
-    ('intensities', [1.0, 2.0], 'intensities'),
+@pytest.mark.parametrize('field, value, kind, words', [
+    ('ranges', [], 'empty', 'empty'),
+    ('angle_increment', 0.0, 'increment_zero', 'angle_increment is 0'),
+    ('angle_increment', -2 * math.pi / 360, 'count_mismatch', 'give -358.0 beams'),
+    ('angle_increment', math.nan, 'not_finite', 'angle_increment is not finite'),
+    ('angle_min', math.inf, 'not_finite', 'angle_min is not finite'),
+    ('angle_max', math.nan, 'not_finite', 'angle_max is not finite'),
+    ('range_min', 20.0, 'range_limits', 'range_min < range_max'),
+    ('range_min', 10.0, 'range_limits', 'range_min < range_max'),   # range_max == range_min
+    ('range_min', -1.0, 'range_limits', '0 <= range_min'),
+    ('range_max', math.inf, 'not_finite', 'range_max is not finite'),
+    ('angle_max', 0.0, 'count_mismatch', 'give'),
+    ('ranges', [2.0] * 100, 'count_mismatch', '100 ranges but'),
+    ('ranges', [math.nan] * 360, 'all_invalid', 'every one of the 360 readings is invalid'),
+    ('ranges', [0.0] * 360, 'all_invalid', 'invalid'),
+    ('ranges', [-1.0] * 360, 'all_invalid', 'invalid'),
+    ('ranges', ['a'] * 360, 'ranges', 'not numbers'),
 ])
-def test_malformed_scan_raises_clear_value_error(field, value, words):
+def test_malformed_scan_is_refused_with_its_kind_and_a_clear_message(field, value, kind, words):
     msg = make_scan_msg()
+    if field == 'ranges' and value and isinstance(value[0], str):
+        msg = SimpleNamespace(**{f: getattr(msg, f) for f in msg.get_fields_and_field_types()})
     setattr(msg, field, value)
-    with pytest.raises(ValueError, match=words):
+    with pytest.raises(ScanError, match=words) as refusal:
         conv.scan_from_msg(msg)
+    assert refusal.value.kind == kind
+
+
+def test_readings_the_planner_can_use_are_used_with_one_note_per_kind():
+    msg = make_scan_msg(rng=2.0)
+    ranges = np.full(360, 2.0)
+    ranges[:3] = math.nan
+    ranges[10:13] = 0.0
+    ranges[20] = -0.5
+    ranges[30] = -math.inf
+    ranges[40] = math.inf
+    ranges[50:52] = [10.0, 42.0]                      # at and above range_max
+    msg.ranges = ranges.tolist()
+    msg.intensities = [1.0, 2.0]                     # another length: ignored
+    notes = []
+    scan = conv.scan_from_msg(msg, notes)
+    kinds = dict(notes)
+    assert set(kinds) == {'nan', 'below_min', 'too_close', 'at_or_above_max', 'intensities'}
+    assert '3 of 360 readings are NaN' in kinds['nan']
+    assert '4 of 360 readings are below range_min' in kinds['below_min']
+    assert '2 of 360 readings are at or above range_max' in kinds['at_or_above_max']
+    assert '2 intensities for 360 ranges: ignored' in kinds['intensities']
+    np.testing.assert_array_equal(scan.ranges_m, ranges)       # the readings as sent
+    assert conv.scan_from_msg(make_scan_msg(), notes := []) and notes == []
+
+
+def test_reversed_scanner_with_a_negative_increment_is_accepted():
+    msg = make_scan_msg()
+    msg.angle_min, msg.angle_increment = math.pi, -2 * math.pi / 360
+    msg.angle_max = math.pi - 2 * math.pi / 360 * 359
+    scan = conv.scan_from_msg(msg)
+    assert scan.angle_increment_rad < 0
+
+
+def test_a_100000_beam_scan_is_used_with_a_note():
+    n = 100_000
+    msg = make_scan_msg(n=n, inc=2 * math.pi / n)
+    notes = []
+    scan = conv.scan_from_msg(msg, notes)
+    assert len(scan.ranges_m) == n and [k for k, _t in notes] == ['many_beams']
 
 
 def test_odometry_to_pose_and_back():

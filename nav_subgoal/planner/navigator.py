@@ -55,8 +55,8 @@ from nav_subgoal.planner.types import (
 
 VIEW_MARGIN_RAD = 0.2       # a direction counts as seen this far inside the scanned sector
 RECOVERY_SPEED_FRACTION = 0.25
-BLIND_REASON = ('the way to the subgoal lies in a run of NaN beams (not seen): '
-                'not driving until it is seen')
+BLIND_REASON = ('the way to the subgoal lies in a run of invalid beams (NaN, 0 or below '
+                'range_min: not seen): not driving until it is seen')
 
 
 @dataclass

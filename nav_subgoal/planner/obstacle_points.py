@@ -4,9 +4,17 @@ Readings of the paper (see ../shared/paper-notes.md):
 - every return is transformed into the odom frame first; distances to the robot are from its
   centre C, while the angular term r_i * delta uses the beam's own range;
 - only finite returns with range_min <= r_i < range_max are obstacle points (REP 117: +inf no
-  return, NaN invalid; a reading at range_max is the scanner's "no echo"); a -inf reading
-  ("too close") is an obstacle point at range_min, the nearest place it can be;
+  return; a reading at or above range_max is the scanner's "no echo"); a -inf reading ("too
+  close") is an obstacle point at range_min, the nearest place it can be;
+- REP 117 invalid readings, NaN and finite readings below range_min (the 0.0 or negative
+  values many drivers send for a failed reading), say nothing about their beam: they are not
+  points, and a run of them is a blind sector the robot does not drive into (``blind_beams``);
 - a negative angle_increment is reversed on input so that indices run counter-clockwise.
+
+What the planner refuses (``check_scan``, raising ScanError with a ``kind``): ranges not one
+list, empty ranges, non-finite angles or range limits, angle_increment 0 (with more than one
+beam), more than a full circle, range_min < 0 or range_max <= range_min, and a scan whose every
+reading is invalid (nothing is known anywhere).
 """
 from __future__ import annotations
 
@@ -25,7 +33,19 @@ FROM_CENTER = 'from_center'   # cache key of O_i - C as two contiguous arrays (e
 
 
 class ScanError(ValueError):
-    """A scan that cannot be used (mismatched or non-finite fields)."""
+    """A scan the planner refuses (the robot stops for it); ``kind`` names the problem.
+
+    Kinds raised by the core: SCAN_ERROR_KINDS; the ROS conversion adds its own (see
+    nav_subgoal.ros.conversions.scan_from_msg).
+    """
+
+    def __init__(self, kind: str, message: str):
+        super().__init__(message)
+        self.kind = kind
+
+
+SCAN_ERROR_KINDS = ('shape', 'empty', 'not_finite', 'increment_zero', 'over_full_circle',
+                    'range_limits', 'all_invalid')
 
 
 @dataclass(frozen=True)
@@ -46,9 +66,9 @@ class ObstaclePointField:
     beam_count: int
     invalid_count: int          # beams that are not obstacle points
     range_max_m: float = math.inf
-    nan_count: int = 0          # beams with no valid reading at all (NaN)
+    unknown_count: int = 0      # REP 117 invalid readings: NaN, or finite below range_min
     remembered_count: int = 0   # points from the scan memory, appended after the scan's own
-    blind_beams: np.ndarray | None = None  # (beam_count,) ccw: in a run of NaN beams (or None)
+    blind_beams: np.ndarray | None = None  # (beam_count,) ccw: in a run of invalid beams (or None)
     _radius_cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
@@ -73,8 +93,8 @@ class ObstaclePointField:
     def in_view(self, direction_rad: float, margin_rad: float = 0.0) -> bool:
         """Return True if a bearing in the odom frame lies inside the scanned sector.
 
-        A bearing within ``margin_rad`` of a run of NaN beams (see :attr:`blind_beams`) is not
-        in view either: those beams said nothing about what lies there.
+        A bearing within ``margin_rad`` of a run of invalid beams (see :attr:`blind_beams`) is
+        not in view either: those beams said nothing about what lies there.
         """
         rel = (direction_rad - self.sensor_pose.yaw_rad - self.angle_min_rad) % (2 * math.pi)
         if not self.sees_all_round and not \
@@ -83,7 +103,7 @@ class ObstaclePointField:
         return not self.blind_toward(direction_rad, margin_rad)
 
     def blind_toward(self, direction_rad: float, margin_rad: float = 0.0) -> bool:
-        """Return True if a run of NaN beams lies within ``margin_rad`` of a bearing (odom)."""
+        """Return True if a run of invalid beams lies within ``margin_rad`` of a bearing (odom)."""
         blind = self.blind_beams
         if blind is None:
             return False
@@ -131,50 +151,78 @@ def contact_points(opf: ObstaclePointField, params: PlannerParams) -> np.ndarray
     return opf.distance_m < c
 
 
-BLIND_RUN_BEAMS = 3   # NaN beams in a row that make a blind sector (single dropouts do not)
+BLIND_RUN_BEAMS = 3   # invalid beams in a row that make a blind sector (single dropouts do not)
 
 
-def blind_beams(nan: np.ndarray, full_circle: bool) -> np.ndarray:
-    """Mark the NaN beams that lie in a run of at least BLIND_RUN_BEAMS (last axis, ccw).
+def blind_beams(invalid: np.ndarray, full_circle: bool) -> np.ndarray:
+    """Mark the invalid beams that lie in a run of at least BLIND_RUN_BEAMS (last axis, ccw).
 
-    An isolated NaN is a dropout between two returns that eq. 2's angular term already
-    spans; a longer run is a sector that the scan did not see, into which the robot must
-    not drive. A full circle's runs continue across the wrap.
+    ``invalid`` marks the REP 117 invalid readings (NaN, or finite below range_min). An isolated
+    one is a dropout between two returns that eq. 2's angular term already spans; a longer
+    run is a sector that the scan did not see, into which the robot must not drive. A full
+    circle's runs continue across the wrap.
     """
     k = BLIND_RUN_BEAMS
-    n = nan.shape[-1]
+    n = invalid.shape[-1]
     if full_circle:
-        ext = np.concatenate((nan[..., n - (k - 1):], nan, nan[..., :k - 1]), axis=-1) \
-            if n >= k else nan
+        ext = np.concatenate((invalid[..., n - (k - 1):], invalid, invalid[..., :k - 1]),
+                             axis=-1) if n >= k else invalid
     else:
-        pad = np.zeros(nan.shape[:-1] + (k - 1,), dtype=bool)
-        ext = np.concatenate((pad, nan, pad), axis=-1)
+        pad = np.zeros(invalid.shape[:-1] + (k - 1,), dtype=bool)
+        ext = np.concatenate((pad, invalid, pad), axis=-1)
     if ext.shape[-1] < k:
-        return np.zeros_like(nan)
-    # a run of k starts at each j with ext[j .. j+k-1] all NaN; mark every beam it covers
+        return np.zeros_like(invalid)
+    # a run of k starts at each j with ext[j .. j+k-1] all invalid; mark every beam it covers
     starts = ext[..., :ext.shape[-1] - k + 1].copy()
     for i in range(1, k):
         starts &= ext[..., i:ext.shape[-1] - k + 1 + i]
     covered = starts.copy()
     for i in range(1, k):
         covered[..., i:] |= starts[..., :starts.shape[-1] - i]
-    return covered[..., k - 1:k - 1 + n] if ext is not nan else covered[..., :n]
+    return covered[..., k - 1:k - 1 + n] if ext is not invalid else covered[..., :n]
+
+
+def check_geometry(scan: LaserScan) -> None:
+    """Raise ScanError if the scan's angles and range limits cannot describe a scan."""
+    ranges = np.asarray(scan.ranges_m)
+    if ranges.ndim != 1:
+        raise ScanError('shape', f'ranges must be one-dimensional, got shape {ranges.shape}')
+    if ranges.size == 0:
+        raise ScanError('empty', 'ranges is empty')
+    for name in ('angle_min_rad', 'angle_increment_rad', 'range_min_m', 'range_max_m'):
+        if not math.isfinite(getattr(scan, name)):
+            raise ScanError('not_finite', f'{name} must be finite, got {getattr(scan, name)!r}')
+    if scan.angle_increment_rad == 0.0 and ranges.size > 1:
+        raise ScanError('increment_zero', 'angle_increment is 0')
+    if abs(scan.angle_increment_rad) * max(ranges.size - 1, 0) > 2 * math.pi + 1e-6:
+        raise ScanError('over_full_circle', 'the scan covers more than a full circle')
+    if scan.range_min_m < 0.0 or scan.range_max_m <= scan.range_min_m:
+        raise ScanError('range_limits', f'bad range limits [{scan.range_min_m}, '
+                                        f'{scan.range_max_m}] (need 0 <= range_min < range_max)')
+
+
+def invalid_readings(ranges_m: np.ndarray, range_min_m: float) -> np.ndarray:
+    """Return the REP 117 invalid readings: NaN, or finite below range_min (0.0, negative)."""
+    with np.errstate(invalid='ignore'):
+        return np.isnan(ranges_m) | (np.isfinite(ranges_m) & (ranges_m < range_min_m))
 
 
 def check_scan(scan: LaserScan) -> None:
-    """Raise ScanError if the scan's fields cannot describe a scan."""
-    ranges = np.asarray(scan.ranges_m)
-    if ranges.ndim != 1:
-        raise ScanError(f'ranges must be one-dimensional, got shape {ranges.shape}')
-    for name in ('angle_min_rad', 'angle_increment_rad', 'range_min_m', 'range_max_m'):
-        if not math.isfinite(getattr(scan, name)):
-            raise ScanError(f'{name} must be finite, got {getattr(scan, name)!r}')
-    if scan.angle_increment_rad == 0.0 and ranges.size > 1:
-        raise ScanError('angle_increment is 0')
-    if abs(scan.angle_increment_rad) * max(ranges.size - 1, 0) > 2 * math.pi + 1e-6:
-        raise ScanError('the scan covers more than a full circle')
-    if scan.range_min_m < 0.0 or scan.range_max_m <= scan.range_min_m:
-        raise ScanError(f'bad range limits [{scan.range_min_m}, {scan.range_max_m}]')
+    """Raise ScanError for a scan the planner refuses (see the module docstring)."""
+    check_geometry(scan)
+    check_readings(scan)
+
+
+def check_readings(scan: LaserScan) -> None:
+    """Raise ScanError when every reading is invalid (NaN, 0, negative, below range_min).
+
+    Such a scan says nothing anywhere: it is refused (the robot stops) rather than planned on
+    as one blind circle.
+    """
+    ranges = np.asarray(scan.ranges_m, dtype=float)
+    if invalid_readings(ranges, scan.range_min_m).all():
+        raise ScanError('all_invalid', f'every one of the {ranges.size} readings is invalid '
+                                       '(NaN, 0, negative or below range_min): nothing is known')
 
 
 @functools.lru_cache(maxsize=16)
@@ -233,14 +281,15 @@ class _Returns:
     delta_rad: float            # |angle_increment|
     full_circle: bool
     valid: np.ndarray           # finite and within [range_min, range_max): obstacle points
-    nan: np.ndarray | None      # NaN readings (None when there is none)
+    unknown: np.ndarray | None  # invalid readings: NaN, finite below range_min (None: none)
 
 
 def _returns(ranges: np.ndarray, geometry: LaserScan) -> _Returns:
     """Eq. 1's input: ccw order (a negative increment reversed) and the valid returns.
 
-    REP 117: +inf is no return, NaN invalid, -inf "too close", i.e. a point at range_min; a
-    reading at range_max is the scanner's "no echo". One scan or a batch (last axis).
+    REP 117: +inf is no return, -inf "too close", i.e. a point at range_min; a reading at or
+    above range_max is the scanner's "no echo"; NaN and finite readings below range_min (0.0,
+    negative) are invalid. One scan or a batch (last axis).
     """
     n = ranges.shape[-1]
     inc = float(geometry.angle_increment_rad)
@@ -251,15 +300,19 @@ def _returns(ranges: np.ndarray, geometry: LaserScan) -> _Returns:
         angle_min, inc = angle_min + inc * (n - 1), -inc
     full = bool(n > 2 and inc * n >= 2 * math.pi - 0.5 * inc)
     finite = np.isfinite(ranges)
-    nan = None
+    below = ranges < geometry.range_min_m      # with -inf; finite ones are invalid readings
+    unknown = None
     if not finite.all():
-        nan = np.isnan(ranges)
+        unknown = np.isnan(ranges)
+        below &= finite
         too_close = np.isneginf(ranges)
         if too_close.any():
             ranges = np.where(too_close, geometry.range_min_m, ranges)
             finite |= too_close
+    if below.any():
+        unknown = below if unknown is None else unknown | below
     valid = finite & (ranges >= geometry.range_min_m) & (ranges < geometry.range_max_m)
-    return _Returns(ranges, beam, angle_min, inc, full, valid, nan)
+    return _Returns(ranges, beam, angle_min, inc, full, valid, unknown)
 
 
 def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
@@ -268,8 +321,8 @@ def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
     check_scan(scan)
     ret = _returns(np.asarray(scan.ranges_m, dtype=float), scan)
     n, angle_min, delta, full = ret.beam.size, ret.angle_min_rad, ret.delta_rad, ret.full_circle
-    nan_count = 0 if ret.nan is None else int(ret.nan.sum())
-    blind = blind_beams(ret.nan, full) if nan_count >= BLIND_RUN_BEAMS else None
+    unknown_count = 0 if ret.unknown is None else int(ret.unknown.sum())
+    blind = blind_beams(ret.unknown, full) if unknown_count >= BLIND_RUN_BEAMS else None
     index = np.flatnonzero(ret.valid)              # eq. 1: O_i = (r_i, theta_i), real returns
     r_i = ret.ranges[index]
     beam = ret.beam
@@ -286,7 +339,7 @@ def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
         uncertainty_m=u, center_xy=center, sensor_pose=sensor, angle_min_rad=angle_min,
         angle_max_rad=angle_min + delta * max(n - 1, 0), angular_resolution_rad=delta,
         full_circle=full, beam_count=n, invalid_count=int(n - r_i.size),
-        nan_count=nan_count, range_max_m=float(scan.range_max_m), blind_beams=blind,
+        unknown_count=unknown_count, range_max_m=float(scan.range_max_m), blind_beams=blind,
         _radius_cache={FROM_CENTER: local})
 
 
@@ -310,20 +363,21 @@ def obstacle_point_fields_flat(ranges_m: np.ndarray, geometry: LaserScan,
     bit for bit the one that function gives for that scan alone; the arrays of the fields are
     views into arrays shared by the batch.
     """
-    check_scan(geometry)
+    check_geometry(geometry)
     ranges = np.asarray(ranges_m, dtype=float)
     if ranges.ndim != 2 or ranges.shape[0] != len(poses):
-        raise ScanError(f'ranges must be (scans, beams) with one pose per scan, got shape '
-                        f'{ranges.shape} for {len(poses)} poses')
+        raise ScanError('shape', f'ranges must be (scans, beams) with one pose per scan, got '
+                                 f'shape {ranges.shape} for {len(poses)} poses')
     m, n = ranges.shape
     if n != len(geometry.ranges_m):
-        raise ScanError(f'{n} beams per scan, but the geometry has {len(geometry.ranges_m)}')
+        raise ScanError('shape', f'{n} beams per scan, but the geometry has '
+                                 f'{len(geometry.ranges_m)}')
     ret = _returns(ranges, geometry)
     ranges, beam, valid = ret.ranges, ret.beam, ret.valid
     angle_min, delta, full = ret.angle_min_rad, ret.delta_rad, ret.full_circle
-    nan_counts = np.zeros(m, dtype=int) if ret.nan is None else \
-        np.count_nonzero(ret.nan, axis=1)
-    blind = blind_beams(ret.nan, full) if nan_counts.max() >= BLIND_RUN_BEAMS else None
+    unknown_counts = np.zeros(m, dtype=int) if ret.unknown is None else \
+        np.count_nonzero(ret.unknown, axis=1)
+    blind = blind_beams(ret.unknown, full) if unknown_counts.max() >= BLIND_RUN_BEAMS else None
     flat = np.flatnonzero(valid)                               # scan by scan, ccw
     counts = np.count_nonzero(valid, axis=1)
     offsets = np.concatenate(([0], np.cumsum(counts)))
@@ -352,9 +406,9 @@ def obstacle_point_fields_flat(ranges_m: np.ndarray, geometry: LaserScan,
             distance_m=distance[a:b], uncertainty_m=u[a:b], center_xy=center[k].copy(),
             sensor_pose=sensors[k], angle_min_rad=angle_min, angle_max_rad=angle_max,
             angular_resolution_rad=delta, full_circle=full, beam_count=n,
-            invalid_count=n - (b - a), nan_count=int(nan_counts[k]),
+            invalid_count=n - (b - a), unknown_count=int(unknown_counts[k]),
             range_max_m=float(geometry.range_max_m),
-            blind_beams=blind[k] if blind is not None and nan_counts[k] >= BLIND_RUN_BEAMS
+            blind_beams=blind[k] if blind is not None and unknown_counts[k] >= BLIND_RUN_BEAMS
             else None,
             _radius_cache={FROM_CENTER: (local_x[a:b], local_y[a:b])}))
     return FlatFields(fields, points, u, offsets)

@@ -17,6 +17,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from nav_subgoal.planner.obstacle_points import check_geometry, check_readings, ScanError
 from nav_subgoal.planner.types import LaserScan, Mode, NavigatorOutput, Pose2D, VelocityCommand
 
 #: Status ``outcome`` values, by navigator mode (``cancelled`` and ``stopped`` come from the node).
@@ -73,19 +74,42 @@ def quaternion_from_yaw(yaw_rad: float):
 # --------------------------------------------------------------------------- inputs
 
 
-def scan_from_msg(msg) -> LaserScan:
+#: Beams per scan above which a scan is unusually fine: it is used all the same (the core is
+#: vectorised: about 16 ms a cycle at 100,000 beams on a 2-core VM), with a note, because the
+#: cycle time grows with the beam count.
+MANY_BEAMS = 20_000
+#: Drivers differ by one beam in how they round angle_max; more than this is a broken scan.
+BEAM_COUNT_SLACK = 1.5
+
+
+def scan_from_msg(msg, notes: list | None = None) -> LaserScan:
     """
     Convert a sensor_msgs/LaserScan (rclpy or rosbags) to a validated core LaserScan.
 
-    Raises ValueError, naming the field, for: empty ranges; a range count that does not match
-    angle_min/angle_max/angle_increment; intensities of another length; a non-finite angle or
-    range limit; a zero or non-finite angle_increment; range_min > range_max or range_min < 0.
-    Range values themselves follow REP 117 (inf, -inf and NaN are kept for the core).
+    Refused, with ScanError (a ValueError whose ``kind`` names the problem, and whose message
+    names the field): ranges that are not numbers (``ranges``), empty ranges (``empty``); a
+    non-finite angle_min, angle_max, angle_increment, range_min or range_max (``not_finite``); an
+    angle_increment of 0 (``increment_zero``); more than a full turn (``over_full_circle``);
+    range_min < 0 or range_max <= range_min (``range_limits``); a range count that does not match
+    angle_min/angle_max/angle_increment (``count_mismatch``; a negative increment is a reversed
+    scanner and needs angle_max < angle_min); every reading invalid (``all_invalid``).
+
+    Used, with a note ``(kind, text)`` appended to ``notes`` (the node logs each kind as a
+    rate-limited warning): NaN readings (``nan``) and readings below range_min, e.g. the 0.0 or
+    negative values of a failed reading (``below_min``), are REP 117 invalid: not points, and a
+    run of them is a blind sector the robot does not drive into; -inf (``too_close``) is a point
+    at range_min; finite readings at or above range_max (``at_or_above_max``) and +inf (no
+    note) are no return within range; intensities of another length than ranges are ignored
+    (``intensities``: the planner does not use them); more than MANY_BEAMS beams
+    (``many_beams``) are used as they are.
     """
-    ranges = np.asarray(msg.ranges, dtype=float).reshape(-1)
+    try:
+        ranges = np.asarray(msg.ranges, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as error:
+        raise ScanError('ranges', f'scan: ranges are not numbers ({error})') from None
     n = ranges.size
     if n == 0:
-        raise ValueError('scan: ranges is empty')
+        raise ScanError('empty', 'scan: ranges is empty')
     angle_min, angle_max = float(msg.angle_min), float(msg.angle_max)
     inc = float(msg.angle_increment)
     range_min, range_max = float(msg.range_min), float(msg.range_max)
@@ -93,30 +117,64 @@ def scan_from_msg(msg) -> LaserScan:
                         ('angle_increment', inc), ('range_min', range_min),
                         ('range_max', range_max)):
         if not math.isfinite(value):
-            raise ValueError(f'scan: {name} is not finite ({value!r})')
-    if inc == 0.0:
-        raise ValueError('scan: angle_increment is zero')
-    if range_min < 0.0:
-        raise ValueError(f'scan: range_min is negative ({range_min!r})')
-    if range_min > range_max:
-        raise ValueError(f'scan: range_min {range_min!r} > range_max {range_max!r}')
-    if abs(n * inc) > 2.0 * math.pi + abs(inc) + 1e-6:
-        raise ValueError(f'scan: {n} beams of {inc!r} rad span more than a full turn')
-    expected = (angle_max - angle_min) / inc + 1.0
-    # Drivers differ by one beam in how they round angle_max; more than that is a broken scan.
-    if n > 1 and abs(expected - n) > 1.5:
-        raise ValueError(f'scan: {n} ranges but angle_min/angle_max/angle_increment '
-                         f'give {expected:.1f} beams')
-    intensities = getattr(msg, 'intensities', None)
-    if intensities is not None and len(intensities) not in (0, n):
-        raise ValueError(f'scan: {len(intensities)} intensities for {n} ranges')
+            raise ScanError('not_finite', f'scan: {name} is not finite ({value!r})')
     header = getattr(msg, 'header', None)
     stamp_s = stamp_to_s(header.stamp) if header is not None else 0.0
     frame_id = str(header.frame_id) if header is not None else ''
     ranges.setflags(write=False)
-    return LaserScan(angle_min_rad=angle_min, angle_increment_rad=inc,
+    scan = LaserScan(angle_min_rad=angle_min, angle_increment_rad=inc,
                      range_min_m=range_min, range_max_m=range_max, ranges_m=ranges,
                      stamp_s=stamp_s, frame_id=frame_id)
+    try:
+        check_geometry(scan)
+    except ScanError as error:
+        raise ScanError(error.kind, f'scan: {error}') from None
+    expected = (angle_max - angle_min) / inc + 1.0
+    if n > 1 and abs(expected - n) > BEAM_COUNT_SLACK:
+        raise ScanError('count_mismatch', f'scan: {n} ranges but angle_min/angle_max/'
+                                          f'angle_increment give {expected:.1f} beams')
+    try:
+        check_readings(scan)
+    except ScanError as error:
+        raise ScanError(error.kind, f'scan: {error}') from None
+    if notes is not None:
+        notes.extend(scan_notes(scan, getattr(msg, 'intensities', None)))
+    return scan
+
+
+def scan_notes(scan: LaserScan, intensities=None) -> list[tuple[str, str]]:
+    """Return the (kind, text) notes of a usable scan (see scan_from_msg), one per kind."""
+    ranges = np.asarray(scan.ranges_m, dtype=float)
+    n = ranges.size
+    out = []
+    finite = np.isfinite(ranges)
+    if not finite.all():
+        for kind, mask, text in (
+                ('nan', np.isnan(ranges), 'NaN (REP 117 invalid: not points; 3 or more in a '
+                                          'row are a blind sector the robot does not drive '
+                                          'into)'),
+                ('too_close', np.isneginf(ranges), '-inf (REP 117 too close: points at '
+                                                   'range_min)')):
+            count = int(np.count_nonzero(mask))
+            if count:
+                out.append((kind, f'scan: {count} of {n} readings are {text}'))
+    below = int(np.count_nonzero(finite & (ranges < scan.range_min_m)))
+    if below:
+        out.append(('below_min', f'scan: {below} of {n} readings are below range_min '
+                                 f'{scan.range_min_m:g} (0.0 or negative: a failed reading; '
+                                 'REP 117 invalid, treated like NaN)'))
+    above = int(np.count_nonzero(finite & (ranges >= scan.range_max_m)))
+    if above:
+        out.append(('at_or_above_max', f'scan: {above} of {n} readings are at or above '
+                                       f'range_max {scan.range_max_m:g}: no return within '
+                                       'range'))
+    if intensities is not None and len(intensities) not in (0, n):
+        out.append(('intensities', f'scan: {len(intensities)} intensities for {n} ranges: '
+                                   'ignored (the planner does not use them)'))
+    if n > MANY_BEAMS:
+        out.append(('many_beams', f'scan: {n} beams (more than {MANY_BEAMS}): used, but the '
+                                  'planning cycle grows with the beam count'))
+    return out
 
 
 def pose_from_odometry(msg) -> Pose2D:
@@ -161,6 +219,12 @@ def goal_from_pose_stamped(msg, robot_pose: Pose2D | None, *, odom_frame: str = 
         return p.x_m, p.y_m
     raise GoalFrameError(f"goal refused: frame '{msg.header.frame_id}' is neither "
                          f"'{odom_frame}' nor '{base_frame}' (no TF lookups here)")
+
+
+def is_same_goal(goal_xy: Sequence[float], active_xy: Sequence[float],
+                 tolerance_m: float) -> bool:
+    """Return True if a goal is the active one sent again (within the goal tolerance)."""
+    return math.hypot(goal_xy[0] - active_xy[0], goal_xy[1] - active_xy[1]) <= tolerance_m
 
 
 # --------------------------------------------------------------------------- outputs
