@@ -246,9 +246,12 @@ def test_a_scan_of_too_close_readings_never_lets_the_robot_drive():
 
 @pytest.mark.parametrize('fill', [0.0, -0.5, -1e-3, 0.03])
 def test_zero_and_negative_readings_toward_the_goal_are_a_blind_sector(fill):
-    """The safety hole of issue 11: readings below range_min (0.0, negative) were dropped as
+    """Readings below range_min toward the goal: a blind sector, not free space.
+
+    The safety hole of issue 11: readings below range_min (0.0, negative) were dropped as
     "no point", so the way looked free. They are invalid (REP 117), like NaN: a run of them is
-    a blind sector the robot does not drive into; once the way is seen, it drives."""
+    a blind sector the robot does not drive into; once the way is seen, it drives.
+    """
     ranges = np.full(360, np.inf)
     ranges[170:191] = fill                                  # +/- 10 degrees around +x
     ahead = LaserScan(-math.pi, 2 * math.pi / 360, 0.05, 8.0, ranges)

@@ -109,14 +109,18 @@ class ObstaclePointField:
             return False
         n, delta = blind.size, self.angular_resolution_rad
         rel = (direction_rad - self.sensor_pose.yaw_rad - self.angle_min_rad) % (2 * math.pi)
-        half = int(math.ceil(margin_rad / delta)) if delta > 0.0 else n
+        # beams within the margin: at most all of them (a tiny increment must not make the
+        # window, and its memory, huge)
+        half = min(int(math.ceil(margin_rad / delta)), n) if delta > 0.0 else n
         middle = int(round(rel / delta)) if delta > 0.0 else 0
-        window = np.arange(middle - half, middle + half + 1)
         if self.sees_all_round:
-            window %= n
-        else:
-            window = window[(window >= 0) & (window < n)]
-        return bool(blind[window].any())
+            if 2 * half + 1 >= n:
+                return bool(blind.any())
+            lo, hi = (middle - half) % n, (middle + half) % n
+            return bool(blind[lo:hi + 1].any() if lo <= hi else
+                        blind[lo:].any() or blind[:hi + 1].any())
+        lo, hi = max(middle - half, 0), min(middle + half + 1, n)
+        return bool(lo < hi and blind[lo:hi].any())
 
 
 def uncertainty(range_m: np.ndarray, distance_m: np.ndarray, delta_rad: float,

@@ -129,8 +129,8 @@ def scan_from_msg(msg, notes: list | None = None) -> LaserScan:
         check_geometry(scan)
     except ScanError as error:
         raise ScanError(error.kind, f'scan: {error}') from None
-    expected = (angle_max - angle_min) / inc + 1.0
-    if n > 1 and abs(expected - n) > BEAM_COUNT_SLACK:
+    expected = (angle_max - angle_min) / inc + 1.0 if n > 1 else 1.0
+    if abs(expected - n) > BEAM_COUNT_SLACK:
         raise ScanError('count_mismatch', f'scan: {n} ranges but angle_min/angle_max/'
                                           f'angle_increment give {expected:.1f} beams')
     try:
