@@ -188,6 +188,8 @@ class SensorFeeder:
         self.scans_sent = 0
         self.last_scan_t = None
         self.mangle = None            # optional function(msg) -> msg, for malformed scans
+        self.mangle_odom = None       # optional function(msg) -> msg, for odometry faults
+        self.odom_stamp_offset_s = 0.0  # odometry stamped this much off the node's clock
         self.scan_timer = self.node.create_timer(1.0 / scan_hz, self._scan)
         self.odom_timer = self.node.create_timer(1.0 / odom_hz, self._odom)
 
@@ -203,12 +205,24 @@ class SensorFeeder:
 
     def _odom(self) -> None:
         from nav_subgoal.planner.types import VelocityCommand
-        stamp = self.node.get_clock().now().to_msg()
-        self.odom_pub.publish(self.conv.odometry_msg(self.pose, VelocityCommand(), stamp))
+        now_s = self.node.get_clock().now().nanoseconds * 1e-9
+        stamp = self.conv.s_to_stamp(now_s + self.odom_stamp_offset_s)
+        msg = self.conv.odometry_msg(self.pose, VelocityCommand(), stamp)
+        if self.mangle_odom is not None:
+            msg = self.mangle_odom(msg)
+        self.odom_pub.publish(msg)
 
     def stop_scans(self) -> None:
         """Stop publishing scans (odometry goes on)."""
         self.scan_timer.cancel()
+
+    def stop_odom(self) -> None:
+        """Stop publishing odometry (scans go on)."""
+        self.odom_timer.cancel()
+
+    def start_odom(self, odom_hz: float = 50.0) -> None:
+        """Publish odometry again."""
+        self.odom_timer = self.node.create_timer(1.0 / odom_hz, self._odom)
 
 
 def goal_msg(x: float, y: float, frame: str = 'odom'):

@@ -225,8 +225,12 @@ def check_readings(scan: LaserScan) -> None:
     """
     ranges = np.asarray(scan.ranges_m, dtype=float)
     if invalid_readings(ranges, scan.range_min_m).all():
+        nan = int(np.count_nonzero(np.isnan(ranges)))
+        parts = ([f'{nan} NaN'] if nan else []) + \
+            ([f'{ranges.size - nan} below range_min {scan.range_min_m:g} (0.0 or negative: '
+              'failed readings)'] if nan < ranges.size else [])
         raise ScanError('all_invalid', f'every one of the {ranges.size} readings is invalid '
-                                       '(NaN, 0, negative or below range_min): nothing is known')
+                                       f'({", ".join(parts)}): nothing is known')
 
 
 @functools.lru_cache(maxsize=16)

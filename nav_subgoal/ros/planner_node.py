@@ -61,6 +61,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+import re
 import sys
 import time
 
@@ -370,7 +371,9 @@ class PlannerNode(Node):
             self._callback_failed('scan', error)
 
     def _refuse_scan(self, kind: str, text: str) -> None:
-        self._warn('scan.' + kind, f'scan refused, robot stopped: {text}', REFUSAL_WARN_PERIOD_S)
+        # one warning per problem (its text without the numbers) at most every few seconds
+        key = 'scan.' + kind + re.sub(r'\d+(\.\d+)?', '#', text)
+        self._warn(key, f'scan refused, robot stopped: {text}', REFUSAL_WARN_PERIOD_S)
         self._bad_scan = f'bad scan: {text}'     # counts as no fresh scan
         self._last_output = self._navigator.stop_output(self._bad_scan)
         self.stop_robot(self._bad_scan, 'stopped', force=False)
