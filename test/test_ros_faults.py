@@ -11,7 +11,8 @@ from typing import Callable
 
 from geometry_msgs.msg import PoseStamped, Twist
 import numpy as np
-from test_ros_planner import moving, planner_session, RELIABLE, send_goal, statuses, WALL
+from test_ros_planner import (moving, planner_session, RELIABLE, send_goal, start_driving,
+                               statuses, WALL)
 
 from nav_subgoal.planner.types import Pose2D
 import rosutil
@@ -102,10 +103,7 @@ SCAN_CASES = [
 
 def test_every_scan_case_has_its_behaviour_and_one_warning_and_never_a_traceback():
     with planner_session() as (proc, probe, feeder):
-        cmds = probe.collect(Twist, 'cmd_vel', RELIABLE)
-        _received, status = statuses(probe)
-        assert send_goal(probe, status, 5.0, 0.0)[0], proc.output()
-        assert probe.spin_until(lambda: moving(cmds), 5.0), proc.output()
+        cmds, status = start_driving(proc, probe)
         for case in SCAN_CASES:
             before = proc.output().count(case.words)
             feeder.mangle = case.mangle
@@ -191,10 +189,7 @@ def test_goal_cases_nan_frame_inside_at_the_robot_replaced_and_sent_again():
 
 def test_odometry_nan_stale_jump_outage_and_skew():
     with planner_session() as (proc, probe, feeder):
-        cmds = probe.collect(Twist, 'cmd_vel', RELIABLE)
-        _received, status = statuses(probe)
-        assert send_goal(probe, status, 5.0, 0.0)[0]
-        assert probe.spin_until(lambda: moving(cmds), 5.0), proc.output()
+        cmds, status = start_driving(proc, probe)
 
         def stops_within(seconds, words):
             t0 = time.monotonic()

@@ -57,6 +57,15 @@ def send_goal(probe, status, x, y, frame='odom', timeout_s=10.0):
     return ok, pub
 
 
+def start_driving(proc, probe, x=5.0, y=0.0):
+    """Collect cmd_vel and the status, send a goal, wait until the planner commands motion."""
+    cmds = probe.collect(Twist, 'cmd_vel', RELIABLE)
+    _received, status = statuses(probe)
+    assert send_goal(probe, status, x, y)[0], proc.output()
+    assert probe.spin_until(lambda: moving(cmds), 5.0), proc.output()
+    return cmds, status
+
+
 def moving(cmds):
     return any(abs(m.linear.x) > 1e-3 or abs(m.angular.z) > 1e-3 for _t, m in cmds)
 
@@ -105,10 +114,7 @@ def test_best_effort_scans_drive_reliable_cmd_vel_with_status_markers_and_path()
 
 def test_scans_stop_then_cmd_vel_is_zero_within_0_3_s():
     with planner_session() as (proc, probe, feeder):
-        cmds = probe.collect(Twist, 'cmd_vel', RELIABLE)
-        _received, status = statuses(probe)
-        assert send_goal(probe, status, 5.0, 0.0)[0], proc.output()
-        assert probe.spin_until(lambda: moving(cmds), 5.0), proc.output()
+        cmds, status = start_driving(proc, probe)
         feeder.stop_scans()
         stopped_at = feeder.last_scan_t
         assert probe.spin_until(lambda: cmds[-1][0] > stopped_at and not moving(cmds[-1:]),
