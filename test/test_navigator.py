@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 import pytest
-from scenes import box, cast, drive, polyline
+from scenes import box, cast, clearance, drive, integrate, polyline
 
 from nav_subgoal.planner.navigator import BLIND_REASON, Navigator
 from nav_subgoal.planner.obstacle_points import ScanError
@@ -357,3 +357,35 @@ def test_range_noise_a_return_inside_r_by_less_than_the_noise_is_no_contact():
     nav = Navigator(PlannerParams(range_noise_sigma_m=0.01))
     nav.set_goal(3.0, 0.0)
     assert nav.step(cast(Pose2D(), closer), Pose2D(), 0.1).mode is Mode.CONTACT
+
+
+@pytest.mark.parametrize('push_at', [0, 15])
+def test_contact_recovery_when_started_or_pushed_into_a_corner_never_nears_a_wall(push_at):
+    """Closer than r to two walls (a corner), at the start or pushed there mid-run.
+
+    The robot turns or backs away: during recovery its distance to the walls never shrinks
+    (no motion toward, let alone across, a return); then it leaves contact and reaches the goal.
+    """
+    corner = polyline((0.6, -1.0), (0.6, 0.6), (-1.0, 0.6))
+    goal = (-1.5, -1.5)
+    nav = Navigator(PlannerParams())
+    nav.set_goal(*goal)
+    r = nav.params.effective_radius_m
+    pushed = Pose2D(0.6 - 0.115, 0.6 - 0.12, 0.8)       # 0.115 and 0.12 m from the walls
+    pose = pushed if push_at == 0 else Pose2D(-0.3, -0.3, 0.0)
+    modes, least = [], []
+    for k in range(800):
+        if k == push_at:
+            pose = pushed
+        out = nav.step(cast(pose, corner), pose, 0.1)
+        modes.append(out.mode)
+        least.append(clearance(pose.xy, corner))
+        if out.mode.is_final:
+            break
+        pose = integrate(pose, out.command.linear_mps, out.command.angular_radps, 0.1)
+    assert modes[push_at] is Mode.CONTACT and least[push_at] < r
+    contact = [k for k, m in enumerate(modes) if m is Mode.CONTACT]
+    for k in contact:
+        assert least[k + 1] >= least[k] - 1e-9, (k, least[k], least[k + 1])
+    assert modes[-1] is Mode.GOAL_REACHED
+    assert min(least) > nav.params.body_radius_m

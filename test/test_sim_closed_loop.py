@@ -248,3 +248,64 @@ def test_range_noise_sigma_keeps_noise_out_of_contact_recovery(name, seed):
     assert all(m != Mode.CONTACT.value for _t, m in noisy.modes), noisy.modes
     clean = go(params_for_world(w, strategy='right'), laser_for_world(w))
     assert noisy.time_s <= 1.3 * clean.time_s, (noisy.time_s, clean.time_s)
+
+
+class _Recording(runner_module.Navigator):
+    """The navigator, keeping each step's pose and output."""
+
+    steps: list = []
+
+    def step(self, scan, pose, dt_s):
+        out = super().step(scan, pose, dt_s)
+        _Recording.steps.append((pose, out))
+        return out
+
+
+def _check_recovery(w, steps, result):
+    """Contact recovery moves away from the obstacle (never nearer), then the run goes on."""
+    body = params_for_world(w).body_radius_m
+    contact = [k for k, (_p, o) in enumerate(steps) if o.mode is Mode.CONTACT]
+    assert contact, 'no contact recovery'
+    for k in contact:
+        before = float(w.clearance(steps[k][0].xy)[0])
+        after = float(w.clearance(steps[k + 1][0].xy)[0])
+        assert after >= before - 1e-9, (k, before, after)        # backs or turns away only
+        assert before > body
+    assert contact[-1] < len(steps) - 1 and steps[contact[-1] + 1][1].mode is not Mode.CONTACT
+    assert result.outcome == 'reached' and result.contacts == 0, result.summary_line()
+
+
+def test_a_robot_started_closer_than_r_to_an_obstacle_backs_away_then_reaches_the_goal(
+        monkeypatch):
+    w = world('default')
+    monkeypatch.setattr(runner_module, 'Navigator', _Recording)
+    _Recording.steps = []
+    start = Pose2D(2.28, 1.0, 0.2)        # 0.12 m from the wall at x = 2.4: inside r = 0.13
+    assert 0.10 < float(w.clearance(start.xy)[0]) < 0.13
+    result = run_closed_loop(w, params_for_world(w), laser_for_world(w), start=start,
+                             max_time_s=MAX_TIME_S, control_period_s=0.1)
+    assert _Recording.steps[0][1].mode is Mode.CONTACT
+    _check_recovery(w, _Recording.steps, result)
+
+
+def test_a_robot_pushed_closer_than_r_mid_run_turns_or_backs_away_then_goes_on(monkeypatch):
+    from nav_subgoal.sim.robot import DiffDriveRobot
+    w = world('default')
+    monkeypatch.setattr(runner_module, 'Navigator', _Recording)
+    _Recording.steps = []
+    step = DiffDriveRobot.step
+    calls = []
+
+    def pushed(self, command, dt_s, world_):
+        calls.append(1)
+        if len(calls) == 40:              # a push: 0.115 m from the wall, facing it
+            self.pose = Pose2D(2.285, 1.6, 0.3)
+            return False
+        return step(self, command, dt_s, world_)
+    monkeypatch.setattr(DiffDriveRobot, 'step', pushed)
+    assert 0.10 < float(w.clearance(np.array([2.285, 1.6]))[0]) < 0.13
+    result = run_closed_loop(w, params_for_world(w), laser_for_world(w), max_time_s=MAX_TIME_S,
+                             control_period_s=0.1)
+    assert _Recording.steps[39][1].mode is not Mode.CONTACT
+    assert _Recording.steps[40][1].mode is Mode.CONTACT
+    _check_recovery(w, _Recording.steps, result)
