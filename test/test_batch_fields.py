@@ -65,10 +65,10 @@ def test_batch_equals_one_scan_at_a_time(beams, angle_min, increment, mount):
         if one.blind_beams is not None:
             assert np.array_equal(opf.blind_beams, one.blind_beams)
         # O_i - C as eq. 1 gives it, which the lanes of Sec. 3 start from
-        for a, b in zip(opf._radius_cache[FROM_CENTER], one._radius_cache[FROM_CENTER]):
+        for a, b in zip(opf.derived(FROM_CENTER, None), one.derived(FROM_CENTER, None)):
             assert a.tobytes() == b.tobytes()
             assert np.allclose(a, b) and a.flags.c_contiguous
-        assert np.allclose(np.column_stack(one._radius_cache[FROM_CENTER]),
+        assert np.allclose(np.column_stack(one.derived(FROM_CENTER, None)),
                            one.points_xy - one.center_xy, atol=1e-12)
         one_obf = build_boundary_field(one, params)
         for name in ('labels', 'starts', 'stops'):

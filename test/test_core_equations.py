@@ -6,7 +6,7 @@ import pytest
 from scenes import opf_from_points
 
 from nav_subgoal.planner.boundaries import build_boundary_field
-from nav_subgoal.planner.exits import LEFT, RIGHT, boundary_exit, point_exits
+from nav_subgoal.planner.exits import LEFT, RIGHT, boundary_exits, point_exits
 from nav_subgoal.planner.obstacle_points import (ScanError, build_obstacle_point_field,
                                          uncertainty)
 from nav_subgoal.planner.params import PlannerParams
@@ -227,8 +227,8 @@ def test_boundary_left_obstacle_need_not_be_an_end_point():
     opf = opf_from_points([(1, 0), (1, 0.2), (0.8, 0.22), (1, 0.3)], 0.0)
     obf = build_boundary_field(opf, P)
     assert obf.count == 1
-    left = boundary_exit(opf, obf, P, np.zeros(2), 0, LEFT)
-    right = boundary_exit(opf, obf, P, np.zeros(2), 0, RIGHT)
+    left = boundary_exits(opf, obf, P, np.zeros(2), 0)[0]
+    right = boundary_exits(opf, obf, P, np.zeros(2), 0)[1]
     assert left.obstacle_index == 2
     assert left.bearing_rad == pytest.approx(0.4252, abs=1e-3)
     assert right.obstacle_index == 0
@@ -241,6 +241,6 @@ def test_boundary_exit_is_well_defined_across_the_minus_pi_bearing():
     pts = sorted(pts, key=lambda p: math.atan2(p[1], p[0]) % (2 * math.pi))
     opf = opf_from_points(pts, 0.0)
     obf = build_boundary_field(opf, P)
-    left = boundary_exit(opf, obf, P, np.zeros(2), 0, LEFT)
+    left = boundary_exits(opf, obf, P, np.zeros(2), 0)[0]
     assert left.exit_xy[1] < -0.1   # counter-clockwise of the points behind C is -y
     assert segment_is_safe(opf, P, np.zeros(2), left.exit_xy)

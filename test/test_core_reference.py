@@ -38,7 +38,7 @@ from reference_impl import (
 )
 
 from nav_subgoal.planner.boundaries import build_boundary_field
-from nav_subgoal.planner.exits import boundary_exit, point_exits
+from nav_subgoal.planner.exits import boundary_exits, point_exits
 from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import hit_obstacle, match_boundary, segment_is_safe
@@ -349,8 +349,8 @@ def test_boundary_exits_match_reference(cases):
             k = _core_boundary_number(case, number)
             for side in (LEFT, RIGHT):
                 count += 1
-                core = boundary_exit(case.opf, case.obf, case.params, case.opf.center_xy, k,
-                                     side)
+                exits = boundary_exits(case.opf, case.obf, case.params, case.opf.center_xy, k)
+                core = exits[0 if side == LEFT else 1]
                 ex, ey, i, phi = ref_boundary_exit(case.ref, boundary, eps, side)
                 dphi = abs(math.remainder(core.bearing_rad - phi, 2.0 * math.pi))
                 if core.obstacle_index != i:  # allowed only for a tie of tangent bearings

@@ -58,8 +58,8 @@ def test_u_trap_starts_boundary_following_records_d_min_and_escapes(strategy, mo
     # it leaves boundary following only once closer than d_min (Step 4(b))
     i = next(k for k, m in enumerate(r['modes']) if m is Mode.MOVING_TO_GOAL)
     assert r['outputs'][i].distance_to_goal_m < first.d_min_m
-    assert Mode.FOLLOWING_RIGHT if strategy == 'left' else Mode.FOLLOWING_LEFT \
-        not in r['mode_set']
+    other = Mode.FOLLOWING_RIGHT if strategy == 'left' else Mode.FOLLOWING_LEFT
+    assert other not in r['mode_set']
 
 
 def test_direction_is_fixed_for_the_whole_following_episode():

@@ -5,7 +5,7 @@ import numpy as np
 from scenes import cast, opf_from_points, polyline
 
 from nav_subgoal.planner.boundaries import build_boundary_field
-from nav_subgoal.planner.exits import LEFT, RIGHT, boundary_exit
+from nav_subgoal.planner.exits import LEFT, RIGHT, boundary_exits
 from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import blocking_boundary, hit_obstacle, segment_is_safe
@@ -28,8 +28,8 @@ def test_steps_1_to_4_a_lone_wall_gives_its_left_and_right_exits():
     b_star, o_star = blocking_boundary(opf, obf, P, C.xy, GOAL)
     left = subgoal_pair(opf, obf, P, C.xy, b_star, LEFT)
     right = subgoal_pair(opf, obf, P, C.xy, b_star, RIGHT)
-    el = boundary_exit(opf, obf, P, C.xy, b_star, LEFT)
-    er = boundary_exit(opf, obf, P, C.xy, b_star, RIGHT)
+    el = boundary_exits(opf, obf, P, C.xy, b_star)[0]
+    er = boundary_exits(opf, obf, P, C.xy, b_star)[1]
     np.testing.assert_allclose(left.subgoal_xy, el.exit_xy)
     np.testing.assert_allclose(right.subgoal_xy, er.exit_xy)
     assert left.obstacle_index == el.obstacle_index      # Step 12, ViewAhead false: O_L
@@ -47,13 +47,13 @@ def test_steps_7_8_12_a_boundary_in_the_way_sends_the_subgoal_through_its_near_g
     other = polyline((0.5, 0.5), (0.9, 0.8))
     opf, obf = field(np.concatenate([WALL, other]))
     b_star, _ = blocking_boundary(opf, obf, P, C.xy, GOAL)
-    first_left = boundary_exit(opf, obf, P, C.xy, b_star, LEFT)
+    first_left = boundary_exits(opf, obf, P, C.xy, b_star)[0]
     b_bar = obf.labels[hit_obstacle(opf, P, C.xy, first_left.exit_xy,
                                     subset=obf.labels != b_star)]
     pair = subgoal_pair(opf, obf, P, C.xy, b_star, LEFT)
     assert pair.view_ahead and not pair.closed
     np.testing.assert_allclose(pair.subgoal_xy,
-                               boundary_exit(opf, obf, P, C.xy, b_bar, RIGHT).exit_xy)
+                               boundary_exits(opf, obf, P, C.xy, b_bar)[1].exit_xy)
     assert pair.blocking_set == (b_star,)
     relocated = hit_obstacle(opf, P, C.xy, pair.subgoal_xy, open_lane=True,
                              subset=obf.labels == b_star)
@@ -73,7 +73,7 @@ def test_steps_9_to_11_a_gap_too_narrow_merges_the_boundary_into_the_blocking_se
     assert pair.iterations == 2 and pair.view_ahead
     # Step 11 + 3: the new b* is b-bar, and S_L is its LEFT exit
     np.testing.assert_allclose(pair.subgoal_xy,
-                               boundary_exit(opf, obf, P, C.xy, b_bar, LEFT).exit_xy)
+                               boundary_exits(opf, obf, P, C.xy, b_bar)[0].exit_xy)
     assert segment_is_safe(opf, P, C.xy, pair.subgoal_xy)
 
 
@@ -87,10 +87,10 @@ def test_steps_4_to_6_left_exit_blocked_by_b_falls_back_to_the_right_candidate()
     opf = opf_from_points(pts, 0.0)
     obf = build_boundary_field(opf, P)
     assert obf.count == 1
-    first_left = boundary_exit(opf, obf, P, C.xy, 0, LEFT)
+    first_left = boundary_exits(opf, obf, P, C.xy, 0)[0]
     assert not segment_is_safe(opf, P, C.xy, first_left.exit_xy)
     pair = subgoal_pair(opf, obf, P, C.xy, 0, LEFT)
-    right = boundary_exit(opf, obf, P, C.xy, 0, RIGHT)
+    right = boundary_exits(opf, obf, P, C.xy, 0)[1]
     assert pair.view_ahead and not pair.closed
     np.testing.assert_allclose(pair.subgoal_xy, right.exit_xy)
     # Step 12: the OPAS is the first hit of the open lane [C S_L on B: the outer turn
@@ -120,7 +120,7 @@ def test_alg2_is_alg1_mirrored():
     np.testing.assert_allclose(right.subgoal_xy * [1, -1], left.subgoal_xy, atol=0.02)
 
 
-def test_the_loops_terminate_within_the_number_of_boundaries_in_heavy_clutter():
+def test_each_pass_joins_a_new_boundary_so_the_loops_end_within_n_b_passes():
     rng = np.random.default_rng(7)
     for _ in range(30):
         centers = rng.uniform([0.3, -1.5], [2.5, 1.5], size=(40, 2))
@@ -133,6 +133,8 @@ def test_the_loops_terminate_within_the_number_of_boundaries_in_heavy_clutter():
             continue
         for side in (LEFT, RIGHT):
             pair = subgoal_pair(opf, obf, P, C.xy, blocked[0], side)
-            assert pair.iterations <= obf.count
+            # every pass of Steps 3-11 joins one boundary that was not in B yet (Step 10)
+            assert len(set(pair.blocking_set)) == len(pair.blocking_set) == pair.iterations
+            assert pair.blocking_set[0] == blocked[0]
             if not pair.closed:
                 assert segment_is_safe(opf, P, C.xy, pair.subgoal_xy)

@@ -84,11 +84,9 @@ def _tangents_from(opf: ObstaclePointField, params: PlannerParams, center_xy: np
     """tangent_angles of the points idx; from the OPF's own centre C they are computed once."""
     radii = opf.expanded_radius_m(params)
     if center_xy is opf.center_xy or np.array_equal(center_xy, opf.center_xy):
-        key = ('tangents', params.effective_radius_m)
-        cached = opf._radius_cache.get(key)
-        if cached is None:
-            cached = opf._radius_cache[key] = tangent_angles(opf.center_xy, opf.points_xy, radii,
-                                                             opf.distance_m)
+        cached = opf.derived(('tangents', params.effective_radius_m),
+                             lambda: tangent_angles(opf.center_xy, opf.points_xy, radii,
+                                                    opf.distance_m))
         return cached[0][idx], cached[1][idx], cached[2][idx]
     return tangent_angles(center_xy, opf.points_xy[idx], radii[idx])
 
@@ -109,10 +107,3 @@ def boundary_exits(opf: ObstaclePointField, obf: BoundaryField, params: PlannerP
                   params.exit_clearance_m)
         out.append(Exit(e, int(idx[j]), float(phi[j])))
     return out[0], out[1]
-
-
-def boundary_exit(opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
-                  center_xy: np.ndarray, k: int, side: int) -> Exit:
-    """LeftExit(b) / RightExit(b) with LeftObst(b) / RightObst(b), for boundary k (Fig. 6)."""
-    left, right = boundary_exits(opf, obf, params, center_xy, k)
-    return left if side == LEFT else right

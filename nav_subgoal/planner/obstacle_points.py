@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import functools
 import math
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -21,7 +21,7 @@ from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.types import LaserScan, Pose2D
 
 
-FROM_CENTER = 'from_center'   # cache key of O_i - C as two contiguous arrays (eq. 1 gives it)
+FROM_CENTER = 'from_center'   # derived-array key of O_i - C as two contiguous arrays (eq. 1)
 
 
 class ScanError(ValueError):
@@ -49,20 +49,31 @@ class ObstaclePointField:
     nan_count: int = 0          # beams with no valid reading at all (NaN)
     remembered_count: int = 0   # points from the scan memory, appended after the scan's own
     blind_beams: np.ndarray | None = None  # (beam_count,) ccw: in a run of NaN beams (or None)
-    _radius_cache: dict = field(default_factory=dict, compare=False, repr=False)
+    # Arrays derived from the fields above (lane radii, O_i - C, tangents), computed once per
+    # field by whoever needs them first; read and filled only through derived().
+    _derived: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def size(self) -> int:
         """Return n_O, the number of obstacle points."""
         return int(self.points_xy.shape[0])
 
+    def derived(self, key: object, compute: Callable[[], object]) -> object:
+        """Return the array derived from this field under ``key``, computing it on first use.
+
+        The field is immutable, so anything computed from it once (for one planning cycle's
+        many lanes and exits) stays valid; ``key`` names what it is and the parameters it
+        depends on, e.g. ('tangents', r).
+        """
+        value = self._derived.get(key)
+        if value is None:
+            value = self._derived[key] = compute()
+        return value
+
     def expanded_radius_m(self, params: PlannerParams) -> np.ndarray:
         """Return r + u_i for every point: the radius of its lane (Sec. 3)."""
         r = params.effective_radius_m
-        cached = self._radius_cache.get(r)
-        if cached is None:
-            cached = self._radius_cache[r] = r + self.uncertainty_m
-        return cached
+        return self.derived(('expanded_radius', r), lambda: r + self.uncertainty_m)
 
     @property
     def sees_all_round(self) -> bool:
@@ -266,7 +277,7 @@ def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
         angle_max_rad=angle_min + delta * max(n - 1, 0), angular_resolution_rad=delta,
         full_circle=full, beam_count=n, invalid_count=int(n - r_i.size),
         nan_count=nan_count, range_max_m=float(scan.range_max_m), blind_beams=blind,
-        _radius_cache={FROM_CENTER: local})
+        _derived={FROM_CENTER: local})
 
 
 @dataclass(frozen=True)
@@ -336,5 +347,5 @@ def obstacle_point_fields_flat(ranges_m: np.ndarray, geometry: LaserScan,
             range_max_m=float(geometry.range_max_m),
             blind_beams=blind[k] if blind is not None and nan_counts[k] >= BLIND_RUN_BEAMS
             else None,
-            _radius_cache={FROM_CENTER: (local_x[a:b], local_y[a:b])}))
+            _derived={FROM_CENTER: (local_x[a:b], local_y[a:b])}))
     return FlatFields(fields, points, u, offsets)

@@ -46,12 +46,10 @@ def _lane_sq_distances(px: np.ndarray, py: np.ndarray, a_xy, b_xy,
 
 def _limits_sq(opf: ObstaclePointField, params: PlannerParams) -> np.ndarray:
     """Return (r + u_i - tolerance)^2, cached on the OPF."""
-    key = ('limit2', params.effective_radius_m)
-    cached = opf._radius_cache.get(key)
-    if cached is None:
+    def compute():
         limit = np.maximum(opf.expanded_radius_m(params) - LANE_TOLERANCE_M, 0.0)
-        cached = opf._radius_cache[key] = limit * limit
-    return cached
+        return limit * limit
+    return opf.derived(('limit2', params.effective_radius_m), compute)
 
 
 def unsafe_mask(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarray,
@@ -70,12 +68,10 @@ def unsafe_mask(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarray
 
 def _from_center(opf: ObstaclePointField) -> tuple[np.ndarray, np.ndarray]:
     """Return O_i - C as two contiguous arrays, cached on the OPF."""
-    cached = opf._radius_cache.get(FROM_CENTER)
-    if cached is None:   # a field built elsewhere (scan memory, tests): subtract
+    def compute():   # a field built elsewhere (scan memory, tests): subtract
         v = opf.points_xy - opf.center_xy
-        cached = opf._radius_cache[FROM_CENTER] = (np.ascontiguousarray(v[:, 0]),
-                                                   np.ascontiguousarray(v[:, 1]))
-    return cached
+        return np.ascontiguousarray(v[:, 0]), np.ascontiguousarray(v[:, 1])
+    return opf.derived(FROM_CENTER, compute)
 
 
 def unsafe_indices(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarray,

@@ -66,4 +66,4 @@ class ScanMemory:
             range_m=np.concatenate((opf.range_m, rng[first])),
             distance_m=np.concatenate((opf.distance_m, distance)),
             uncertainty_m=np.concatenate((opf.uncertainty_m, u)),
-            full_circle=True, remembered_count=int(kept.size), _radius_cache={})
+            full_circle=True, remembered_count=int(kept.size), _derived={})

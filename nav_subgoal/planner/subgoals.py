@@ -96,8 +96,8 @@ def subgoal_pair(opf: ObstaclePointField, obf: BoundaryField, params: PlannerPar
                 obstacle = obstacle if relocated is None else relocated
             return SubgoalPair(side, False, s, obstacle, view_ahead, tuple(b_set),
                                candidate, iteration)
-        if marked is None:  # unreachable by Steps 4-6; kept so the loop cannot misread B
-            break
+        # Here Step 7 marked a boundary (an unmarked S is safe for B by Steps 4-6, and Step 9
+        # returned it): it joins B.
         in_b |= labels == marked                                  # Step 10
         b_set.append(marked)
         current = marked                                          # Step 11

@@ -96,7 +96,8 @@ def run_closed_loop(world: World, params: PlannerParams, laser_settings: LaserSe
 
     The laser's mounting pose is passed to the planner (params.laser_*), as on the robot (Sec.
     8: the sensor is off the robot's centre). Snapshots of the first cycle, of the first cycle
-    with a blocking boundary set (Fig. 11) and of ``keep_cycles`` are kept for plots.
+    with a blocking boundary set (Fig. 11), of ``keep_cycles`` and of the last cycle (``last``)
+    are kept for plots.
     """
     if not (max_time_s > 0 and math.isfinite(max_time_s)):
         raise ValueError(f'max_time_s: must be a positive number, got {max_time_s!r}')
@@ -148,6 +149,7 @@ def run_closed_loop(world: World, params: PlannerParams, laser_settings: LaserSe
             snapshots['first_blocked'] = snap
         if cycle in keep_cycles:
             snapshots[f'cycle_{cycle}'] = snap
+        snapshots['last'] = snap
         sub = output.subgoal_xy
         if sub is not None and (last_subgoal is None or
                                 float(np.hypot(*(sub - last_subgoal))) > 1e-6):
