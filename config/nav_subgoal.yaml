@@ -18,6 +18,12 @@ planner_node:
     heading_tolerance_rad: 0.05
     strategy: left            # left | right | closer
     scan_memory_s: 10.0       # <360 degree scanners: remember the unseen sector (0 = off)
+    # Termination rules of Alg. 3 (README, "Readings").
+    progress_margin_m: 0.05   # a decrease of d(C, G) by this much is progress
+    progress_timeout_s: 10.0  # no progress for this long while blocked: follow the boundary
+    stall_timeout_s: 15.0     # no motion and no change of d(C, G) for this long: a stall
+    side_hysteresis_m: 0.2    # 'closer': the held side wins unless the other is this much closer
+    max_reversals: 2          # reversals of the following direction per run (an integer)
     # Laser mount: pose of the scan's frame in base_link.
     laser_x_m: 0.0
     laser_y_m: 0.0

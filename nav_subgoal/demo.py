@@ -52,7 +52,9 @@ def planner_values(world) -> dict:
 
 def planner_overrides(world) -> list[str]:
     """Return ``name:=value`` planner parameters that match a world's robot and laser mount."""
-    return [f'{name}:={value}' if isinstance(value, str) else f'{name}:={float(value)!r}'
+    from nav_subgoal.planner.params import INTEGER_FIELDS
+    return [f'{name}:={value}' if isinstance(value, str) else
+            f'{name}:={int(value)}' if name in INTEGER_FIELDS else f'{name}:={float(value)!r}'
             for name, value in planner_values(world).items()]
 
 
@@ -65,6 +67,7 @@ def _planner_params(world, extra: list[str]):
     from nav_subgoal.planner.params import PlannerParams
     known = {f.name for f in fields(PlannerParams)}
     values = {k: float(v) if k != 'strategy' else v for k, v in planner_values(world).items()}
+    # (PlannerParams takes whole-number floats for its integer fields)
     for item in extra:
         name, _, text = item.partition(':=')
         if name in known:

@@ -15,13 +15,15 @@ from std_msgs.msg import String
 from bagutil import sim_bag
 from nav_subgoal.bag.io import open_bag, read_messages
 from nav_subgoal.bag.recorder import PARAMS_KEY
+from nav_subgoal.planner.params import INTEGER_FIELDS
 import rosutil
 
 
 def _params(bag) -> list[str]:
     with open_bag(bag) as b:
         values = json.loads(b.custom_data[PARAMS_KEY])
-    return [f'{k}:={v}' if isinstance(v, str) else f'{k}:={float(v)!r}'
+    return [f'{k}:={v}' if isinstance(v, str) else
+            f'{k}:={int(v)}' if k in INTEGER_FIELDS else f'{k}:={float(v)!r}'
             for k, v in values.items()]
 
 

@@ -55,9 +55,12 @@ def test_u_trap_starts_boundary_following_records_d_min_and_escapes(strategy, mo
     assert r['modes'][0] is mode       # every exit of the trap leads away from the goal
     first = r['outputs'][0]
     assert first.d_min_m == pytest.approx(np.hypot(3.5 - 0.8, 0.0))
-    # it leaves boundary following only once closer than d_min (Step 4(b))
+    # it leaves boundary following only once moving toward the goal gets closer than d_min
+    # (Step 4(b)): the subgoal it then takes is closer to the goal than d_min by the margin
     i = next(k for k, m in enumerate(r['modes']) if m is Mode.MOVING_TO_GOAL)
-    assert r['outputs'][i].distance_to_goal_m < first.d_min_m
+    leave = r['outputs'][i]
+    assert np.hypot(*(leave.subgoal_xy - [3.5, 0.0])) < \
+        first.d_min_m - nav.params.progress_margin_m
     other = Mode.FOLLOWING_RIGHT if strategy == 'left' else Mode.FOLLOWING_LEFT
     assert other not in r['mode_set']
 
@@ -67,15 +70,17 @@ def test_direction_is_fixed_for_the_whole_following_episode():
     assert r['final'] is Mode.GOAL_REACHED
     assert Mode.FOLLOWING_RIGHT not in r['mode_set']
     d_mins = [o.d_min_m for o in r['outputs'] if o.mode is Mode.FOLLOWING_LEFT]
-    assert d_mins and all(d == d_mins[0] for d in d_mins)   # recorded once per episode
+    assert d_mins and all(b <= a for a, b in zip(d_mins, d_mins[1:]))   # never grows
 
 
 @pytest.mark.parametrize('strategy', ['left', 'right', 'closer'])
 def test_enclosed_goal_is_reported_unreachable(strategy):
     _, r = run(box(2.0, -1.0, 4.0, 1.0), Pose2D(), (3.0, 0.0), strategy)
     assert r['final'] is Mode.UNREACHABLE
-    assert 'came back' in r['outputs'][-1].reason
-    assert not r['contact']
+    reason = r['outputs'][-1].reason
+    assert 'went round the goal' in reason and not r['contact']
+    lap_m = float(reason.split('a lap of ')[1].split(' m')[0])
+    assert lap_m > 8.0               # at least the 2 m x 2 m box's perimeter: a whole lap
 
 
 def test_goal_inside_an_obstacles_expanded_circle_is_unreachable_at_once():
@@ -208,7 +213,8 @@ def test_an_empty_scan_drives_straight_to_the_goal():
 
 def test_leaves_following_only_where_moving_toward_the_goal_makes_progress():
     # Fig. 7: "Is subgoal closer to goal?" decides between moving toward the goal and
-    # following; a robot closer than d_min whose way to the goal is still blocked keeps
+    # following: following ends where the subgoal of Step 1 is closer to the goal than d_min
+    # by the margin; a robot closer than d_min whose way to the goal is still blocked keeps
     # following (with the new, smaller d_min) instead of turning back.
     _, r = run(SPIRAL, Pose2D(), (3.0, 0.0), 'right')
     assert r['final'] is Mode.GOAL_REACHED
@@ -216,8 +222,9 @@ def test_leaves_following_only_where_moving_toward_the_goal_makes_progress():
     for prev, out in zip(outs, outs[1:]):
         if prev.mode in (Mode.FOLLOWING_LEFT, Mode.FOLLOWING_RIGHT) and \
                 out.mode is Mode.MOVING_TO_GOAL:
-            assert out.distance_to_goal_m < prev.d_min_m
-            assert np.hypot(*(out.subgoal_xy - [3.0, 0.0])) < out.distance_to_goal_m
+            to_goal = np.hypot(*(out.subgoal_xy - [3.0, 0.0]))
+            assert to_goal < prev.d_min_m - PlannerParams().progress_margin_m
+            assert to_goal < out.distance_to_goal_m
     d_mins = [o.d_min_m for o in outs if o.mode is Mode.FOLLOWING_RIGHT]
     assert all(b <= a for a, b in zip(d_mins, d_mins[1:]))   # d_min never grows
 

@@ -1,37 +1,42 @@
 """The sensor-based navigator: Algorithm 3 and Fig. 7 as a state machine fed one scan at a time.
 
 Modes: moving toward the goal (Step 1), following a boundary left or right (Steps 2-5), goal
-reached, goal unreachable (with a reason) and stopped for contact (recovery).
+reached, goal unreachable (with a reason and its evidence) and stopped for contact (recovery).
 
-Readings (../shared/paper-notes.md):
-- While each new subgoal is closer to the goal than the robot, the robot is still moving
-  toward the goal (S -> a -> b -> c in Sec. 8). When the subgoal would take it farther, it
-  starts boundary following: d_min is recorded, the direction is fixed for the episode, and
-  it leaves only when d(C, G) < d_min - progress (progress = subgoal tolerance, so d_min
-  strictly decreases from episode to episode: this is what makes the run end).
+Readings (../shared/paper-notes.md) and our rules (README, "Readings"):
+- Moving toward the goal continues while the chosen subgoal is closer to the goal than the
+  robot by ``progress_margin_m`` and d(C, G) really decreases (by that margin within
+  ``progress_timeout_s``); otherwise boundary following starts (Step 2): d_min is recorded and
+  the direction fixed for the episode.
+- Following ends (Step 4(b), Fig. 7) when moving toward the goal would get closer than d_min
+  by the margin: [CG] is safe, or the subgoal Step 1 would choose is that close (the
+  TangentBug leave rule, which also enters a pocket the goal lies in as soon as it is seen).
+- The 'closer' side holds unless the other side is closer by ``side_hysteresis_m`` or the held
+  side is closed; the following direction is reversed at most ``max_reversals`` times a run.
+- Unreachable only when proven: a blocking set that is closed even with every u_i = 0 (a set
+  closed only by the uncertainty of far returns is approached and looked at again), the goal
+  inside an obstacle's expanded circle, or a lap of the followed boundary (a full turn around
+  the goal back to where following began, never closer than d_min).
+- A stall (neither d(C, G) nor the position changing for ``stall_timeout_s``, or more than a
+  full turn in place) makes the robot follow the other way, or re-plan from the last OPAS.
 - The current segment is re-checked against every new scan and re-planned when unsafe.
-- Reachability: unreachable when the blocking boundary set is closed (Alg. 1/2 Step 5), when
-  the goal lies inside an obstacle's expanded circle, or when boundary following returns to
-  where it began without getting closer than d_min.
-- A scanner of less than 360 degrees: the robot drives only toward a direction it sees;
-  otherwise it turns in place (always safe for a disc) to look first.
+- A scanner of less than 360 degrees, or a run of NaN beams: the robot drives only toward a
+  direction it sees; otherwise it turns in place (always safe for a disc) to look first.
 - A return closer than r to C: stop planning and move away from the returns, never across one.
-- A run of NaN beams (REP 117: no information) is a sector the scan did not see: as with a
-  partial scanner, the robot drives only toward what it sees and turns to look otherwise.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 import numpy as np
 
 from nav_subgoal.planner.boundaries import BoundaryField, build_boundary_field
-from nav_subgoal.planner.controller import STOP, limit, track_segment
+from nav_subgoal.planner.controller import limit, STOP, track_segment
+from nav_subgoal.planner.episode import FollowingEpisode, ProgressWatch
 from nav_subgoal.planner.exits import LEFT, RIGHT
-from nav_subgoal.planner.obstacle_points import ObstaclePointField, build_obstacle_point_field
+from nav_subgoal.planner.obstacle_points import build_obstacle_point_field, ObstaclePointField
 from nav_subgoal.planner.params import PlannerParams
-from nav_subgoal.planner.scan_memory import ScanMemory
 from nav_subgoal.planner.safety import (
     blocking_boundary,
     hit_obstacle,
@@ -39,6 +44,7 @@ from nav_subgoal.planner.safety import (
     match_boundary,
     segment_is_safe,
 )
+from nav_subgoal.planner.scan_memory import ScanMemory
 from nav_subgoal.planner.subgoals import ExitCache, SubgoalPair, subgoal_pair
 from nav_subgoal.planner.types import (
     LaserScan,
@@ -50,7 +56,13 @@ from nav_subgoal.planner.types import (
 )
 
 VIEW_MARGIN_RAD = 0.2       # a direction counts as seen this far inside the scanned sector
-RECOVERY_SPEED_FRACTION = 0.25
+RECOVERY_SPEED_FRACTION = 0.25      # contact recovery backs off at this part of the top speed
+RECOVERY_STEP_RADII = 0.5           # ... checking a step of this many r ahead for returns
+RECOVERY_TURN_GAIN = 2.5            # 1/s, yaw rate per radian while turning away from a contact
+# Back and forth: a subgoal within one r of the one before the last, the two more than
+# BACK_AND_FORTH_RADII r apart, is the A, B, A of a pocket seen from alternate sides.
+BACK_AND_FORTH_RADII = 2.0
+APPROACH_BISECTIONS = 20    # resolution of the farthest safe point on an approach segment
 BLIND_REASON = ('the way to the subgoal lies in a run of NaN beams (not seen): '
                 'not driving until it is seen')
 
@@ -71,16 +83,24 @@ class _Plan:
         return float(np.hypot(*(self.subgoal_xy - self.start_xy)))
 
 
+@dataclass(frozen=True)
+class _Closed:
+    """Why no safe subgoal exists, and whether that is proven (Alg. 1/2 Step 5, our rule)."""
+
+    reason: str
+    approach: _Plan | None = None     # a closer look that may open the set (not proven yet)
+
+
 class Navigator:
     """Algorithm 3: drive a disc robot to a goal from laser scans alone."""
 
     def __init__(self, params: PlannerParams):
         self._params = params
         self._goal: np.ndarray | None = None
-        self._reset_episode(Mode.IDLE, 'no goal')
-        self._command = STOP
         self._memory = ScanMemory()
         self._clock_s = 0.0
+        self._command = STOP
+        self._reset_run(Mode.IDLE, 'no goal')
 
     # -- goal and parameters -------------------------------------------------------------
     @property
@@ -101,6 +121,8 @@ class Navigator:
     def set_params(self, params: PlannerParams) -> None:
         """Use new parameters from the next scan on; the current segment is re-planned."""
         self._params = params
+        self._watch.margin_m, self._watch.stall_s = (params.progress_margin_m,
+                                                     params.stall_timeout_s)
         self._replan_needed = True
 
     def set_goal(self, x_m: float, y_m: float) -> None:
@@ -108,31 +130,39 @@ class Navigator:
         if not (math.isfinite(x_m) and math.isfinite(y_m)):
             raise ValueError(f'goal must be finite, got ({x_m}, {y_m})')
         self._goal = np.array([float(x_m), float(y_m)])
-        self._reset_episode(Mode.MOVING_TO_GOAL, 'new goal')
+        self._reset_run(Mode.MOVING_TO_GOAL, 'new goal')
 
     def cancel_goal(self) -> None:
         """Drop the goal; the robot stops."""
         self._goal = None
-        self._reset_episode(Mode.IDLE, 'goal cancelled')
+        self._reset_run(Mode.IDLE, 'goal cancelled')
 
     def stop_output(self, reason: str) -> NavigatorOutput:
         """Return a zero command in the current mode (stale data, shutdown)."""
         self._command = STOP
         return NavigatorOutput(self._mode, STOP, reason, d_min_m=self._d_min)
 
-    def _reset_episode(self, mode: Mode, reason: str) -> None:
-        self._mode = mode
-        self._reason = reason
-        self._d_min = math.nan
-        self._side: int | None = None
+    def _reset_run(self, mode: Mode, reason: str) -> None:
+        p = self._params
+        self._mode = self._resume_mode = mode
+        self._reason, self._reason_time_s = reason, -1.0
         self._plan: _Plan | None = None
         self._replan_needed = False
-        self._follow_start: np.ndarray | None = None
-        self._follow_heading = np.zeros(2)
-        self._left_start = False
-        self._reversed = False
+        self._episode: FollowingEpisode | None = None
+        self._reversals = 0
+        self._held_side: int | None = None
+        self._force_follow = False
+        self._looked_at_ways: list[np.ndarray] = []
         self._recent_subgoals: list[np.ndarray] = []
-        self._resume_mode = mode
+        self._watch = ProgressWatch(p.progress_margin_m, p.stall_timeout_s)
+
+    @property
+    def _d_min(self) -> float:
+        return self._episode.d_min_m if self._episode is not None else math.nan
+
+    @property
+    def _side(self) -> int | None:
+        return self._episode.side if self._episode is not None else None
 
     # -- one cycle -----------------------------------------------------------------------
     def step(self, scan: LaserScan, pose: Pose2D, dt_s: float) -> NavigatorOutput:
@@ -183,29 +213,35 @@ class Navigator:
         if self._goal_inside(opf, d):
             return self._finish(Mode.UNREACHABLE, "the goal lies inside an obstacle's "
                                 'expanded circle', opf, obf, d)
-        following = self._mode in (Mode.FOLLOWING_LEFT, Mode.FOLLOWING_RIGHT)
-        if following and d < self._d_min - p.subgoal_tolerance_m:    # Alg. 3 Step 4(b)
-            if self._toward_goal_is_open(opf, obf, c, d):             # Fig. 7
-                self._mode, self._plan, following = Mode.MOVING_TO_GOAL, None, False
-            else:  # closer than ever, but the goal side is still blocked: a new d_min
-                self._d_min = d
-                if self._plan is not None:
-                    self._start_following(c, self._plan.subgoal_xy)
-        if following:
-            away = float(np.hypot(*(c - self._follow_start)))
-            self._left_start |= away > 3.0 * p.effective_radius_m
-            # Back at the start, travelling the way it left (not a turn-around in a pocket).
-            heading = np.array([math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)])
-            if self._left_start and away < p.effective_radius_m and \
-                    float(heading @ self._follow_heading) > 0.5 and self._command.linear_mps > 0:
-                return self._finish(Mode.UNREACHABLE, 'boundary following came back to where '
-                                    'it began without getting closer than d_min', opf, obf, d)
+        self._watch.update(c, d, self._clock_s, pose.yaw_rad)
+        if self._following:
+            self._episode.advance(c)
+            if self._leave_following(opf, obf, c, d):                  # Step 4(b), Fig. 7
+                self._start_moving(c, d, pose.yaw_rad)
+            elif d < self._d_min - p.progress_margin_m:
+                # Closer than d_min, but the goal side is still blocked: following goes on
+                # from here with the new, smaller d_min (which re-arms the lap test).
+                self._start_following(c, d, self._side, self._plan.subgoal_xy
+                                      if self._plan is not None else self._goal, pose.yaw_rad)
+            elif self._episode.lap_complete(c, self._lap_return_m):
+                return self._finish(Mode.UNREACHABLE, 'boundary following went round the '
+                                    'goal without getting closer than d_min: '
+                                    + self._episode.evidence(), opf, obf, d)
+        stall = self._watch.stalled(self._clock_s)
+        if stall is not None:
+            self._recover_from_stall(stall, c, d, pose.yaw_rad)
         replanned = False
         plan = self._plan
         if plan is None or self._replan_needed or self._reached(plan, c) or \
                 not segment_is_safe(opf, p, c, plan.subgoal_xy):
             self._replan_needed = False
-            plan = self._replan(opf, obf, c, d)
+            plan = self._replan(opf, obf, c, d, pose.yaw_rad)
+            replanned = True
+            if plan is None:
+                return self._finish(Mode.UNREACHABLE, self._reason, opf, obf, d)
+        elif self._mode is Mode.MOVING_TO_GOAL and self._no_progress():
+            # Rule 1: the subgoals seemed closer, but d(C, G) did not really decrease.
+            plan = self._replan(opf, obf, c, d, pose.yaw_rad, force_follow=True)
             replanned = True
             if plan is None:
                 return self._finish(Mode.UNREACHABLE, self._reason, opf, obf, d)
@@ -219,10 +255,27 @@ class Navigator:
                                 may_drive=seen)
         return self._output(command, opf, obf, d, replanned)
 
+    @property
+    def _following(self) -> bool:
+        return self._mode in (Mode.FOLLOWING_LEFT, Mode.FOLLOWING_RIGHT)
+
+    @property
+    def _lap_return_m(self) -> float:
+        """How near the start a lap must come back: the width of the lane followed, 2 (r + eps)."""
+        p = self._params
+        return 2.0 * (p.effective_radius_m + p.exit_clearance_m)
+
     def _reached(self, plan: _Plan, c: np.ndarray) -> bool:
         tolerance = min(self._params.subgoal_tolerance_m, 0.5 * plan.length_m)
         s = plan.subgoal_xy
         return math.hypot(s[0] - c[0], s[1] - c[1]) <= max(tolerance, 1e-3)
+
+    def _no_progress(self) -> bool:
+        """Rule 1: moving toward a blocking boundary's subgoals without d(C, G) decreasing."""
+        plan = self._plan
+        blocked = plan is not None and plan.chosen is not None
+        return blocked and self._watch.no_progress_for_s(self._clock_s) > \
+            self._params.progress_timeout_s
 
     def _goal_inside(self, opf: ObstaclePointField, d: float) -> bool:
         """Return True if |O_i G| + goal tolerance < r + u_i for some point (unreachable).
@@ -242,9 +295,70 @@ class Navigator:
         g = self._goal
         return bool((np.hypot(o[:, 0] - g[0], o[:, 1] - g[1]) + tol < radius[near]).any())
 
+    # -- mode changes --------------------------------------------------------------------
+    def _start_moving(self, c: np.ndarray, d: float, yaw_rad: float) -> None:
+        """Alg. 3 Step 1 again: the episode ends, progress is watched from here."""
+        self._mode, self._plan, self._episode = Mode.MOVING_TO_GOAL, None, None
+        self._watch.restart(c, d, self._clock_s, yaw_rad)
+
+    def _start_following(self, c: np.ndarray, d: float, side: int, subgoal_xy: np.ndarray,
+                         yaw_rad: float, d_min: float | None = None) -> None:
+        """Alg. 3 Step 2: fix the direction and record d_min (kept on a reversal)."""
+        self._episode = FollowingEpisode(side, d if d_min is None else d_min, c, self._goal)
+        self._mode = Mode.FOLLOWING_LEFT if side == LEFT else Mode.FOLLOWING_RIGHT
+        self._recent_subgoals = [subgoal_xy.copy()]
+        self._watch.restart(c, d, self._clock_s, yaw_rad)
+
+    def _reverse(self, c: np.ndarray, d: float, subgoal_xy: np.ndarray, yaw_rad: float,
+                 why: str) -> bool:
+        """Follow the other way (d_min kept), if the run's reversals are not used up."""
+        if self._episode is None or self._reversals >= self._params.max_reversals:
+            return False
+        self._reversals += 1
+        other = RIGHT if self._side == LEFT else LEFT
+        self._start_following(c, d, other, subgoal_xy, yaw_rad, d_min=self._d_min)
+        self._say(f'{why}: following the other way ({self._reversals} of '
+                  f'{self._params.max_reversals} reversals)')
+        return True
+
+    def _recover_from_stall(self, stall: str, c: np.ndarray, d: float, yaw_rad: float) -> None:
+        """Rule 6: a stall starts following, reverses it, or re-plans from the last OPAS."""
+        target = self._plan.subgoal_xy if self._plan is not None else self._goal
+        self._replan_needed = True
+        if self._mode is Mode.MOVING_TO_GOAL:
+            self._force_follow = True
+            self._say(f'stalled ({stall}): following the boundary')
+        elif not (self._following and self._reverse(c, d, target, yaw_rad,
+                                                    f'stalled ({stall})')):
+            self._say(f'stalled ({stall}): re-planning from the last OPAS')
+            self._recent_subgoals = []
+        self._watch.restart(c, d, self._clock_s, yaw_rad)
+
+    def _leave_following(self, opf, obf, c: np.ndarray, d: float) -> bool:
+        """Return True if moving toward the goal would beat d_min by the margin (Step 4(b)).
+
+        [CG] is safe, or the subgoal that Step 1 would choose from here is closer to the goal
+        than d_min - margin (this is how a pocket that holds the goal is entered once seen).
+        """
+        p = self._params
+        target = self._d_min - p.progress_margin_m
+        if target <= 0.0:
+            return False
+        blocked = blocking_boundary(opf, obf, p, c, self._goal)
+        if blocked is None:
+            return True
+        exits = ExitCache(opf, obf, p, c)   # both sides share one cycle's exits
+        pairs = tuple(q for q in (subgoal_pair(opf, obf, p, c, blocked[0], side, exits)
+                                  for side in self._strategy_sides()) if not q.closed)
+        if not pairs:
+            return False
+        chosen = self._choose(pairs)       # the subgoal Step 1 would take
+        return float(np.hypot(*(chosen.subgoal_xy - self._goal))) < \
+            min(target, d - p.progress_margin_m)
+
     # -- planning ------------------------------------------------------------------------
-    def _replan(self, opf: ObstaclePointField, obf: BoundaryField, c: np.ndarray,
-                d: float) -> _Plan | None:
+    def _replan(self, opf: ObstaclePointField, obf: BoundaryField, c: np.ndarray, d: float,
+                yaw_rad: float, force_follow: bool = False) -> _Plan | None:
         """Return the next plan, switching modes as Alg. 3 says; None when unreachable."""
         p = self._params
         if self._mode is Mode.MOVING_TO_GOAL:
@@ -253,16 +367,37 @@ class Navigator:
                 self._plan = _Plan(self._goal.copy(), None, 0.0, c.copy())
                 return self._plan
             pairs = self._pairs(opf, obf, c, blocked[0], self._strategy_sides())
-            if pairs is None:
-                return None
-            chosen = min(pairs, key=lambda q: float(np.hypot(*(q.subgoal_xy - self._goal))))
-            if float(np.hypot(*(chosen.subgoal_xy - self._goal))) >= d:  # Fig. 7
-                # Step 2: start following; fix the direction and record d_min.
-                self._side, self._d_min = chosen.side, d
-                self._mode = Mode.FOLLOWING_LEFT if chosen.side == LEFT else Mode.FOLLOWING_RIGHT
-                self._start_following(c, chosen.subgoal_xy)
-                self._reversed = False
+            if not isinstance(pairs, tuple):
+                return self._closed(pairs)
+            chosen = self._choose(pairs)
+            self._held_side = chosen.side
+            force_follow |= self._force_follow
+            self._force_follow = False
+            to_goal = float(np.hypot(*(chosen.subgoal_xy - self._goal)))
+            if force_follow or to_goal >= d - p.progress_margin_m:
+                # Fig. 7: the subgoal is not closer to the goal. A way that is closer may be
+                # closed only by the uncertainty of far returns: look at it from closer first.
+                closer = self._look_closer(opf, c, min(d, to_goal) - p.progress_margin_m)
+                if closer is not None:
+                    self._say('a way toward the goal is closed only by the uncertainty of far '
+                              'returns: approaching to look again')
+                    self._plan = closer
+                    return closer
+                # Step 2: start following. When forced (no real progress), d_min is also what
+                # moving toward the goal offered, so that only a better way ends the episode.
+                self._start_following(c, d, chosen.side, chosen.subgoal_xy, yaw_rad,
+                                      d_min=min(d, to_goal) if force_follow else None)
+                if force_follow and self._reason_time_s != self._clock_s:   # not a stall
+                    self._say(f'no progress toward the goal for {p.progress_timeout_s:g} s: '
+                              'following the boundary')
             return self._set_plan(opf, c, pairs, chosen)
+        closer = self._look_closer(opf, c, min(d, self._d_min) - p.progress_margin_m)
+        if closer is not None:   # Step 4(b) toward a way that may open when seen from closer
+            self._start_moving(c, d, yaw_rad)
+            self._say('a way closer than d_min is closed only by the uncertainty of far '
+                      'returns: approaching to look again')
+            self._plan = closer
+            return closer
         # Following, Step 5: b* is the boundary that matches the OPAS of the last subgoal.
         previous = self._plan
         b_star = None
@@ -279,28 +414,42 @@ class Navigator:
                     return self._plan
                 hit = blocked[1]
             b_star = int(obf.labels[hit])
-        pairs = self._pairs(opf, obf, c, b_star, (self._side,))           # Step 3
-        if pairs is None:
-            return None
-        if self._back_and_forth(pairs[0].subgoal_xy) and not self._reversed:
+        pairs = self._pairs(opf, obf, c, b_star, (self._side,))            # Step 3
+        if not isinstance(pairs, tuple):
+            return self._closed(pairs)
+        if self._back_and_forth(pairs[0].subgoal_xy):
             # The subgoals go back and forth between two places (a pocket that occlusion
             # splits into boundaries whose extreme exits face each other): follow the other
-            # way, once per episode, from here; d_min is kept.
+            # way from here, d_min kept, while the run's reversals last.
             reverse = RIGHT if self._side == LEFT else LEFT
             other = self._pairs(opf, obf, c, b_star, (reverse,))
-            if other is not None:
-                self._side, self._reversed, pairs = reverse, True, other
-                self._mode = Mode.FOLLOWING_LEFT if reverse == LEFT else Mode.FOLLOWING_RIGHT
-                self._start_following(c, pairs[0].subgoal_xy)
-                self._reason = 'subgoals went back and forth: following the other way'
+            if isinstance(other, tuple) and self._reverse(
+                    c, d, other[0].subgoal_xy, yaw_rad, 'subgoals went back and forth'):
+                pairs = other
         self._remember_subgoal(pairs[0].subgoal_xy)
         return self._set_plan(opf, c, pairs, pairs[0])
 
-    def _start_following(self, c: np.ndarray, subgoal_xy: np.ndarray) -> None:
-        """Record where and which way a following episode (or its reversal) starts."""
-        self._follow_start, self._left_start = c.copy(), False
-        self._follow_heading = (subgoal_xy - c) / max(float(np.hypot(*(subgoal_xy - c))), 1e-9)
-        self._recent_subgoals = [subgoal_xy.copy()]
+    def _choose(self, pairs: tuple[SubgoalPair, ...]) -> SubgoalPair:
+        """Pick the subgoal closer to the goal; the held side wins within the hysteresis.
+
+        Rule 2: the side chosen last holds unless the other side's subgoal is closer to the
+        goal by side_hysteresis_m, or the held side is closed (not among ``pairs``).
+        """
+        def to_goal(q: SubgoalPair) -> float:
+            return float(np.hypot(*(q.subgoal_xy - self._goal)))
+        best = min(pairs, key=to_goal)
+        held = next((q for q in pairs if q.side == self._held_side), None)
+        if held is not None and to_goal(held) <= to_goal(best) + self._params.side_hysteresis_m:
+            return held
+        return best
+
+    def _closed(self, closed: _Closed) -> _Plan | None:
+        """Return None for a proven closed set, or the plan of a closer look at the gap."""
+        self._say(closed.reason)
+        if closed.approach is None:
+            return None
+        self._plan = closed.approach
+        return self._plan
 
     def _remember_subgoal(self, subgoal_xy: np.ndarray) -> None:
         """Keep the episode's last distinct subgoals (a re-plan near the last replaces it)."""
@@ -317,38 +466,93 @@ class Navigator:
         if len(recent) < 2:
             return False
         a, b = recent[-2], recent[-1]
-        return (float(np.hypot(*(subgoal_xy - a))) < r and float(np.hypot(*(b - a))) > 2 * r
-                and float(np.hypot(*(subgoal_xy - b))) > 2 * r)
-
-    def _toward_goal_is_open(self, opf, obf, c: np.ndarray, d: float) -> bool:
-        """Return True if moving toward the goal would make progress (Fig. 7's test).
-
-        [CG] is safe, or the subgoal that Step 1 would choose is closer to the goal than C.
-        """
-        blocked = blocking_boundary(opf, obf, self._params, c, self._goal)
-        if blocked is None:
-            return True
-        sides = self._strategy_sides()
-        exits = ExitCache(opf, obf, self._params, c)   # both sides share one cycle's exits
-        pairs = [subgoal_pair(opf, obf, self._params, c, blocked[0], side, exits)
-                 for side in sides]
-        return any(not q.closed and float(np.hypot(*(q.subgoal_xy - self._goal))) < d
-                   for q in pairs)
+        apart = BACK_AND_FORTH_RADII * r
+        return (float(np.hypot(*(subgoal_xy - a))) < r and float(np.hypot(*(b - a))) > apart
+                and float(np.hypot(*(subgoal_xy - b))) > apart)
 
     def _strategy_sides(self) -> tuple[int, ...]:
         return {'left': (LEFT,), 'right': (RIGHT,), 'closer': (LEFT, RIGHT)}[
             self._params.strategy]
 
-    def _pairs(self, opf, obf, c, b_star: int, sides) -> tuple[SubgoalPair, ...] | None:
+    def _pairs(self, opf, obf, c, b_star: int, sides) -> tuple[SubgoalPair, ...] | _Closed:
+        """Alg. 1/2 for each side from b*; a _Closed when no side is open."""
         exits = ExitCache(opf, obf, self._params, c)
         pairs = tuple(subgoal_pair(opf, obf, self._params, c, b_star, side, exits)
                       for side in sides)
         open_pairs = tuple(q for q in pairs if not q.closed)
-        if not open_pairs:
-            self._reason = 'the blocking boundary set is closed (no safe subgoal)'
-            self._last_pairs = pairs
+        return open_pairs if open_pairs else self._closed_verdict(opf, c)
+
+    def _closed_verdict(self, opf: ObstaclePointField, c: np.ndarray) -> _Closed:
+        """Rule 4: Step 5's closed set is proven only if it stays closed with every u_i = 0.
+
+        Far returns carry a large u_i = r_i delta (eq. 2), which can close a gap the robot
+        could pass. If the way opens with u = 0, the robot looks closer first (see
+        :meth:`_look_closer`); once it cannot get any closer, the gap counts as closed, with
+        how far it was seen from.
+        """
+        exact = self._exact_subgoal(opf, c)
+        if exact is None:
+            return _Closed('the blocking boundary set is closed, even with every u_i = 0 '
+                           '(no gap wide enough for the robot)')
+        plan = self._look_closer(opf, c, math.inf, exact)
+        s = exact[0]
+        if plan is None:
+            return _Closed(f'the blocking boundary set is closed: the way toward '
+                           f'({s[0]:.2f}, {s[1]:.2f}) is closed by the uncertainty of its '
+                           f'returns even seen from {float(np.hypot(*(s - c))):.2f} m, as close '
+                           'as is safe')
+        return _Closed(f'the blocking boundary set is closed only by the uncertainty of far '
+                       f'returns: approaching to look again at the way toward '
+                       f'({s[0]:.2f}, {s[1]:.2f})', plan)
+
+    def _exact_subgoal(self, opf: ObstaclePointField,
+                       c: np.ndarray) -> tuple[np.ndarray, np.ndarray | None] | None:
+        """Return Step 1's subgoal and OPAS as if every u_i were 0; None if closed even then.
+
+        The subgoal is the goal itself when [CG] is safe for r alone (its OPAS is then None).
+        """
+        p, g = self._params, self._goal
+        exact = replace(opf, uncertainty_m=np.zeros_like(opf.uncertainty_m), _derived={})
+        exact_obf = build_boundary_field(exact, p)
+        blocked = blocking_boundary(exact, exact_obf, p, c, g)
+        if blocked is None:
+            return g.copy(), None
+        exits = ExitCache(exact, exact_obf, p, c)
+        pairs = [q for q in (subgoal_pair(exact, exact_obf, p, c, blocked[0], side, exits)
+                             for side in self._strategy_sides()) if not q.closed]
+        if not pairs:
             return None
-        return open_pairs
+        q = self._choose(tuple(pairs))
+        return q.subgoal_xy, exact.points_xy[q.obstacle_index].copy()
+
+    def _look_closer(self, opf: ObstaclePointField, c: np.ndarray, bound_m: float,
+                     exact=None) -> _Plan | None:
+        """Rule 4: approach a way toward the goal that only the uncertainty of far returns closes.
+
+        ``exact`` is :meth:`_exact_subgoal` (computed here when not given). When its subgoal
+        S0 is closer to the goal than ``bound_m`` and [C S0] is not safe with the real u_i, the
+        plan drives along [C S0] as far as the lane with the real u_i is safe, to look again
+        from there, where u_i = r_i delta is smaller. A way that cannot be approached any
+        further is remembered as looked at, and not approached again in this run.
+        """
+        p = self._params
+        exact = self._exact_subgoal(opf, c) if exact is None else exact
+        if exact is None:
+            return None
+        s, anchor = exact
+        key = s if anchor is None else anchor
+        if float(np.hypot(*(s - self._goal))) >= bound_m or self._looked_at(key):
+            return None
+        reach = _farthest_safe(opf, p, c, s, back_off_m=p.effective_radius_m)
+        if float(np.hypot(*(reach - c))) <= p.subgoal_tolerance_m:
+            self._looked_at_ways.append(np.array(key, dtype=float))
+            return None
+        return _Plan(reach, anchor, 0.0, c.copy())
+
+    def _looked_at(self, xy: np.ndarray) -> bool:
+        """Return True if a way near xy (within rho) was approached as far as it can be."""
+        rho = self._params.rho_m
+        return any(float(np.hypot(*(xy - w))) < rho for w in self._looked_at_ways)
 
     def _set_plan(self, opf: ObstaclePointField, c: np.ndarray, pairs, chosen) -> _Plan:
         o = chosen.obstacle_index
@@ -373,18 +577,22 @@ class Navigator:
             away /= norm
             heading = math.atan2(away[1], away[0])
             error = float(wrap_angle(heading - pose.yaw_rad))
-            step_xy = c + away * 0.5 * p.effective_radius_m
+            step_xy = c + away * RECOVERY_STEP_RADII * p.effective_radius_m
             ahead = (opf.points_xy - c) @ away > 0.0
             clear = not (ahead & (lane_distances(opf.points_xy, c, step_xy)
                                   < p.body_radius_m)).any()
             v = RECOVERY_SPEED_FRACTION * p.max_linear_speed_mps
             if abs(error) > p.heading_tolerance_rad or not opf.in_view(heading, VIEW_MARGIN_RAD):
-                command = VelocityCommand(0.0, 2.5 * error)
+                command = VelocityCommand(0.0, RECOVERY_TURN_GAIN * error)
             elif clear:
                 command = VelocityCommand(v, 0.0)
         self._reason = 'a return lies closer than r: moving away'
         command = limit(command, self._command, p, dt_s)
         return self._output(command, opf, obf, d, False)
+
+    def _say(self, reason: str) -> None:
+        """Set the status reason for an event of this cycle (shown until the next re-plan)."""
+        self._reason, self._reason_time_s = reason, self._clock_s
 
     def _finish(self, mode: Mode, reason: str, opf, obf, d: float) -> NavigatorOutput:
         self._mode, self._reason = mode, reason
@@ -396,7 +604,8 @@ class Navigator:
         plan = None if self._mode is Mode.CONTACT else self._plan
         if plan is not None and self._mode in (Mode.MOVING_TO_GOAL, Mode.FOLLOWING_LEFT,
                                                Mode.FOLLOWING_RIGHT):
-            if (replanned and self._reason != BLIND_REASON) or \
+            event = self._reason_time_s == self._clock_s
+            if (replanned and not event and self._reason != BLIND_REASON) or \
                     self._reason in ('new goal', 'goal cancelled'):
                 self._reason = _describe(self._mode)
         pairs = plan.pairs if plan is not None else ()
@@ -413,6 +622,26 @@ class Navigator:
             left_exit_xy=left, right_exit_xy=right,
             segment=None if plan is None else np.array((opf.center_xy, plan.subgoal_xy)),
             replanned=replanned)
+
+
+def _farthest_safe(opf: ObstaclePointField, params: PlannerParams, c: np.ndarray,
+                   s: np.ndarray, back_off_m: float = 0.0) -> np.ndarray:
+    """Return the point of [CS] farthest from C whose lane from C is safe (Sec. 3).
+
+    Where the lane to S itself is unsafe, the point is ``back_off_m`` short of the first unsafe
+    one, so that the next scan's sampling does not make the lane unsafe at once.
+    """
+    if segment_is_safe(opf, params, c, s):
+        return np.array(s, dtype=float)
+    low, high = 0.0, 1.0
+    for _ in range(APPROACH_BISECTIONS):
+        mid = 0.5 * (low + high)
+        if segment_is_safe(opf, params, c, c + mid * (s - c)):
+            low = mid
+        else:
+            high = mid
+    length = float(np.hypot(*(s - c)))
+    return c + max(low - back_off_m / max(length, 1e-9), 0.0) * (s - c)
 
 
 def _describe(mode: Mode) -> str:

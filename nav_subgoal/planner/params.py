@@ -38,6 +38,16 @@ class PlannerParams:
     strategy: str = 'left'
     # Seconds to remember returns in the sector a <360 degree scanner cannot see (0 = off).
     scan_memory_s: float = 10.0
+    # Termination rules of Alg. 3 (ours; README "Readings"): progress is a decrease of
+    # d(C, G) by progress_margin_m within progress_timeout_s; a stall is no change of d(C, G)
+    # or of the position for stall_timeout_s; the 'closer' side holds unless the other side's
+    # subgoal is closer to the goal by side_hysteresis_m; the following direction is reversed
+    # at most max_reversals times per run.
+    progress_margin_m: float = 0.05
+    progress_timeout_s: float = 10.0
+    stall_timeout_s: float = 15.0
+    side_hysteresis_m: float = 0.2
+    max_reversals: int = 2
     # Mounting pose of the laser on the robot (base_link), as in Sec. 8 (off-centre sensor).
     laser_x_m: float = 0.0
     laser_y_m: float = 0.0
@@ -72,13 +82,18 @@ class PlannerParams:
         positive = ('body_radius_m', 'exit_clearance_m', 'rho_factor', 'goal_tolerance_m',
                     'subgoal_tolerance_m', 'max_linear_speed_mps', 'max_angular_speed_radps',
                     'max_linear_accel_mps2', 'max_angular_accel_radps2',
-                    'heading_tolerance_rad')
+                    'heading_tolerance_rad', 'progress_margin_m', 'progress_timeout_s',
+                    'stall_timeout_s')
         for name in positive:
             if getattr(self, name) <= 0.0:
                 raise ParameterError(name, f'must be > 0, got {getattr(self, name)!r}')
-        for name in ('safety_clearance_m', 'extra_range_uncertainty_m', 'scan_memory_s'):
+        for name in ('safety_clearance_m', 'extra_range_uncertainty_m', 'scan_memory_s',
+                     'side_hysteresis_m', 'max_reversals'):
             if getattr(self, name) < 0.0:
                 raise ParameterError(name, f'must be >= 0, got {getattr(self, name)!r}')
+        if int(self.max_reversals) != self.max_reversals:
+            raise ParameterError('max_reversals', f'must be a whole number, got '
+                                                  f'{self.max_reversals!r}')
         if self.heading_tolerance_rad >= math.pi / 2:
             raise ParameterError('heading_tolerance_rad', 'must be < pi/2')
         if self.exit_clearance_m >= self.effective_radius_m:
@@ -96,3 +111,7 @@ class PlannerParams:
     def as_dict(self) -> dict:
         """Return the parameters as a plain dict."""
         return asdict(self)
+
+
+#: The PlannerParams fields that are whole numbers (ROS declares them INTEGER, the rest DOUBLE).
+INTEGER_FIELDS = frozenset(f.name for f in fields(PlannerParams) if f.type == 'int')

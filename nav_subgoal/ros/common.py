@@ -25,7 +25,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from nav_subgoal.planner.params import STRATEGIES, PlannerParams
+from nav_subgoal.planner.params import INTEGER_FIELDS, PlannerParams, STRATEGIES
 
 #: (description, (low, high) or None) per PlannerParams field.
 FIELD_DOCS: dict[str, tuple[str, tuple[float, float] | None]] = {
@@ -49,6 +49,16 @@ FIELD_DOCS: dict[str, tuple[str, tuple[float, float] | None]] = {
     'strategy': ('Which way round a blocking obstacle: ' + ', '.join(STRATEGIES) + '.', None),
     'scan_memory_s': ('How long returns are remembered in the sector a scanner of less than '
                       '360 degrees cannot see (0 = off), s.', (0.0, 3600.0)),
+    'progress_margin_m': ('Decrease of d(C, G) that counts as progress toward the goal, m.',
+                          (0.001, 10.0)),
+    'progress_timeout_s': ('Moving toward the goal without progress for this long starts '
+                           'boundary following, s.', (0.1, 3600.0)),
+    'stall_timeout_s': ('Neither d(C, G) nor the position changing for this long is a stall, '
+                        's.', (0.1, 3600.0)),
+    'side_hysteresis_m': ("The 'closer' side holds unless the other subgoal is this much "
+                          'closer to the goal, m.', (0.0, 100.0)),
+    'max_reversals': ('Reversals of the boundary-following direction allowed per run.',
+                      (0, 100)),
     'laser_x_m': ('Laser mount: x of the laser frame in base_link, m.', (-10.0, 10.0)),
     'laser_y_m': ('Laser mount: y of the laser frame in base_link, m.', (-10.0, 10.0)),
     'laser_yaw_rad': ('Laser mount: yaw of the laser frame in base_link, rad.',
@@ -95,7 +105,8 @@ def declare_planner_params(node: Node) -> None:
         default = getattr(defaults, f.name)
         text, value_range = FIELD_DOCS.get(f.name, (f.name.replace('_', ' '), None))
         constraints = ('one of ' + ', '.join(STRATEGIES)) if f.name == 'strategy' else ''
-        if isinstance(default, int) and not isinstance(default, bool):
+        if isinstance(default, int) and not isinstance(default, bool) and \
+                f.name not in INTEGER_FIELDS:
             default = float(default)
         node.declare_parameter(f.name, default,
                                descriptor(f.name, default, text, value_range,

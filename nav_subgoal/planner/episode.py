@@ -1,0 +1,143 @@
+"""What the robot has done so far in a run: the bookkeeping behind Alg. 3's termination rules.
+
+The paper leaves boundary following when d(C, G) < d_min (Alg. 3 Step 4(b)) and defers the
+reachability test to its ref. [2]. These are our rules for it (README, "Readings"), each fed
+one control cycle at a time:
+
+- :class:`FollowingEpisode`: one episode of Alg. 3 Steps 2-5. It records d_min and where it
+  began, and integrates the path travelled along the followed boundary: its arc length and the
+  angle it sweeps around the goal. A lap of the boundary is a full turn around the goal that
+  comes back to where the episode began, without getting closer than d_min: the followed
+  boundary then encloses the goal (the goal is inside the obstacle, or walled in).
+- :class:`ProgressWatch`: whether d(C, G) really decreases (by a margin, within a bounded
+  time) and whether the robot stalls (neither d(C, G) nor its position changes for a bounded
+  time, or it turns in place through more than a full turn).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+
+import numpy as np
+
+FULL_TURN_RAD = 2.0 * math.pi
+# A lap that has swept this much more than a full turn around the goal counts even if the
+# robot does not pass within the return radius of the start again (noise moved its path).
+LAP_OVERSHOOT_RAD = math.pi
+ANGLE_ROUNDING_RAD = 1e-9   # a sum of many small sweeps may fall short of 2 pi by rounding
+
+
+def _bearing(c_xy: np.ndarray, g_xy: np.ndarray) -> float:
+    return math.atan2(float(c_xy[1] - g_xy[1]), float(c_xy[0] - g_xy[0]))
+
+
+@dataclass
+class FollowingEpisode:
+    """One boundary-following episode: its direction, d_min and the path travelled along it."""
+
+    side: int                       # LEFT or RIGHT (exits.LEFT / exits.RIGHT)
+    d_min_m: float                  # d(C, G) when the episode began (Alg. 3 Step 2)
+    start_xy: np.ndarray            # C when the episode began
+    goal_xy: np.ndarray
+    arc_m: float = 0.0              # path length travelled in the episode
+    winding_rad: float = 0.0        # angle swept around the goal (ccw positive)
+    closest_m: float = math.inf     # smallest d(C, G) during the episode
+    _last_xy: np.ndarray = field(default=None, repr=False)
+    _last_bearing_rad: float = field(default=math.nan, repr=False)
+
+    def __post_init__(self):
+        self.start_xy = np.array(self.start_xy, dtype=float)
+        self.goal_xy = np.array(self.goal_xy, dtype=float)
+        self._last_xy = self.start_xy.copy()
+        self._last_bearing_rad = _bearing(self.start_xy, self.goal_xy)
+        self.closest_m = min(self.closest_m, self.d_min_m)
+
+    def advance(self, c_xy: np.ndarray) -> None:
+        """Integrate the step from the last position to C (arc length, sweep around G)."""
+        step = float(math.hypot(c_xy[0] - self._last_xy[0], c_xy[1] - self._last_xy[1]))
+        bearing = _bearing(c_xy, self.goal_xy)
+        self.arc_m += step
+        self.winding_rad += math.remainder(bearing - self._last_bearing_rad, FULL_TURN_RAD)
+        self.closest_m = min(self.closest_m,
+                             float(math.hypot(c_xy[0] - self.goal_xy[0],
+                                              c_xy[1] - self.goal_xy[1])))
+        self._last_xy = np.array(c_xy, dtype=float)
+        self._last_bearing_rad = bearing
+
+    def lap_complete(self, c_xy: np.ndarray, return_radius_m: float) -> bool:
+        """Return True once the path has gone round the goal and back to where it began.
+
+        A full turn around G (|winding| >= 2 pi) that returns within ``return_radius_m`` of the
+        start, or a turn and a half anywhere; the caller checks that the episode never got
+        closer than d_min (it would have left following otherwise).
+        """
+        turned = abs(self.winding_rad) + ANGLE_ROUNDING_RAD
+        if turned >= FULL_TURN_RAD + LAP_OVERSHOOT_RAD:
+            return True
+        back = math.hypot(c_xy[0] - self.start_xy[0], c_xy[1] - self.start_xy[1])
+        return turned >= FULL_TURN_RAD and back <= return_radius_m
+
+    def evidence(self) -> str:
+        """Describe the lap for the status: its length, the turn around G and d_min."""
+        return (f'a lap of {self.arc_m:.2f} m along the followed boundary went '
+                f'{abs(self.winding_rad) / FULL_TURN_RAD:.2f} turns round the goal, never '
+                f'closer than {self.closest_m:.2f} m (d_min {self.d_min_m:.2f} m)')
+
+
+@dataclass
+class ProgressWatch:
+    """Real progress toward the goal (rule 1) and stalls (rule 6), over the run's time.
+
+    ``best_m`` is the smallest d(C, G) since :meth:`restart`; it counts as improved only when
+    it drops by ``margin_m``. The robot is stalled when neither d(C, G) nor its position has
+    changed by ``margin_m`` for ``stall_s``, or when it has turned in place through more than a
+    full turn since it last moved.
+    """
+
+    margin_m: float
+    stall_s: float
+    best_m: float = math.inf
+    best_time_s: float = 0.0
+    _still_xy: np.ndarray | None = field(default=None, repr=False)
+    _still_d_m: float = math.nan
+    _still_time_s: float = 0.0
+    _turned_rad: float = 0.0
+    _last_yaw_rad: float = math.nan
+
+    def restart(self, c_xy: np.ndarray, d_m: float, time_s: float, yaw_rad: float) -> None:
+        """Begin watching from here (a new goal, a new mode or after a stall recovery)."""
+        self.best_m, self.best_time_s = d_m, time_s
+        self._still_xy, self._still_d_m, self._still_time_s = np.array(c_xy, float), d_m, time_s
+        self._turned_rad, self._last_yaw_rad = 0.0, yaw_rad
+
+    def update(self, c_xy: np.ndarray, d_m: float, time_s: float, yaw_rad: float) -> None:
+        """Feed one cycle's position, distance to the goal and heading."""
+        if self._still_xy is None:
+            self.restart(c_xy, d_m, time_s, yaw_rad)
+            return
+        if d_m < self.best_m - self.margin_m:
+            self.best_m, self.best_time_s = d_m, time_s
+        moved = math.hypot(c_xy[0] - self._still_xy[0], c_xy[1] - self._still_xy[1])
+        if moved > self.margin_m or abs(d_m - self._still_d_m) > self.margin_m:
+            self._still_xy, self._still_d_m, self._still_time_s = np.array(c_xy, float), d_m, \
+                time_s
+            self._turned_rad = 0.0
+        else:
+            self._turned_rad += abs(math.remainder(yaw_rad - self._last_yaw_rad, FULL_TURN_RAD))
+        self._last_yaw_rad = yaw_rad
+
+    def no_progress_for_s(self, time_s: float) -> float:
+        """Return how long d(C, G) has not dropped by the margin."""
+        return time_s - self.best_time_s
+
+    def stalled(self, time_s: float) -> str | None:
+        """Return why the robot counts as stalled, or None."""
+        if self._still_xy is None:
+            return None
+        if self._turned_rad > FULL_TURN_RAD:
+            return (f'turned {self._turned_rad / FULL_TURN_RAD:.1f} turns in place without '
+                    'moving')
+        still = time_s - self._still_time_s
+        if still > self.stall_s:
+            return f'neither d(C, G) nor the position changed for {still:.1f} s'
+        return None

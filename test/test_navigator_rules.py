@@ -1,0 +1,228 @@
+"""Our termination rules of Alg. 3 (README, "Readings"), each with a test that fails without it.
+
+The failure modes of issue 10 are reproduced in the stress worlds (config/worlds/stress_*.yaml)
+and in hand-built scenes; each now ends right.
+"""
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scenes import cast, drive, polyline
+
+from nav_subgoal.planner.episode import FollowingEpisode, FULL_TURN_RAD, ProgressWatch
+from nav_subgoal.planner.exits import LEFT
+from nav_subgoal.planner.navigator import Navigator
+from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.types import Mode, Pose2D
+from nav_subgoal.sim.runner import laser_for_world, params_for_world, run_closed_loop
+from nav_subgoal.sim.world import load_world
+
+WORLDS = Path(__file__).resolve().parents[1] / 'config' / 'worlds'
+STRATEGIES = ('left', 'right', 'closer')
+
+
+def circle(center, radius, n=48):
+    a = np.linspace(0.0, 2 * math.pi, n + 1)
+    return polyline(*zip(center[0] + radius * np.cos(a), center[1] + radius * np.sin(a)))
+
+
+def run_world(name, strategy, period_s=0.2, max_time_s=400.0, **laser):
+    w = load_world(WORLDS / f'{name}.yaml')
+    return run_closed_loop(w, params_for_world(w, strategy=strategy),
+                           laser_for_world(w, **laser), max_time_s=max_time_s,
+                           control_period_s=period_s, seed=1)
+
+
+# -- the lap: a full turn round the goal, back where following began ---------------------------
+
+def walk(episode, points):
+    for xy in points:
+        episode.advance(np.asarray(xy, dtype=float))
+
+
+def test_a_lap_is_a_full_turn_round_the_goal_that_comes_back_to_the_start():
+    goal = np.zeros(2)
+    a = np.linspace(0.0, 2 * math.pi, 200)
+    ring = np.column_stack((np.cos(a), np.sin(a)))
+    episode = FollowingEpisode(LEFT, 1.0, ring[0], goal)
+    walk(episode, ring[:150])                                   # three quarters round
+    assert not episode.lap_complete(ring[149], 0.3)
+    walk(episode, ring[150:])
+    assert episode.lap_complete(ring[-1], 0.3)
+    assert episode.winding_rad == pytest.approx(FULL_TURN_RAD, abs=1e-6)
+    assert episode.arc_m == pytest.approx(2 * math.pi, rel=1e-3)
+    assert '1.00 turns' in episode.evidence()
+
+
+def test_shuttling_along_a_wall_or_circling_beside_the_goal_is_no_lap():
+    goal = np.array([0.0, 2.0])
+    shuttle = [(x, 0.0) for x in np.concatenate([np.linspace(-1, 1, 50), np.linspace(1, -1, 50)]
+                                                * 3)]
+    episode = FollowingEpisode(LEFT, 2.0, shuttle[0], goal)
+    walk(episode, shuttle)
+    assert episode.arc_m > 10.0 and abs(episode.winding_rad) < 1.0
+    assert not episode.lap_complete(np.array(shuttle[-1]), 0.3)  # back at the start, no turn
+    a = np.linspace(0.0, 4 * math.pi, 400)                       # twice round a pillar beside G
+    loop = np.column_stack((3 + 0.5 * np.cos(a), 2 + 0.5 * np.sin(a)))
+    episode = FollowingEpisode(LEFT, 2.5, loop[0], goal)
+    walk(episode, loop)
+    assert not episode.lap_complete(loop[-1], 0.3)
+
+
+def test_a_turn_and_a_half_round_the_goal_is_a_lap_anywhere():
+    goal = np.zeros(2)
+    a = np.linspace(0.0, 3.2 * math.pi, 300)
+    spiral = np.column_stack(((1 + 0.2 * a) * np.cos(a), (1 + 0.2 * a) * np.sin(a)))
+    episode = FollowingEpisode(LEFT, 1.0, spiral[0], goal)
+    walk(episode, spiral)
+    assert episode.lap_complete(spiral[-1], 0.3)
+
+
+# -- progress and stalls ---------------------------------------------------------------------
+
+def test_progress_counts_only_a_decrease_by_the_margin():
+    watch = ProgressWatch(margin_m=0.05, stall_s=5.0)
+    watch.restart(np.zeros(2), 2.0, 0.0, 0.0)
+    for k in range(1, 50):                          # 0.2 mm closer per cycle: 1 cm in all
+        watch.update(np.array([0.01 * k, 0.0]), 2.0 - 0.0002 * k, 0.1 * k, 0.0)
+    assert watch.no_progress_for_s(4.9) == pytest.approx(4.9)
+    watch.update(np.array([0.6, 0.0]), 1.9, 5.0, 0.0)
+    assert watch.no_progress_for_s(5.0) == 0.0
+
+
+def test_a_stall_is_no_motion_and_no_change_of_d_or_a_full_turn_in_place():
+    watch = ProgressWatch(margin_m=0.05, stall_s=3.0)
+    watch.restart(np.zeros(2), 2.0, 0.0, 0.0)
+    for k in range(1, 30):
+        watch.update(np.array([0.001 * k, 0.0]), 2.0, 0.1 * k, 0.0)
+    assert watch.stalled(2.9) is None
+    watch.update(np.array([0.03, 0.0]), 2.0, 3.2, 0.0)
+    assert 'neither' in watch.stalled(3.2)
+    watch.restart(np.zeros(2), 2.0, 0.0, 0.0)
+    for k in range(1, 50):                          # turning at 1.5 rad/s on the spot
+        watch.update(np.zeros(2), 2.0, 0.1 * k, math.remainder(0.15 * k, 2 * math.pi))
+    assert 'turns in place' in watch.stalled(4.9)
+    watch.update(np.array([0.2, 0.0]), 1.8, 5.0, 0.0)
+    assert watch.stalled(5.0) is None                # it moved: the watch starts again
+
+
+def test_a_robot_that_cannot_move_is_a_stall_and_something_defined_happens():
+    wall = polyline((1.5, -1.0), (1.5, 1.2))
+    nav = Navigator(PlannerParams(stall_timeout_s=1.0))
+    nav.set_goal(3.0, 0.0)
+    pose = Pose2D()                                  # held in place: commands never move it
+    reasons = [nav.step(cast(pose, wall), pose, 0.1).reason for _ in range(15)]
+    assert any('stalled' in r and 'following the boundary' in r for r in reasons)
+    assert nav.mode in (Mode.FOLLOWING_LEFT, Mode.FOLLOWING_RIGHT)
+
+
+# -- rule 1: moving toward the goal needs real progress ---------------------------------------
+
+@pytest.mark.parametrize('strategy', STRATEGIES)
+def test_goal_at_the_centre_of_a_solid_disc_is_unreachable_by_a_lap_not_a_timeout(strategy):
+    nav = Navigator(PlannerParams(strategy=strategy))
+    nav.set_goal(2.0, 0.0)
+    r = drive(nav, circle((2.0, 0.0), 0.5), Pose2D(), max_steps=1500)
+    assert r['final'] is Mode.UNREACHABLE and not r['contact']
+    assert 'went round the goal' in r['outputs'][-1].reason
+    assert Mode.FOLLOWING_LEFT in r['mode_set'] or Mode.FOLLOWING_RIGHT in r['mode_set']
+
+
+# -- rule 2: the closer side holds ----------------------------------------------------------
+
+def test_the_closer_side_does_not_flip_on_a_centimetre_of_difference():
+    nav = Navigator(PlannerParams(strategy='closer'))
+    nav.set_goal(3.0, 0.0)
+    sides = []
+    for k in range(20):      # the wall's ends change by 1 cm from one scan to the next
+        a, b = (1.00, 1.01) if k % 2 else (1.01, 1.00)
+        out = nav.step(cast(Pose2D(), polyline((1.5, -a), (1.5, b))), Pose2D(), 0.1)
+        sides.append(np.sign(out.subgoal_xy[1]))
+    assert len(set(sides)) == 1
+    far = nav.step(cast(Pose2D(), polyline((1.5, -0.4), (1.5, 1.5))), Pose2D(), 0.1)
+    assert np.sign(far.subgoal_xy[1]) == -1          # a clear difference does switch sides
+
+
+def test_the_closer_strategy_enters_an_open_cup_that_holds_the_goal():
+    result = run_world('stress_cup', 'closer')
+    assert result.outcome == 'reached' and result.contacts == 0, result.summary_line()
+
+
+# -- rule 3: the direction is fixed, reversals bounded -----------------------------------------
+
+@pytest.mark.parametrize('max_reversals', [0, 1])
+def test_reversals_of_the_following_direction_are_bounded_per_run(max_reversals):
+    w = load_world(WORLDS / 'stress_spiral.yaml')
+    params = params_for_world(w, strategy='left', max_reversals=max_reversals)
+    result = run_closed_loop(w, params, laser_for_world(w, noise_sigma_m=0.02, dropout_prob=0.02),
+                             max_time_s=150.0, control_period_s=0.2, seed=3,
+                             keep_cycles=tuple(range(750)))
+    reasons = [s.output.reason for s in result.snapshots.values()]
+    reversals = {r.split('(')[-1] for r in reasons if 'following the other way' in r}
+    assert len(reversals) <= max_reversals
+
+
+# -- rule 4: unreachable means proven -------------------------------------------------------
+
+BEAMS = 400
+DELTA = 2 * math.pi / BEAMS
+
+
+def ring_with_gap(radius_m, half_beams):
+    """Return a circular room round the origin, open toward +x between beams +-half_beams.
+
+    The beams at +-half_beams * delta just hit the room's wall, so the scan sees the opening
+    exactly as wide as it is (2 R sin(half_beams delta)).
+    """
+    half = half_beams * DELTA - 1e-6
+    a = np.linspace(half, 2 * math.pi - half, 1440)
+    return polyline(*zip(radius_m * np.cos(a), radius_m * np.sin(a)))
+
+
+def test_a_gap_closed_only_by_far_uncertainty_is_approached_not_called_closed():
+    # a gap of 2.17 r 3 m away: u_i = r_i delta = 4.7 cm joins its sides into one closed ring
+    r = PlannerParams().effective_radius_m
+    room = ring_with_gap(3.0, 3)
+    assert 2.1 * r < 2 * 3.0 * math.sin(3 * DELTA) < 2 * (r + 3.0 * DELTA)
+    nav = Navigator(PlannerParams())
+    nav.set_goal(6.0, 0.0)
+    out = nav.step(cast(Pose2D(), room, beams=BEAMS), Pose2D(), 0.1)
+    assert out.mode is not Mode.UNREACHABLE
+    assert 'closed only by the uncertainty' in out.reason and 'approaching' in out.reason
+    assert 0.5 < out.subgoal_xy[0] < 3.0 - r and abs(out.subgoal_xy[1]) < 0.05
+    assert out.command.linear_mps > 0.0
+    r_run = drive(nav, room, Pose2D(), beams=BEAMS, max_steps=600)
+    assert r_run['final'] is Mode.GOAL_REACHED and not r_run['contact']
+
+
+def test_a_gap_too_narrow_even_with_u_zero_is_a_proven_verdict():
+    r = PlannerParams().effective_radius_m
+    nav = Navigator(PlannerParams())
+    nav.set_goal(6.0, 0.0)
+    room = ring_with_gap(3.0, 2)                       # 2 R sin(2 delta) = 1.45 r
+    assert 2 * 3.0 * math.sin(2 * DELTA) < 1.5 * r
+    out = nav.step(cast(Pose2D(), room, beams=BEAMS), Pose2D(), 0.1)
+    assert out.mode is Mode.UNREACHABLE and 'even with every u_i = 0' in out.reason
+
+
+@pytest.mark.parametrize('name', ['stress_corridor', 'stress_slot'])
+@pytest.mark.parametrize('strategy', STRATEGIES)
+def test_a_passage_2_2_r_wide_seen_from_3_m_is_the_way_not_a_verdict(name, strategy):
+    result = run_world(name, strategy)
+    assert result.outcome == 'reached' and result.contacts == 0, result.summary_line()
+
+
+# -- rule 5 and the other stress worlds, all strategies ---------------------------------------
+
+@pytest.mark.parametrize('name,expected', [('stress_disc', 'unreachable'),
+                                           ('stress_cup', 'reached'),
+                                           ('stress_deep_u', 'reached'),
+                                           ('stress_spiral', 'reached'),
+                                           ('stress_forest', 'reached')])
+@pytest.mark.parametrize('strategy', STRATEGIES)
+def test_stress_worlds_end_right(name, expected, strategy):
+    result = run_world(name, strategy)
+    assert result.outcome == expected and result.contacts == 0, result.summary_line()
+    if expected == 'unreachable':
+        assert 'went round the goal' in result.reason
