@@ -152,6 +152,27 @@ class OccupancyGrid:
         ddy = np.maximum(np.maximum(iy - py, py - (iy + 1)), 0.0)
         return np.any(occ & (ddx * ddx + ddy * ddy < rad * rad), axis=1)
 
+    def square_distance(self, xy: np.ndarray, cap_m: float) -> np.ndarray:
+        """Return the exact distance from each point (N, 2) to the nearest occupied cell square.
+
+        Only cells within cap_m are looked at: farther ones give cap_m. A point inside an
+        occupied cell gets 0.
+        """
+        cells = self.to_cells(xy)
+        h, w = self.shape
+        k = int(math.ceil(cap_m / self.resolution_m)) + 1
+        off = np.arange(-k, k + 1)
+        ox, oy = np.meshgrid(off, off)
+        ix = np.floor(cells[:, 0]).astype(np.int64)[:, None] + ox.ravel()[None, :]
+        iy = np.floor(cells[:, 1]).astype(np.int64)[:, None] + oy.ravel()[None, :]
+        inside = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
+        occ = np.zeros(ix.shape, dtype=bool)
+        occ[inside] = self.occupied[iy[inside], ix[inside]]
+        ddx = np.maximum(np.maximum(ix - cells[:, 0:1], cells[:, 0:1] - (ix + 1)), 0.0)
+        ddy = np.maximum(np.maximum(iy - cells[:, 1:2], cells[:, 1:2] - (iy + 1)), 0.0)
+        d = np.where(occ, np.hypot(ddx, ddy) * self.resolution_m, np.inf).min(axis=1)
+        return np.minimum(d, cap_m)
+
 
 def distance_transform_cells(occupied: np.ndarray, cap_cells: int) -> np.ndarray:
     """Return the exact Euclidean distance transform of ``occupied`` in cells, up to cap_cells.
@@ -256,6 +277,82 @@ class World:
         if with_grid and self.grid is not None:
             best = np.minimum(best, self.grid.clearance(xy))
         return best
+
+    def clearance_upto(self, xy: np.ndarray, cap_m: float) -> np.ndarray:
+        """Return the exact distance from each point (N, 2) to the nearest obstacle, capped.
+
+        Unlike :meth:`clearance`, an occupancy grid counts exactly (distance to the nearest
+        occupied cell square), up to ``cap_m``; values above cap_m come back as cap_m. Points
+        inside a polygon or circle are negative, inside an occupied cell 0.
+        """
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        best = np.minimum(self._clearance(xy, with_grid=False), cap_m)
+        if self.grid is not None:
+            best = np.minimum(best, self.grid.square_distance(xy, cap_m))
+        return best
+
+    def clearance_raster(self, origin_xy, resolution_m: float, shape: tuple[int, int],
+                         cap_m: float) -> np.ndarray:
+        """Return :meth:`clearance_upto` at the centres of a regular grid, obstacle by obstacle.
+
+        Cell (i, j) has its centre at origin + ((j + 0.5) res, (i + 0.5) res). Each polygon,
+        circle and occupied cell is measured only on the block of cells within cap_m of it,
+        so the cost grows with the obstacles' size, not with the whole grid per obstacle.
+        """
+        rows, cols = shape
+        ox, oy = float(origin_xy[0]), float(origin_xy[1])
+        xs = ox + (np.arange(cols) + 0.5) * resolution_m
+        ys = oy + (np.arange(rows) + 0.5) * resolution_m
+        out = np.full((rows, cols), float(cap_m))
+
+        def block(x0, y0, x1, y1):
+            j0 = max(int(math.floor((x0 - cap_m - ox) / resolution_m)), 0)
+            j1 = min(int(math.ceil((x1 + cap_m - ox) / resolution_m)) + 1, cols)
+            i0 = max(int(math.floor((y0 - cap_m - oy) / resolution_m)), 0)
+            i1 = min(int(math.ceil((y1 + cap_m - oy) / resolution_m)) + 1, rows)
+            if i1 <= i0 or j1 <= j0:
+                return None, None
+            gx, gy = np.meshgrid(xs[j0:j1], ys[i0:i1])
+            return (slice(i0, i1), slice(j0, j1)), np.stack([gx.ravel(), gy.ravel()], axis=1)
+
+        for poly in self.polygons:
+            (lo, hi) = poly.min(axis=0), poly.max(axis=0)
+            where, pts = block(lo[0], lo[1], hi[0], hi[1])
+            if where is None:
+                continue
+            q = np.roll(poly, -1, axis=0)
+            d = _point_segment_distance(pts, poly, q)
+            inside = _inside_polygons(pts, poly, q, np.zeros(1, dtype=np.int64))
+            sub = out[where]
+            out[where] = np.minimum(sub, np.where(inside, -d, d).reshape(sub.shape))
+        for x, y, r in self.circles:
+            where, pts = block(x - r, y - r, x + r, y + r)
+            if where is None:
+                continue
+            sub = out[where]
+            out[where] = np.minimum(sub, (np.hypot(pts[:, 0] - x, pts[:, 1] - y) - r)
+                                    .reshape(sub.shape))
+        if self.walls:
+            x0, y0, x1, y1 = self.bounds
+            gx, gy = np.meshgrid(xs, ys)
+            out = np.minimum(out, np.minimum.reduce([gx - x0, x1 - gx, gy - y0, y1 - gy]))
+        if self.grid is not None:
+            g = self.grid
+            if g.origin.yaw_rad != 0.0:
+                gx, gy = np.meshgrid(xs, ys)
+                pts = np.stack([gx.ravel(), gy.ravel()], axis=1)
+                return np.minimum(out, g.square_distance(pts, cap_m).reshape(out.shape))
+            res = g.resolution_m
+            for iy, ix in np.argwhere(g.occupied):
+                cx0, cy0 = g.origin.x_m + ix * res, g.origin.y_m + iy * res
+                where, pts = block(cx0, cy0, cx0 + res, cy0 + res)
+                if where is None:
+                    continue
+                ddx = np.maximum(np.maximum(cx0 - pts[:, 0], pts[:, 0] - cx0 - res), 0.0)
+                ddy = np.maximum(np.maximum(cy0 - pts[:, 1], pts[:, 1] - cy0 - res), 0.0)
+                sub = out[where]
+                out[where] = np.minimum(sub, np.hypot(ddx, ddy).reshape(sub.shape))
+        return np.minimum(out, cap_m)
 
     def disc_overlaps(self, xy: np.ndarray, radius_m: float) -> np.ndarray:
         """Return, per centre (N, 2), whether a disc of radius_m overlaps an obstacle (exact)."""
