@@ -14,6 +14,8 @@ SUBCOMMANDS = {
     'demo': ('nav_subgoal.demo', 'start planner_node and fake_laser_node over DDS and drive '
                                  'the default world to its goal'),
     'replay': ('nav_subgoal.bag.replay_cli', 'run the planner offline over a recorded bag'),
+    'bench': ('nav_subgoal.bench.cli', 'run every planner on a seeded suite of worlds and '
+                                       'report success, path and time ratios, CPU'),
 }
 
 
@@ -21,7 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser with every available subcommand."""
     parser = argparse.ArgumentParser(
         prog='nav-subgoal', description='The sensor-based subgoal planner of Zuo & Chen: '
-        'simulate, demo over ROS 2, replay bags.')
+        'simulate, demo over ROS 2, replay bags, benchmark.')
     sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
     for name, (module_name, help_text) in SUBCOMMANDS.items():
         module = importlib.import_module(module_name)

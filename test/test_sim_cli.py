@@ -47,6 +47,18 @@ def test_options_reach_the_run(tmp_path, capsys):
     assert out.startswith('passage_wide [right]: reached')
 
 
+def test_max_speed_reaches_the_run(capsys):
+    runs = {}
+    for speed in ('0.2', '0.4'):
+        assert main(['sim', str(WORLDS / 'default.yaml'), '--json', '-', '--period', '0.2',
+                     '--max-time', '300', '--max-speed', speed, '--quiet']) == 0
+        runs[speed] = json.loads(capsys.readouterr()[0])
+    assert runs['0.2']['outcome'] == runs['0.4']['outcome'] == 'reached'
+    # Half the speed: the same kind of path takes clearly longer, and no faster than 0.2 m/s.
+    assert runs['0.2']['time_s'] > 1.5 * runs['0.4']['time_s']
+    assert runs['0.2']['path_length_m'] <= 0.2 * runs['0.2']['time_s'] + 1e-6
+
+
 def test_outcome_other_than_reached_still_exits_0(capsys):
     code = main(['sim', str(WORLDS / 'passage_narrow_closed.yaml'), '--json', '-',
                  '--period', '0.2'])
@@ -60,6 +72,7 @@ def test_outcome_other_than_reached_still_exits_0(capsys):
     (['missing.yaml'], 'no such world file'),
     (['{w}', '--noise', '-1'], '--noise'),
     (['{w}', '--radius', '0'], '--radius'),
+    (['{w}', '--max-speed', '0'], '--max-speed'),
     (['{w}', '--beams', '1'], '--beams'),
     (['{w}', '--fov', '400'], 'fov_deg'),
     (['{w}', '--dropout', '1.5'], 'dropout_prob'),

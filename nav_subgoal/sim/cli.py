@@ -24,6 +24,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='subgoal choice: left, right or closer (Fig. 12 a-c)')
     parser.add_argument('--radius', type=float, default=None, metavar='M',
                         help='robot body radius body_radius_m (r = body + safety clearance)')
+    parser.add_argument('--max-speed', type=float, default=None, metavar='M/S',
+                        help='maximum forward speed max_linear_speed_mps (default 0.4 m/s)')
     parser.add_argument('--max-range', type=float, default=None, metavar='M',
                         help='laser max range, MAX_ECHO (m)')
     parser.add_argument('--beams', type=int, default=None, metavar='N',
@@ -77,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
     from nav_subgoal.sim.world import default_world_path, load_world
 
     for name, value, kw in (('--radius', args.radius, {'positive': True}),
+                            ('--max-speed', args.max_speed, {'positive': True}),
                             ('--max-range', args.max_range, {'positive': True}),
                             ('--fov', args.fov, {'positive': True}),
                             ('--noise', args.noise, {'low': 0.0}),
@@ -92,7 +95,8 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f'{name}: values must be finite, got {values}')
     world = load_world(args.world if args.world else default_world_path())
     params = params_for_world(world, body_radius_m=args.radius, strategy=args.strategy,
-                              goal_tolerance_m=args.goal_tolerance)
+                              goal_tolerance_m=args.goal_tolerance,
+                              max_linear_speed_mps=args.max_speed)
     laser = laser_for_world(world, max_range_m=args.max_range, beams=args.beams,
                             fov_deg=args.fov, noise_sigma_m=args.noise,
                             dropout_prob=args.dropout)

@@ -1,17 +1,21 @@
-"""The closed loop: scan the world, step the navigator, drive the robot, until an outcome.
+"""The closed loop: scan the world, step the planner, drive the robot, until an outcome.
 
 One control cycle per scan (``control_period_s``, 10 Hz by default, as a SICK scanner
 delivers): the laser scans the true pose, the navigator (Alg. 3) returns a command, the robot
 integrates it on the exact arc for one period and checks its disc against the world. The run
 ends when the navigator reports the goal reached or unreachable, when the robot's disc touches
 an obstacle (outcome ``collision``), or at ``max_time_s`` (outcome ``timeout``).
+
+The planner is the Navigator by default; any object with the :class:`Planner` interface
+(``set_goal``, ``step`` returning a NavigatorOutput, ``mode``) runs in the same loop, with the
+same laser, robot and limits: the bench's baselines do.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
 import time
-from typing import Callable
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -20,11 +24,25 @@ from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.sim.laser import LaserModel, LaserSettings
 from nav_subgoal.sim.robot import DiffDriveRobot
 from nav_subgoal.sim.world import World, WorldError
-from nav_subgoal.planner.types import json_numbers, Mode, NavigatorOutput, Pose2D
+from nav_subgoal.planner.types import json_numbers, LaserScan, Mode, NavigatorOutput, Pose2D
 
 OUTCOMES = ('reached', 'unreachable', 'collision', 'timeout')
 JSON_KEYS = ('outcome', 'reason', 'path_length_m', 'time_s', 'cycles', 'subgoals',
              'min_clearance_m', 'planner_ms_median', 'planner_ms_p99', 'mode_changes')
+
+
+class Planner(Protocol):
+    """What the closed loop drives: the Navigator's interface."""
+
+    @property
+    def mode(self) -> Mode:
+        """Return the current mode (GOAL_REACHED and UNREACHABLE end a run)."""
+
+    def set_goal(self, x_m: float, y_m: float) -> None:
+        """Start a run toward (x, y) in the odom frame."""
+
+    def step(self, scan: LaserScan, pose: Pose2D, dt_s: float) -> NavigatorOutput:
+        """Process one scan taken at ``pose`` and return the decision and command."""
 
 
 @dataclass
@@ -65,6 +83,8 @@ class RunResult:
     cpu_s: float = 0.0
     max_range_m: float = math.inf
     params: PlannerParams | None = field(default=None, repr=False)
+    planner: str = 'nav_subgoal'
+    planner_ms: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
 
     def to_dict(self) -> dict:
         """Return the JSON summary: the issue's keys first, then a few more."""
@@ -91,12 +111,16 @@ def run_closed_loop(world: World, params: PlannerParams, laser_settings: LaserSe
                     control_period_s: float = 0.1, stop_on_contact: bool = True,
                     keep_cycles: tuple[int, ...] = (),
                     progress: Callable[[str], None] | None = None,
-                    progress_every_s: float = 10.0) -> RunResult:
+                    progress_every_s: float = 10.0, planner: Planner | None = None,
+                    planner_timer: Callable[[], float] = time.perf_counter) -> RunResult:
     """Drive the navigator in ``world`` until it reaches the goal, gives up, touches or times out.
 
     The laser's mounting pose is passed to the planner (params.laser_*), as on the robot (Sec.
     8: the sensor is off the robot's centre). Snapshots of the first cycle, of the first cycle
-    with a blocking boundary set (Fig. 11) and of ``keep_cycles`` are kept for plots.
+    with a blocking boundary set (Fig. 11), of the last cycle and of ``keep_cycles`` are kept
+    for plots. ``planner`` replaces the Navigator (it must be built for ``params``: the robot
+    radius, speed limits and accelerations of the run); ``planner_timer`` is the clock of the
+    planner's time per cycle (time.thread_time gives CPU time).
     """
     if not (max_time_s > 0 and math.isfinite(max_time_s)):
         raise ValueError(f'max_time_s: must be a positive number, got {max_time_s!r}')
@@ -112,7 +136,7 @@ def run_closed_loop(world: World, params: PlannerParams, laser_settings: LaserSe
     params = params.with_changes(laser_x_m=laser_settings.mount_x_m,
                                  laser_y_m=laser_settings.mount_y_m,
                                  laser_yaw_rad=laser_settings.mount_yaw_rad)
-    navigator = Navigator(params)
+    navigator = planner if planner is not None else Navigator(params)
     navigator.set_goal(float(goal[0]), float(goal[1]))
     laser = LaserModel(laser_settings, seed=seed)
     robot = DiffDriveRobot(params.body_radius_m, start)
@@ -135,15 +159,16 @@ def run_closed_loop(world: World, params: PlannerParams, laser_settings: LaserSe
     for cycle in range(n_max + 1):
         pose = robot.pose
         scan = laser.scan(world, pose, stamp_s=t)
-        tic = time.perf_counter()
+        tic = planner_timer()
         output = navigator.step(scan, pose, control_period_s)
-        planner_ms.append(1e3 * (time.perf_counter() - tic))
+        planner_ms.append(1e3 * (planner_timer() - tic))
         cycles += 1
         if output.mode.value != modes[-1][1]:
             modes.append((t, output.mode.value))
             mode_changes += 1
         snap = Snapshot(cycle, t, pose, output)
         snapshots.setdefault('first', snap)
+        snapshots['last'] = snap
         if output.blocking_set and 'first_blocked' not in snapshots:
             snapshots['first_blocked'] = snap
         if cycle in keep_cycles:
@@ -196,7 +221,9 @@ def run_closed_loop(world: World, params: PlannerParams, laser_settings: LaserSe
         trajectory=np.asarray(trajectory),
         subgoal_points=np.asarray(subgoal_points).reshape(-1, 2),
         modes=modes, snapshots=snapshots, cpu_s=time.process_time() - cpu0,
-        max_range_m=laser_settings.max_range_m, params=params)
+        max_range_m=laser_settings.max_range_m, params=params,
+        planner=str(getattr(navigator, 'name', 'nav_subgoal')),
+        planner_ms=np.asarray(planner_ms, dtype=np.float32))
 
 
 def params_for_world(world: World, base: PlannerParams | None = None,

@@ -1,0 +1,81 @@
+"""``nav-subgoal bench``: every planner on a seeded suite of worlds; a table per planner, family.
+
+The markdown table goes to stdout (with ``--json -`` only the JSON does, and the table goes to
+stderr); the progress bar and the wall time go to stderr. The exit code is 0 whatever the
+results, 2 for bad input.
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+import sys
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Declare the options of ``nav-subgoal bench``."""
+    from nav_subgoal.bench.suite import planner_names
+    from nav_subgoal.bench.worlds import FAMILIES
+
+    parser.add_argument('--quick', action='store_true',
+                        help='a few worlds of every family (CI-sized)')
+    parser.add_argument('--seed', type=int, default=0, metavar='N',
+                        help='suite seed: the same worlds for the same seed (default 0)')
+    parser.add_argument('--jobs', type=int, default=0, metavar='N',
+                        help='worker processes (default: every core)')
+    parser.add_argument('--planners', nargs='+', default=None, metavar='P',
+                        choices=planner_names(),
+                        help=f'planners to run (default all: {", ".join(planner_names())})')
+    parser.add_argument('--families', nargs='+', default=None, metavar='F',
+                        choices=list(FAMILIES),
+                        help=f'families to run (default all: {", ".join(FAMILIES)})')
+    parser.add_argument('--worlds', default=None, metavar='DIR',
+                        help='also run every world YAML in DIR (ours or map_server maps with '
+                             'start and goal keys) as family "worlds"')
+    parser.add_argument('--json', default=None, metavar='FILE|-',
+                        help='write {"results": [...]} to FILE, or only it to stdout with -')
+    parser.add_argument('--png', default=None, metavar='FILE',
+                        help='write one PNG of success rates and path ratios')
+    parser.add_argument('--failures', default=None, metavar='DIR',
+                        help='write a plot of every failed run into DIR')
+    parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the bench and print its report."""
+    from nav_subgoal.bench.report import families_table, markdown_table, plot_summary, rows, \
+        write_json
+    from nav_subgoal.bench.suite import run_suite, SuiteConfig
+    from nav_subgoal.bench.userworlds import load_user_cases
+
+    if args.jobs < 0:
+        raise ValueError(f'--jobs: must be >= 0, got {args.jobs}')
+    extra_cases, extra_families, skipped = [], {}, []
+    if args.worlds:
+        extra_cases, extra_families, skipped = load_user_cases(Path(args.worlds))
+        for line in skipped:
+            print(f'nav-subgoal bench: skipped {line}', file=sys.stderr)
+    cfg = SuiteConfig(quick=args.quick, seed=args.seed, jobs=args.jobs, planners=args.planners,
+                      families=args.families,
+                      failures_dir=Path(args.failures) if args.failures else None,
+                      extra_cases=extra_cases, extra_families=extra_families,
+                      progress=not args.no_progress)
+    result = run_suite(cfg)
+    for line in result.skipped:
+        print(f'nav-subgoal bench: skipped {line}', file=sys.stderr)
+    table = rows(result)
+    text = (markdown_table(table) + '\n\n' + families_table(result) + '\n\n' +
+            f'{len(result.records)} runs of {len(result.cases)} worlds in '
+            f'{result.wall_s:.0f} s (worlds drawn and labelled in {result.generate_s:.0f} s), '
+            f'seed {args.seed}{", quick" if args.quick else ""}\n')
+    json_only = args.json == '-'
+    if args.json:
+        out = write_json(table, args.json)
+        if json_only:
+            sys.stdout.write(out)
+    print(text, file=sys.stderr if json_only else sys.stdout, end='')
+    if args.png:
+        print(f'wrote {plot_summary(table, args.png)}', file=sys.stderr)
+    if args.failures:
+        failed = sum(not r.success for r in result.records)
+        print(f'wrote {failed} failure plots into {args.failures}', file=sys.stderr)
+    return 0
