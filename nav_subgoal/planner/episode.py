@@ -42,6 +42,9 @@ class FollowingEpisode:
     arc_m: float = 0.0              # path length travelled in the episode
     winding_rad: float = 0.0        # angle swept around the goal (ccw positive)
     closest_m: float = math.inf     # smallest d(C, G) during the episode
+    # TangentBug's d_followed: the least distance to G of the followed boundaries' points seen
+    # in the episode (and d_min); following ends only for a way closer than this.
+    followed_m: float = math.inf
     _last_xy: np.ndarray = field(default=None, repr=False)
     _last_bearing_rad: float = field(default=math.nan, repr=False)
 
@@ -51,6 +54,13 @@ class FollowingEpisode:
         self._last_xy = self.start_xy.copy()
         self._last_bearing_rad = _bearing(self.start_xy, self.goal_xy)
         self.closest_m = min(self.closest_m, self.d_min_m)
+        self.followed_m = min(self.followed_m, self.d_min_m)
+
+    def saw_boundary(self, points_xy: np.ndarray) -> None:
+        """Fold the points of a followed boundary (or blocking set) into d_followed."""
+        if len(points_xy):
+            d = np.hypot(points_xy[:, 0] - self.goal_xy[0], points_xy[:, 1] - self.goal_xy[1])
+            self.followed_m = min(self.followed_m, float(d.min()))
 
     def advance(self, c_xy: np.ndarray) -> None:
         """Integrate the step from the last position to C (arc length, sweep around G)."""

@@ -32,7 +32,7 @@ import math
 import numpy as np
 
 from nav_subgoal.planner.boundaries import BoundaryField, build_boundary_field
-from nav_subgoal.planner.controller import limit, STOP, track_segment
+from nav_subgoal.planner.controller import limit, STOP, stopping_distance_m, track_segment
 from nav_subgoal.planner.episode import FollowingEpisode, ProgressWatch
 from nav_subgoal.planner.exits import LEFT, RIGHT
 from nav_subgoal.planner.obstacle_points import build_obstacle_point_field, ObstaclePointField
@@ -41,6 +41,7 @@ from nav_subgoal.planner.safety import (
     blocking_boundary,
     hit_obstacle,
     lane_distances,
+    lane_slack_m,
     match_boundary,
     segment_is_safe,
 )
@@ -152,7 +153,7 @@ class Navigator:
         self._reversals = 0
         self._held_side: int | None = None
         self._force_follow = False
-        self._looked_at_ways: list[np.ndarray] = []
+        self._looked_at_ways: list[tuple[np.ndarray, float]] = []
         self._recent_subgoals: list[np.ndarray] = []
         self._watch = ProgressWatch(p.progress_margin_m, p.stall_timeout_s)
 
@@ -252,8 +253,24 @@ class Navigator:
         elif self._reason == BLIND_REASON:
             self._reason = _describe(self._mode)
         command = track_segment(pose, plan.start_xy, plan.subgoal_xy, p, self._command, dt_s,
-                                may_drive=seen)
+                                may_drive=seen, lateral_slack_m=lane_slack_m(
+                                    opf, p, c, plan.subgoal_xy),
+                                brake_at_target=self._brake_at(opf, c, plan.subgoal_xy))
         return self._output(command, opf, obf, d, replanned)
+
+    def _brake_at(self, opf: ObstaclePointField, c: np.ndarray, s: np.ndarray) -> bool:
+        """Return True unless S is a subgoal past which the lane is safe to stop in (rule 7).
+
+        The robot then passes S at speed and re-plans there, instead of stopping at every
+        subgoal; at the goal, and where the lane ends at S, it brakes to stop at S.
+        """
+        if np.array_equal(s, self._goal):
+            return True
+        length = float(np.hypot(*(s - c)))
+        if length < 1e-9:
+            return True
+        beyond = s + (s - c) * (stopping_distance_m(self._params) / length)
+        return not segment_is_safe(opf, self._params, c, beyond)
 
     @property
     def _following(self) -> bool:
@@ -335,18 +352,21 @@ class Navigator:
         self._watch.restart(c, d, self._clock_s, yaw_rad)
 
     def _leave_following(self, opf, obf, c: np.ndarray, d: float) -> bool:
-        """Return True if moving toward the goal would beat d_min by the margin (Step 4(b)).
+        """Return True if moving toward the goal would beat d_followed by the margin (Step 4(b)).
 
         [CG] is safe, or the subgoal that Step 1 would choose from here is closer to the goal
-        than d_min - margin (this is how a pocket that holds the goal is entered once seen).
+        than d_followed - margin, where d_followed (TangentBug's) is the least distance to the
+        goal of d_min and of the followed boundaries' points seen in the episode. So a pocket
+        that holds the goal is entered once the goal is seen through its mouth, while a dead
+        end that only looks closer than d_min (the inside of a U seen from its mouth) is not.
         """
         p = self._params
-        target = self._d_min - p.progress_margin_m
-        if target <= 0.0:
-            return False
         blocked = blocking_boundary(opf, obf, p, c, self._goal)
         if blocked is None:
             return True
+        target = self._episode.followed_m - p.progress_margin_m
+        if target <= 0.0:
+            return False
         exits = ExitCache(opf, obf, p, c)   # both sides share one cycle's exits
         pairs = tuple(q for q in (subgoal_pair(opf, obf, p, c, blocked[0], side, exits)
                                   for side in self._strategy_sides()) if not q.closed)
@@ -390,7 +410,7 @@ class Navigator:
                 if force_follow and self._reason_time_s != self._clock_s:   # not a stall
                     self._say(f'no progress toward the goal for {p.progress_timeout_s:g} s: '
                               'following the boundary')
-            return self._set_plan(opf, c, pairs, chosen)
+            return self._set_plan(opf, obf, c, pairs, chosen)
         closer = self._look_closer(opf, c, min(d, self._d_min) - p.progress_margin_m)
         if closer is not None:   # Step 4(b) toward a way that may open when seen from closer
             self._start_moving(c, d, yaw_rad)
@@ -427,7 +447,7 @@ class Navigator:
                     c, d, other[0].subgoal_xy, yaw_rad, 'subgoals went back and forth'):
                 pairs = other
         self._remember_subgoal(pairs[0].subgoal_xy)
-        return self._set_plan(opf, c, pairs, pairs[0])
+        return self._set_plan(opf, obf, c, pairs, pairs[0])
 
     def _choose(self, pairs: tuple[SubgoalPair, ...]) -> SubgoalPair:
         """Pick the subgoal closer to the goal; the held side wins within the hysteresis.
@@ -540,21 +560,38 @@ class Navigator:
         if exact is None:
             return None
         s, anchor = exact
-        key = s if anchor is None else anchor
-        if float(np.hypot(*(s - self._goal))) >= bound_m or self._looked_at(key):
+        if float(np.hypot(*(s - self._goal))) >= bound_m:
             return None
+        key = np.array(s if anchor is None else anchor, dtype=float)
         reach = _farthest_safe(opf, p, c, s, back_off_m=p.effective_radius_m)
         if float(np.hypot(*(reach - c))) <= p.subgoal_tolerance_m:
-            self._looked_at_ways.append(np.array(key, dtype=float))
+            reach = c                          # no closer look is possible from here
+        nearest = float(np.hypot(*(reach - key)))
+        if not self._closer_look(key, nearest) or reach is c:
             return None
         return _Plan(reach, anchor, 0.0, c.copy())
 
-    def _looked_at(self, xy: np.ndarray) -> bool:
-        """Return True if a way near xy (within rho) was approached as far as it can be."""
-        rho = self._params.rho_m
-        return any(float(np.hypot(*(xy - w))) < rho for w in self._looked_at_ways)
+    def _closer_look(self, key: np.ndarray, distance_m: float) -> bool:
+        """Record how near a way (its obstacle point, within rho) is looked at from.
 
-    def _set_plan(self, opf: ObstaclePointField, c: np.ndarray, pairs, chosen) -> _Plan:
+        Return True only if this look is nearer than every earlier look at the same way by
+        progress_margin_m: each way is approached while that makes progress, so looking closer
+        cannot go on for ever (each run keeps its own record).
+        """
+        p = self._params
+        for k, (xy, best) in enumerate(self._looked_at_ways):
+            if float(np.hypot(*(key - xy))) < p.rho_m:
+                if distance_m >= best - p.progress_margin_m:
+                    return False
+                self._looked_at_ways[k] = (xy, distance_m)
+                return True
+        self._looked_at_ways.append((key, distance_m))
+        return True
+
+    def _set_plan(self, opf: ObstaclePointField, obf: BoundaryField, c: np.ndarray, pairs,
+                  chosen: SubgoalPair) -> _Plan:
+        if self._episode is not None:       # d_followed: the blocking set B is followed
+            self._episode.saw_boundary(opf.points_xy[np.isin(obf.labels, chosen.blocking_set)])
         o = chosen.obstacle_index
         self._plan = _Plan(chosen.subgoal_xy.copy(), opf.points_xy[o].copy(),
                            float(opf.uncertainty_m[o]), c.copy(), pairs, chosen)

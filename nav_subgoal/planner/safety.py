@@ -83,6 +83,19 @@ def unsafe_indices(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndar
     return indices[inside]
 
 
+def lane_slack_m(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarray,
+                 s_xy: np.ndarray) -> float:
+    """Return min_i (dist(O_i, [CS]) - (r + u_i)): how far the disc may stray from [CS] (Sec. 3).
+
+    Negative when [CS] is unsafe; +inf with no points.
+    """
+    if opf.size == 0:
+        return float('inf')
+    d = lane_distances(opf.points_xy, np.asarray(c_xy, dtype=float),
+                       np.asarray(s_xy, dtype=float))
+    return float(np.min(d - opf.expanded_radius_m(params)))
+
+
 def segment_is_safe(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarray,
                     s_xy: np.ndarray, open_lane: bool = False,
                     subset: np.ndarray | None = None) -> bool:
