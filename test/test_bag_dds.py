@@ -77,6 +77,12 @@ def test_played_bag_drives_planner_node_the_same_way():
     assert 'moving_to_goal' in modes
 
 
+def _last_scan_s(bag) -> float:
+    """Return the stamp of the bag's last /scan, s."""
+    return max(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+               for _, _, m in read_messages(bag, ['/scan']))
+
+
 def test_player_in_process_with_clock_offset_and_rate():
     from rosgraph_msgs.msg import Clock
     from rclpy.qos import qos_profile_sensor_data
@@ -84,11 +90,12 @@ def test_player_in_process_with_clock_offset_and_rate():
 
     from bagutil import BAGS
     from nav_subgoal.bag.player import BagPlayer
+    offset = _last_scan_s(BAGS / 'u_trap_sick180.mcap') - 10.0     # the last 10 s of the bag
     with rosutil.probe(rosutil.new_domain_id()) as probe:
         scans = probe.collect(LaserScan, '/replayed/scan', qos_profile_sensor_data)
         clock = probe.collect(Clock, '/clock', QoSProfile(depth=10))
         player = BagPlayer(probe.node, BAGS / 'u_trap_sick180.mcap', rate=4.0,
-                           start_offset_s=20.0, publish_clock=True, topics=['/scan'],
+                           start_offset_s=offset, publish_clock=True, topics=['/scan'],
                            remap={'/scan': '/replayed/scan'}, wait_for_subscribers_s=5.0)
         player.start()
         assert probe.spin_until(lambda: player.done, 20.0)
@@ -97,12 +104,12 @@ def test_player_in_process_with_clock_offset_and_rate():
         assert player.error is None
         stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in scans]
         assert len(stamps) >= 0.8 * player.published['/scan'] > 0
-        assert min(stamps) >= 20.0 - 1e-6 and stamps == sorted(stamps)
+        assert min(stamps) >= offset - 1e-6 and stamps == sorted(stamps)
         # 4x: about 10 s of bag in about 2.5 s of wall time.
         wall = scans[-1][0] - scans[0][0]
         assert 1.5 < wall < 4.0, wall
         ticks = [m.clock.sec + 1e-9 * m.clock.nanosec for _, m in clock]
-        assert ticks and min(ticks) >= 20.0 - 1e-6 and max(ticks) >= 29.0
+        assert ticks and min(ticks) >= offset - 1e-6 and max(ticks) >= offset + 9.0
         assert [m.ranges[0] for _, m in scans[:1]] and len(scans[0][1].ranges) == 361
 
 
@@ -113,7 +120,8 @@ def test_topic_recorder_records_what_the_player_plays(tmp_path):
     with rosutil.probe(rosutil.new_domain_id()) as probe:
         rec = TopicRecorder(probe.node, tmp_path / 'live', {'/scan': 'sensor_msgs/msg/LaserScan',
                                                             '/odom': 'nav_msgs/msg/Odometry'})
-        player = BagPlayer(probe.node, BAGS / 'default_world', rate=5.0, start_offset_s=15.0,
+        offset = _last_scan_s(BAGS / 'default_world') - 10.0
+        player = BagPlayer(probe.node, BAGS / 'default_world', rate=5.0, start_offset_s=offset,
                            topics=['/scan', '/odom'], wait_for_subscribers_s=5.0).start()
         assert probe.spin_until(lambda: player.done, 20.0)
         probe.spin_for(0.3)
@@ -122,7 +130,7 @@ def test_topic_recorder_records_what_the_player_plays(tmp_path):
         path = rec.close()
     recorded = read_messages(path, ['/scan'])
     played = [m for t, _, m in read_messages(BAGS / 'default_world', ['/scan'])
-              if m.header.stamp.sec >= 15]
+              if m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec >= offset]
     assert len(recorded) >= 0.8 * len(played) > 50
     stamps = {(m.header.stamp.sec, m.header.stamp.nanosec) for _, _, m in recorded}
     assert stamps <= {(m.header.stamp.sec, m.header.stamp.nanosec) for m in played}
