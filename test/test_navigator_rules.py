@@ -70,13 +70,14 @@ def test_shuttling_along_a_wall_or_circling_beside_the_goal_is_no_lap():
     assert not episode.lap_complete(loop[-1], 0.3)
 
 
-def test_a_turn_and_a_half_round_the_goal_is_a_lap_anywhere():
-    goal = np.zeros(2)
+def test_winding_round_the_goal_without_coming_back_is_no_lap():
+    goal = np.zeros(2)                   # out of a spiral that holds the goal: 1.6 turns
     a = np.linspace(0.0, 3.2 * math.pi, 300)
     spiral = np.column_stack(((1 + 0.2 * a) * np.cos(a), (1 + 0.2 * a) * np.sin(a)))
     episode = FollowingEpisode(LEFT, 1.0, spiral[0], goal)
     walk(episode, spiral)
-    assert episode.lap_complete(spiral[-1], 0.3)
+    assert abs(episode.winding_rad) > FULL_TURN_RAD
+    assert not episode.lap_complete(spiral[-1], 0.3)
 
 
 # -- progress and stalls ---------------------------------------------------------------------

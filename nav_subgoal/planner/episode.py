@@ -21,9 +21,6 @@ import math
 import numpy as np
 
 FULL_TURN_RAD = 2.0 * math.pi
-# A lap that has swept this much more than a full turn around the goal counts even if the
-# robot does not pass within the return radius of the start again (noise moved its path).
-LAP_OVERSHOOT_RAD = math.pi
 ANGLE_ROUNDING_RAD = 1e-9   # a sum of many small sweeps may fall short of 2 pi by rounding
 
 
@@ -77,13 +74,12 @@ class FollowingEpisode:
     def lap_complete(self, c_xy: np.ndarray, return_radius_m: float) -> bool:
         """Return True once the path has gone round the goal and back to where it began.
 
-        A full turn around G (|winding| >= 2 pi) that returns within ``return_radius_m`` of the
-        start, or a turn and a half anywhere; the caller checks that the episode never got
-        closer than d_min (it would have left following otherwise).
+        A full turn around G (|winding| >= 2 pi), then a return within ``return_radius_m`` of
+        the start: a path that winds round the goal without closing on itself (out of a spiral
+        that holds the goal, say) is no lap. The caller re-arms the episode whenever the robot
+        gets closer than d_min, so a lap never got closer.
         """
         turned = abs(self.winding_rad) + ANGLE_ROUNDING_RAD
-        if turned >= FULL_TURN_RAD + LAP_OVERSHOOT_RAD:
-            return True
         back = math.hypot(c_xy[0] - self.start_xy[0], c_xy[1] - self.start_xy[1])
         return turned >= FULL_TURN_RAD and back <= return_radius_m
 
