@@ -8,7 +8,7 @@ from scenes import box, cast, clearance, drive, integrate, polyline
 from nav_subgoal.planner.navigator import BLIND_REASON, Navigator
 from nav_subgoal.planner.obstacle_points import ScanError
 from nav_subgoal.planner.params import ParameterError, PlannerParams
-from nav_subgoal.planner.types import LaserScan, Mode, Pose2D
+from nav_subgoal.planner.types import LaserScan, Mode, Pose2D, VelocityCommand
 
 WALL = polyline((1.5, -1.0), (1.5, 1.2))
 U_TRAP = polyline((0.0, -1.0), (2.0, -1.0), (2.0, 1.0), (0.0, 1.0))   # open toward -x
@@ -56,11 +56,14 @@ def test_u_trap_starts_boundary_following_records_d_min_and_escapes(strategy, mo
     assert r['modes'][0] is mode       # every exit of the trap leads away from the goal
     first = r['outputs'][0]
     assert first.d_min_m == pytest.approx(np.hypot(3.5 - 0.8, 0.0))
-    # it leaves boundary following only once closer than d_min (Step 4(b))
+    # it leaves boundary following only once moving toward the goal gets closer than d_min
+    # (Step 4(b)): the subgoal it then takes is closer to the goal than d_min by the margin
     i = next(k for k, m in enumerate(r['modes']) if m is Mode.MOVING_TO_GOAL)
-    assert r['outputs'][i].distance_to_goal_m < first.d_min_m
-    assert Mode.FOLLOWING_RIGHT if strategy == 'left' else Mode.FOLLOWING_LEFT \
-        not in r['mode_set']
+    leave = r['outputs'][i]
+    assert 'approaching to look again' in leave.reason or \
+        np.hypot(*(leave.subgoal_xy - [3.5, 0.0])) < first.d_min_m - nav.params.progress_margin_m
+    other = Mode.FOLLOWING_RIGHT if strategy == 'left' else Mode.FOLLOWING_LEFT
+    assert other not in r['mode_set']
 
 
 def test_direction_is_fixed_for_the_whole_following_episode():
@@ -68,15 +71,17 @@ def test_direction_is_fixed_for_the_whole_following_episode():
     assert r['final'] is Mode.GOAL_REACHED
     assert Mode.FOLLOWING_RIGHT not in r['mode_set']
     d_mins = [o.d_min_m for o in r['outputs'] if o.mode is Mode.FOLLOWING_LEFT]
-    assert d_mins and all(d == d_mins[0] for d in d_mins)   # recorded once per episode
+    assert d_mins and all(b <= a for a, b in zip(d_mins, d_mins[1:]))   # never grows
 
 
 @pytest.mark.parametrize('strategy', ['left', 'right', 'closer'])
 def test_enclosed_goal_is_reported_unreachable(strategy):
     _, r = run(box(2.0, -1.0, 4.0, 1.0), Pose2D(), (3.0, 0.0), strategy)
     assert r['final'] is Mode.UNREACHABLE
-    assert 'came back' in r['outputs'][-1].reason
-    assert not r['contact']
+    reason = r['outputs'][-1].reason
+    assert 'went round the goal' in reason and not r['contact']
+    lap_m = float(reason.split('a lap of ')[1].split(' m')[0])
+    assert lap_m > 8.0               # at least the 2 m x 2 m box's perimeter: a whole lap
 
 
 def test_goal_inside_an_obstacles_expanded_circle_is_unreachable_at_once():
@@ -119,7 +124,6 @@ def test_turns_in_place_before_driving_and_respects_limits():
     assert np.all(np.abs(v) <= p.max_linear_speed_mps + 1e-12)
     assert np.all(np.abs(w) <= p.max_angular_speed_radps + 1e-12)
     assert np.all(np.diff(np.abs(v)) <= p.max_linear_accel_mps2 * 0.1 + 1e-9)
-    assert np.all(v[np.abs(w) > 0.5] == 0.0)     # fast turns happen in place
 
 
 def test_limited_field_of_view_never_drives_into_the_unseen_sector():
@@ -209,7 +213,8 @@ def test_an_empty_scan_drives_straight_to_the_goal():
 
 def test_leaves_following_only_where_moving_toward_the_goal_makes_progress():
     # Fig. 7: "Is subgoal closer to goal?" decides between moving toward the goal and
-    # following; a robot closer than d_min whose way to the goal is still blocked keeps
+    # following: following ends where the subgoal of Step 1 is closer to the goal than d_min
+    # by the margin; a robot closer than d_min whose way to the goal is still blocked keeps
     # following (with the new, smaller d_min) instead of turning back.
     _, r = run(SPIRAL, Pose2D(), (3.0, 0.0), 'right')
     assert r['final'] is Mode.GOAL_REACHED
@@ -217,8 +222,9 @@ def test_leaves_following_only_where_moving_toward_the_goal_makes_progress():
     for prev, out in zip(outs, outs[1:]):
         if prev.mode in (Mode.FOLLOWING_LEFT, Mode.FOLLOWING_RIGHT) and \
                 out.mode is Mode.MOVING_TO_GOAL:
-            assert out.distance_to_goal_m < prev.d_min_m
-            assert np.hypot(*(out.subgoal_xy - [3.0, 0.0])) < out.distance_to_goal_m
+            to_goal = np.hypot(*(out.subgoal_xy - [3.0, 0.0]))
+            assert to_goal < prev.d_min_m - PlannerParams().progress_margin_m
+            assert to_goal < out.distance_to_goal_m
     d_mins = [o.d_min_m for o in outs if o.mode is Mode.FOLLOWING_RIGHT]
     assert all(b <= a for a, b in zip(d_mins, d_mins[1:]))   # d_min never grows
 
@@ -389,3 +395,41 @@ def test_contact_recovery_when_started_or_pushed_into_a_corner_never_nears_a_wal
         assert least[k + 1] >= least[k] - 1e-9, (k, least[k], least[k + 1])
     assert modes[-1] is Mode.GOAL_REACHED
     assert min(least) > nav.params.body_radius_m
+
+
+def test_drives_while_turning_only_as_far_as_the_lanes_slack_allows():
+    from nav_subgoal.planner.controller import (
+        MAX_DRIVING_TURN_RAD,
+        SLACK_SHARE,
+        TURN_GAIN,
+        track_segment,
+    )
+    p = PlannerParams()
+    moving = VelocityCommand(p.max_linear_speed_mps, 0.0)
+    start, target = np.zeros(2), np.array([2.0, 0.0])
+    for yaw in (0.2, 0.5, 1.0):
+        pose = Pose2D(0.0, 0.0, yaw)
+        in_place = track_segment(pose, start, target, p, moving, 0.1, lateral_slack_m=0.0)
+        assert in_place.linear_mps == 0.0 and in_place.angular_radps < 0.0
+        slack = 0.05
+        cmd = track_segment(pose, start, target, p, moving, 0.1, lateral_slack_m=slack)
+        excursion = yaw / TURN_GAIN + yaw ** 2 / (2 * p.max_angular_speed_radps)
+        if yaw > MAX_DRIVING_TURN_RAD:
+            assert cmd.linear_mps == 0.0
+        else:
+            assert 0.0 < cmd.linear_mps <= SLACK_SHARE * slack / excursion + 1e-12
+            assert cmd.linear_mps * excursion <= 0.5 * slack + 1e-12   # within half the slack
+    wide = track_segment(Pose2D(0.0, 0.0, 0.2), start, target, p, moving, 0.1,
+                         lateral_slack_m=1.0)
+    assert wide.linear_mps == pytest.approx(p.max_linear_speed_mps)
+
+
+def test_passes_a_subgoal_at_speed_only_when_told_the_lane_beyond_it_is_safe():
+    from nav_subgoal.planner.controller import track_segment
+    p = PlannerParams()
+    moving = VelocityCommand(p.max_linear_speed_mps, 0.0)
+    near = track_segment(Pose2D(), np.zeros(2), np.array([0.05, 0.0]), p, moving, 0.025)
+    through = track_segment(Pose2D(), np.zeros(2), np.array([0.05, 0.0]), p, moving, 0.025,
+                            brake_at_target=False)
+    assert near.linear_mps == pytest.approx(math.sqrt(2 * p.max_linear_accel_mps2 * 0.05))
+    assert through.linear_mps == pytest.approx(p.max_linear_speed_mps)

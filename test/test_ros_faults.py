@@ -376,7 +376,7 @@ def test_scans_at_200_hz_for_a_minute_grow_neither_memory_nor_latency():
             probe.spin_for(45.0)
             rss1 = _rss_kb(planner.proc.pid)
             rate1, lat1 = window(5.0)
-            assert status()['outcome'] == 'active', status()
+            assert status()['outcome'] == 'active', (status(), planner.output()[-3000:])
             print(f'200 Hz for a minute: RSS {rss0} -> {rss1} kB, cmd_vel {rate0:.0f} -> '
                   f'{rate1:.0f} Hz, median latency {lat0 * 1e3:.2f} -> {lat1 * 1e3:.2f} ms')
             assert rss1 - rss0 < 20_000, (rss0, rss1)            # kB: no growth per scan
