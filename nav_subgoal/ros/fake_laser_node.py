@@ -28,8 +28,8 @@ with ``replay_loop``, from ``replay_start_offset_s``, with /clock (bag time) whe
 Parameters: ``mode`` (``sim`` or ``replay``), ``world_file`` (our world
 YAML or a map_server map YAML; '' = the default world), ``seed``, the scanner settings
 (``beams``, ``fov_deg``, ``max_range_m``, ``min_range_m``, ``noise_sigma_m``, ``dropout_prob``,
-``mount_x_m``, ``mount_y_m``, ``mount_yaw_rad``: when not given, the world file's ``laser:``
-values, else the simulator's defaults), ``robot_radius_m`` (else the world's
+``spurious_prob``, ``mount_x_m``, ``mount_y_m``, ``mount_yaw_rad``: when not given, the world
+file's ``laser:`` values, else the simulator's defaults), ``robot_radius_m`` (else the world's
 ``robot.body_radius_m``), ``scan_rate_hz``, ``odom_rate_hz``, ``cmd_vel_timeout_s``, the frames,
 ``publish_clock``, ``publish_goal`` and ``publish_tf`` (/tf odom -> base_link and /tf_static
 base_link -> laser, for RViz, when tf2_msgs is installed: a full ROS install has it, the PyPI
@@ -116,6 +116,8 @@ LASER_PARAMS = {
     'min_range_m': (Parameter.Type.DOUBLE, 'Smallest range; below it a beam reads -inf, m.'),
     'noise_sigma_m': (Parameter.Type.DOUBLE, 'Gaussian range noise, m.'),
     'dropout_prob': (Parameter.Type.DOUBLE, 'Probability that a beam reads NaN.'),
+    'spurious_prob': (Parameter.Type.DOUBLE, 'Probability that a beam returns short (uniform '
+                      'between min_range_m and its true range).'),
     'mount_x_m': (Parameter.Type.DOUBLE, 'Laser mount x in base_link, m.'),
     'mount_y_m': (Parameter.Type.DOUBLE, 'Laser mount y in base_link, m.'),
     'mount_yaw_rad': (Parameter.Type.DOUBLE, 'Laser mount yaw in base_link, rad.'),

@@ -36,6 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='Gaussian range noise sigma (m)')
     parser.add_argument('--dropout', type=float, default=None, metavar='P',
                         help='probability that a beam is dropped (NaN)')
+    parser.add_argument('--spurious', type=float, default=None, metavar='P',
+                        help='probability that a beam returns short (a spurious return)')
     parser.add_argument('--seed', type=int, default=0, metavar='N',
                         help='random seed of the laser noise (default 0)')
     parser.add_argument('--start', type=float, nargs=3, default=None, metavar=('X', 'Y', 'YAW'),
@@ -84,6 +86,7 @@ def run(args: argparse.Namespace) -> int:
                             ('--fov', args.fov, {'positive': True}),
                             ('--noise', args.noise, {'low': 0.0}),
                             ('--dropout', args.dropout, {'low': 0.0}),
+                            ('--spurious', args.spurious, {'low': 0.0}),
                             ('--goal-tolerance', args.goal_tolerance, {'positive': True}),
                             ('--max-time', args.max_time, {'positive': True}),
                             ('--period', args.period, {'positive': True})):
@@ -99,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
                               max_linear_speed_mps=args.max_speed)
     laser = laser_for_world(world, max_range_m=args.max_range, beams=args.beams,
                             fov_deg=args.fov, noise_sigma_m=args.noise,
-                            dropout_prob=args.dropout)
+                            dropout_prob=args.dropout, spurious_prob=args.spurious)
     start = Pose2D(*args.start) if args.start is not None else None
     goal = tuple(args.goal) if args.goal is not None else None
     json_only = args.json == '-'

@@ -4,6 +4,8 @@ Beams run counter-clockwise from ``angle_min = -fov/2`` (Sec. 2: indices counter
 A 360 degree scanner uses the increment 2 pi / N so that its first and last beams do not
 coincide; a narrower one spreads N beams over [-fov/2, +fov/2]. Ranges follow REP 117:
 +inf = no return within max range, -inf = closer than min range, NaN = dropout (invalid).
+Besides Gaussian range noise and dropouts, a beam may return short (``spurious_prob``): dust,
+rain, a mixed pixel at an edge give a reading anywhere between min_range and the true range.
 """
 from __future__ import annotations
 
@@ -33,6 +35,7 @@ class LaserSettings:
     min_range_m: float = 0.05
     noise_sigma_m: float = 0.0
     dropout_prob: float = 0.0
+    spurious_prob: float = 0.0      # a beam reads uniform in [min_range, true range) instead
     mount_x_m: float = 0.0
     mount_y_m: float = 0.0
     mount_yaw_rad: float = 0.0
@@ -42,7 +45,7 @@ class LaserSettings:
             raise LaserSettingsError(f'beams: must be an integer >= 2, got {self.beams!r}')
         object.__setattr__(self, 'beams', int(self.beams))
         for name in ('fov_deg', 'max_range_m', 'min_range_m', 'noise_sigma_m', 'dropout_prob',
-                     'mount_x_m', 'mount_y_m', 'mount_yaw_rad'):
+                     'spurious_prob', 'mount_x_m', 'mount_y_m', 'mount_yaw_rad'):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or \
                     not math.isfinite(value):
@@ -56,9 +59,10 @@ class LaserSettings:
                                      f'({self.min_range_m}), got {self.max_range_m!r}')
         if self.noise_sigma_m < 0.0:
             raise LaserSettingsError(f'noise_sigma_m: must be >= 0, got {self.noise_sigma_m!r}')
-        if not 0.0 <= self.dropout_prob < 1.0:
-            raise LaserSettingsError(f'dropout_prob: must be in [0, 1), got '
-                                     f'{self.dropout_prob!r}')
+        for name in ('dropout_prob', 'spurious_prob'):
+            if not 0.0 <= getattr(self, name) < 1.0:
+                raise LaserSettingsError(f'{name}: must be in [0, 1), got '
+                                         f'{getattr(self, name)!r}')
 
     @property
     def full_circle(self) -> bool:
@@ -89,7 +93,7 @@ class LaserSettings:
 
 
 class LaserModel:
-    """Scan a world from a robot pose, with Gaussian range noise and dropouts (seeded)."""
+    """Scan a world from a robot pose, with range noise, spurious returns, dropouts (seeded)."""
 
     def __init__(self, settings: LaserSettings | None = None, seed: int | None = 0):
         self.settings = settings if settings is not None else LaserSettings()
@@ -107,6 +111,11 @@ class LaserModel:
             ranges[hit] += noise[hit]
         ranges[hit & (ranges > st.max_range_m)] = np.inf
         ranges[hit & (ranges < st.min_range_m)] = -np.inf
+        if st.spurious_prob > 0.0:
+            short = self.rng.random(ranges.shape) < st.spurious_prob
+            far = np.minimum(np.where(np.isfinite(true), true, st.max_range_m), st.max_range_m)
+            spurious = st.min_range_m + self.rng.random(ranges.shape) * (far - st.min_range_m)
+            ranges[short] = spurious[short]
         if st.dropout_prob > 0.0:
             ranges[self.rng.random(ranges.shape) < st.dropout_prob] = np.nan
         return LaserScan(angle_min_rad=st.angle_min_rad,

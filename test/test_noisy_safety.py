@@ -1,0 +1,41 @@
+"""A small seeded subset of benchmarks/noisy_safety.py (issue 11, item 7): zero contacts.
+
+The benchmark runs 540 noisy closed-loop runs over the bench's families and prints the figures;
+CI runs 8 of them with sigma 3 cm and 2 % dropouts, the planner told sigma: four with 5 %
+spurious short returns (the issue's worst noise; the planner mostly refuses to move, see the
+benchmark's figures) and four without, in which it drives close to the obstacles. The assertion
+is the safety one: the body never touches an obstacle.
+"""
+import importlib.util
+from pathlib import Path
+import sys
+
+BENCHMARK = Path(__file__).resolve().parents[1] / 'benchmarks' / 'noisy_safety.py'
+
+
+def _benchmark():
+    spec = importlib.util.spec_from_file_location('noisy_safety', BENCHMARK)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module            # its dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+# (family, world index): small worlds where the robot drives close to the obstacles.
+WORLDS = (('stress', 1), ('traps', 0), ('corridor', 0), ('unreachable', 1))
+
+
+def test_a_seeded_subset_of_the_noisy_runs_has_no_contact():
+    bench = _benchmark()
+    runs = [bench.NoisyRun(family, index, 0.03, 0, 0.02, spurious)
+            for spurious in (0.05, 0.0) for family, index in WORLDS]
+    outcomes = [bench.run_noisy(run) for run in runs]
+    assert all(o.contacts == 0 and o.outcome != 'collision' for o in outcomes), \
+        [(o.case_id, o.outcome, o.reason) for o in outcomes]
+    assert all(o.min_clearance_m > 0.0 for o in outcomes)
+    totals = bench.tally(outcomes)[('total', '')]
+    assert totals['runs'] == 8 and totals['contacts'] == 0
+    # without spurious returns the robot drives: the runs above are not all stopped at once
+    driven = [o for o in outcomes if o.run.spurious == 0.0]
+    assert sum(o.outcome == 'reached' for o in driven) >= 2
+    assert min(o.min_clearance_m for o in driven) < 0.25     # m of the body, at 3 sigma = 9 cm
