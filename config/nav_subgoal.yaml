@@ -35,7 +35,7 @@ planner_node:
     watchdog_rate_hz: 50.0
     odom_frame: odom
     base_frame: base_link
-    laser_frame: ''           # '' accepts scans in any frame
+    laser_frame: ''           # '' = the first scan's frame; scans in another are refused
     use_stamped_cmd_vel: false
     markers_rate_hz: 5.0      # only while someone subscribes to ~/markers or ~/path
     status_rate_hz: 5.0

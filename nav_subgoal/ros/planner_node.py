@@ -100,7 +100,7 @@ NODE_PARAMS = (
               (20.0, 1000.0), read_only=True),
     NodeParam('odom_frame', 'odom', 'Frame of odometry, goals, markers and paths.'),
     NodeParam('base_frame', 'base_link', 'Robot body frame (goals may be given in it).'),
-    NodeParam('laser_frame', '', "Expected scan frame_id; '' accepts any."),
+    NodeParam('laser_frame', '', "Expected scan frame_id; '' = the first scan's frame."),
     NodeParam('use_stamped_cmd_vel', False, 'Publish cmd_vel as TwistStamped, not Twist.',
               read_only=True),
     NodeParam('markers_rate_hz', 5.0, 'Rate of ~/markers and ~/path when subscribed, Hz '
