@@ -18,6 +18,12 @@ planner_node:
     heading_tolerance_rad: 0.05
     strategy: left            # left | right | closer
     scan_memory_s: 10.0       # <360 degree scanners: remember the unseen sector (0 = off)
+    # Remembered obstacle field and safe subgoal graph (planning over everything seen).
+    memory_spacing_factor: 0.125  # thinning cell = factor * r
+    memory_radius_m: 50.0
+    memory_max_points: 200000     # an integer
+    memory_corner_step_rad: 0.35
+    memory_edge_max_m: 8.0
     # Laser mount: pose of the scan's frame in base_link.
     laser_x_m: 0.0
     laser_y_m: 0.0

@@ -38,6 +38,17 @@ class PlannerParams:
     strategy: str = 'left'
     # Seconds to remember returns in the sector a <360 degree scanner cannot see (0 = off).
     scan_memory_s: float = 10.0
+    # The remembered obstacle field and the safe subgoal graph (planner/obstacle_memory.py,
+    # planner/subgoal_graph.py). Thinning cell = memory_spacing_factor * r: 1/8 keeps every
+    # seen return within sqrt(2) r / 8 = 0.18 r of its cell's remembered point, far below
+    # rho = 2 r (eq. 4 joins the remembered points as it joins a scan's).
+    memory_spacing_factor: float = 0.125
+    memory_radius_m: float = 50.0          # points farther from C than this are forgotten
+    memory_max_points: int = 200_000       # at most this many remembered points (the farthest go)
+    # A boundary that turns convexly gets a subgoal node every this much turning (Sec. 5 exits
+    # around corners and round obstacles).
+    memory_corner_step_rad: float = 0.35
+    memory_edge_max_m: float = 8.0         # longest node-to-node edge tried first by the search
     # Mounting pose of the laser on the robot (base_link), as in Sec. 8 (off-centre sensor).
     laser_x_m: float = 0.0
     laser_y_m: float = 0.0
@@ -56,6 +67,11 @@ class PlannerParams:
         """Return the partition constant rho (eq. 5)."""
         return self.rho_factor * self.effective_radius_m
 
+    @property
+    def memory_spacing_m(self) -> float:
+        """Return the thinning cell of the remembered obstacle field (one point per cell)."""
+        return self.memory_spacing_factor * self.effective_radius_m
+
     def validate(self) -> None:
         """Raise ParameterError naming the first invalid parameter."""
         for f in fields(self):
@@ -72,13 +88,23 @@ class PlannerParams:
         positive = ('body_radius_m', 'exit_clearance_m', 'rho_factor', 'goal_tolerance_m',
                     'subgoal_tolerance_m', 'max_linear_speed_mps', 'max_angular_speed_radps',
                     'max_linear_accel_mps2', 'max_angular_accel_radps2',
-                    'heading_tolerance_rad')
+                    'heading_tolerance_rad', 'memory_spacing_factor', 'memory_radius_m',
+                    'memory_corner_step_rad', 'memory_edge_max_m')
         for name in positive:
             if getattr(self, name) <= 0.0:
                 raise ParameterError(name, f'must be > 0, got {getattr(self, name)!r}')
         for name in ('safety_clearance_m', 'extra_range_uncertainty_m', 'scan_memory_s'):
             if getattr(self, name) < 0.0:
                 raise ParameterError(name, f'must be >= 0, got {getattr(self, name)!r}')
+        if not isinstance(self.memory_max_points, int) or self.memory_max_points < 1:
+            raise ParameterError('memory_max_points',
+                                 f'must be an integer >= 1, got {self.memory_max_points!r}')
+        if self.memory_spacing_factor > 0.5 * self.rho_factor:
+            raise ParameterError('memory_spacing_factor',
+                                 f'must be <= rho_factor / 2 ({0.5 * self.rho_factor:g}): the '
+                                 f'thinning cell must stay well below rho')
+        if self.memory_corner_step_rad > math.pi / 2:
+            raise ParameterError('memory_corner_step_rad', 'must be <= pi/2')
         if self.heading_tolerance_rad >= math.pi / 2:
             raise ParameterError('heading_tolerance_rad', 'must be < pi/2')
         if self.exit_clearance_m >= self.effective_radius_m:

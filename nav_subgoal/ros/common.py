@@ -49,6 +49,16 @@ FIELD_DOCS: dict[str, tuple[str, tuple[float, float] | None]] = {
     'strategy': ('Which way round a blocking obstacle: ' + ', '.join(STRATEGIES) + '.', None),
     'scan_memory_s': ('How long returns are remembered in the sector a scanner of less than '
                       '360 degrees cannot see (0 = off), s.', (0.0, 3600.0)),
+    'memory_spacing_factor': ('Remembered obstacle field: thinning cell = factor * r (one point '
+                              'per cell; <= rho_factor / 2).', (0.01, 10.0)),
+    'memory_radius_m': ('Remembered points farther than this from the robot are forgotten, m.',
+                        (0.1, 1.0e6)),
+    'memory_max_points': ('At most this many remembered points (the farthest are forgotten).',
+                          (1, 100_000_000)),
+    'memory_corner_step_rad': ('Subgoal graph: a node every this much convex turning of a '
+                               'boundary, rad.', (0.01, math.pi / 2)),
+    'memory_edge_max_m': ('Subgoal graph: longest node-to-node edge tried first (all are tried '
+                          'before a goal is called unreachable), m.', (0.1, 1.0e6)),
     'laser_x_m': ('Laser mount: x of the laser frame in base_link, m.', (-10.0, 10.0)),
     'laser_y_m': ('Laser mount: y of the laser frame in base_link, m.', (-10.0, 10.0)),
     'laser_yaw_rad': ('Laser mount: yaw of the laser frame in base_link, rad.',
@@ -95,8 +105,6 @@ def declare_planner_params(node: Node) -> None:
         default = getattr(defaults, f.name)
         text, value_range = FIELD_DOCS.get(f.name, (f.name.replace('_', ' '), None))
         constraints = ('one of ' + ', '.join(STRATEGIES)) if f.name == 'strategy' else ''
-        if isinstance(default, int) and not isinstance(default, bool):
-            default = float(default)
         node.declare_parameter(f.name, default,
                                descriptor(f.name, default, text, value_range,
                                           constraints=constraints))

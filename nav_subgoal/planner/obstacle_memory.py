@@ -1,0 +1,416 @@
+"""A remembered obstacle field: the obstacle points of past scans, kept in odom (an extension).
+
+The paper's planner forgets each scan (Sec. 2 builds Omega from one scan). This keeps the
+returns of every scan as an obstacle point field of its own, so that the subgoal graph
+(subgoal_graph.py) can plan over everything seen:
+
+- **Thinning.** One point per square cell of ``params.memory_spacing_m`` (= s, default r / 8),
+  in odom. Every return that was seen has its cell's point within s * sqrt(2); along a
+  surface the lanes of Sec. 3 can come nearer to the surface than to its remembered points by
+  at most the sagitta s^2 / R between two neighbouring cells' points (R = r + u_i).
+- **The smallest u kept.** Eq. 2's u_i = min(r_i delta, |C O_i| - r) has an angular term
+  that belongs to the observation and a safety term that belongs to the robot's current
+  centre C. Each cell keeps the observation with the smallest angular term (the model of
+  :func:`obstacle_points.uncertainty` with |C O_i| = inf, so any range-noise term the
+  parameters add is in it); a closer look replaces the point and sharpens it.
+  :meth:`ObstacleMemory.field` recomputes the safety term from the current C, as eq. 2 does.
+- **Ray clearing.** A remembered point whose bearing from the sensor lies between two beams
+  that both passed beyond it by more than a margin (its own angular term, the beam's at that
+  range and the thinning cell) is removed: the scan saw through it. A beam with no return
+  (+inf, or a reading at or beyond range_max: REP 117) passed as far as range_max; a NaN or
+  otherwise invalid beam passed nowhere, so it clears nothing. The wedge of *both* beams is
+  used, not the nearer beam's alone, so that a wall seen at a grazing angle (whose one
+  neighbouring beam ends farther than the point) is not cleared.
+- **Cost.** Points are stored sorted by a key whose high bits are a coarse cell of
+  ``COARSE_CELLS`` x ``COARSE_CELLS`` thinning cells: the points of any set of coarse cells are
+  found by binary search, so an update touches the beams and the points within range_max of
+  the sensor, vectorised. Inserting and removing points moves the sorted arrays (a memcpy,
+  the only O(N) step); the radius bound is applied every ``RADIUS_TRIM_EVERY`` updates.
+- **Bound.** Points farther than ``memory_radius_m`` from C are forgotten, and when there are
+  more than ``memory_max_points`` the farthest go.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from nav_subgoal.planner.obstacle_points import _returns, ObstaclePointField, uncertainty
+from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.types import LaserScan, Pose2D
+
+COARSE_BITS = 5                   # a coarse cell is 2^5 x 2^5 thinning cells (0.52 m at s = r/8)
+COARSE_CELLS = 1 << COARSE_BITS
+_AXIS_BITS = 21                   # coarse index range per axis: +-2^20 coarse cells
+_OFFSET = 1 << (_AXIS_BITS - 1 + COARSE_BITS)   # shifts thinning indices to non-negative
+_FINE_MASK = COARSE_CELLS - 1
+RADIUS_TRIM_EVERY = 16            # updates between two passes of the radius bound
+BUDGET_SLACK = 0.05               # over budget, forget down to (1 - slack) of it at once
+SQRT2 = math.sqrt(2.0)
+
+
+def cell_indices(points_xy: np.ndarray, spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Return the thinning cell (ix, iy) of each point, shifted to be non-negative."""
+    ij = np.floor(np.asarray(points_xy, dtype=float) / spacing_m).astype(np.int64) + _OFFSET
+    return ij[:, 0], ij[:, 1]
+
+
+def cell_keys(ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
+    """Return the sort key of thinning cells: coarse x, coarse y, then fine x, fine y."""
+    cx, cy = ix >> COARSE_BITS, iy >> COARSE_BITS
+    return ((cx << (_AXIS_BITS + 2 * COARSE_BITS)) | (cy << (2 * COARSE_BITS))
+            | ((ix & _FINE_MASK) << COARSE_BITS) | (iy & _FINE_MASK))
+
+
+def coarse_keys(cx: np.ndarray, cy: np.ndarray) -> np.ndarray:
+    """Return the key of coarse cells (the high bits of :func:`cell_keys`)."""
+    return (np.asarray(cx, dtype=np.int64) << _AXIS_BITS) | np.asarray(cy, dtype=np.int64)
+
+
+def coarse_of(keys: np.ndarray) -> np.ndarray:
+    """Return the coarse key of thinning-cell keys."""
+    return keys >> (2 * COARSE_BITS)
+
+
+def dilate_coarse(coarse: np.ndarray) -> np.ndarray:
+    """Return the coarse cells and their eight neighbours (sorted, unique)."""
+    mask = (1 << _AXIS_BITS) - 1
+    cx, cy = coarse >> _AXIS_BITS, coarse & mask
+    off = np.array([-1, 0, 1])
+    ox, oy = np.meshgrid(off, off)
+    return np.unique(coarse_keys((cx[:, None] + ox.ravel()).ravel(),
+                                 (cy[:, None] + oy.ravel()).ravel()))
+
+
+@dataclass(frozen=True)
+class MemoryUpdate:
+    """What one update changed."""
+
+    inserted: int                # points in cells that had none
+    sharpened: int               # cells whose point was replaced by a smaller angular term
+    cleared: int                 # points removed by ray clearing
+    forgotten: int               # points removed by the radius or the budget
+    removed_keys: np.ndarray     # thinning-cell keys of every removed point (sorted)
+    changed_coarse: np.ndarray   # coarse keys where points were inserted or removed (sorted)
+    update_index: int            # the memory's update counter after this update
+
+
+class ObstacleMemory:
+    """Remembered obstacle points in odom, one per thinning cell (see the module docstring)."""
+
+    def __init__(self, params: PlannerParams):
+        self._spacing = params.memory_spacing_m
+        self._coarse_m = self._spacing * COARSE_CELLS
+        self._keys = np.zeros(0, dtype=np.int64)
+        self._xy = np.zeros((0, 2))
+        self._angular = np.zeros(0)
+        self._updates = 0
+        self._stamp_keys = np.zeros(0, dtype=np.int64)   # coarse keys, sorted
+        self._stamp_vals = np.zeros(0, dtype=np.int64)   # the update that last changed them
+
+    # ----------------------------------------------------------------- state
+    @property
+    def size(self) -> int:
+        """Return the number of remembered points."""
+        return int(self._keys.size)
+
+    @property
+    def spacing_m(self) -> float:
+        """Return the thinning cell s."""
+        return self._spacing
+
+    @property
+    def coarse_cell_m(self) -> float:
+        """Return the side of a coarse cell (the unit of queries and change stamps)."""
+        return self._coarse_m
+
+    @property
+    def points_xy(self) -> np.ndarray:
+        """Return the remembered points (N, 2) in odom (read-only view)."""
+        view = self._xy.view()
+        view.setflags(write=False)
+        return view
+
+    @property
+    def angular_m(self) -> np.ndarray:
+        """Return each point's smallest angular term of eq. 2 (r_i delta + range terms)."""
+        view = self._angular.view()
+        view.setflags(write=False)
+        return view
+
+    @property
+    def keys(self) -> np.ndarray:
+        """Return the sorted thinning-cell keys of the points (read-only view)."""
+        view = self._keys.view()
+        view.setflags(write=False)
+        return view
+
+    @property
+    def update_index(self) -> int:
+        """Return the number of updates so far (the stamp of the latest change)."""
+        return self._updates
+
+    def clear(self) -> None:
+        """Forget every remembered point (every coarse cell counts as changed)."""
+        changed = np.unique(coarse_of(self._keys))
+        self._keys = np.zeros(0, dtype=np.int64)
+        self._xy = np.zeros((0, 2))
+        self._angular = np.zeros(0)
+        self._updates += 1
+        self._stamp(changed)
+
+    # ----------------------------------------------------------------- queries
+    def coarse_cells_of(self, points_xy: np.ndarray) -> np.ndarray:
+        """Return the coarse key of the coarse cell holding each point."""
+        ix, iy = cell_indices(np.asarray(points_xy, dtype=float).reshape(-1, 2), self._spacing)
+        return coarse_keys(ix >> COARSE_BITS, iy >> COARSE_BITS)
+
+    def cell_keys_of(self, points_xy: np.ndarray) -> np.ndarray:
+        """Return the thinning-cell key of each point (the key its remembered point has)."""
+        return cell_keys(*cell_indices(np.asarray(points_xy, dtype=float).reshape(-1, 2),
+                                       self._spacing))
+
+    def coarse_centres(self, coarse: np.ndarray) -> np.ndarray:
+        """Return the centre (odom) of each coarse cell."""
+        mask = (1 << _AXIS_BITS) - 1
+        cx, cy = coarse >> _AXIS_BITS, coarse & mask
+        x = ((cx << COARSE_BITS) - _OFFSET) * self._spacing + 0.5 * self._coarse_m
+        y = ((cy << COARSE_BITS) - _OFFSET) * self._spacing + 0.5 * self._coarse_m
+        return np.column_stack((x, y)).astype(float)
+
+    def coarse_cells_near_segment(self, a_xy: np.ndarray, b_xy: np.ndarray,
+                                  margin_m: float) -> np.ndarray:
+        """Return the coarse keys of every coarse cell within ``margin_m`` of [AB] (a superset).
+
+        The segment is sampled every half coarse cell and each sample's cell is dilated by
+        ceil(margin / cell) + 1 cells, which covers the margin and the sampling step.
+        """
+        a = np.asarray(a_xy, dtype=float)
+        b = np.asarray(b_xy, dtype=float)
+        length = math.hypot(b[0] - a[0], b[1] - a[1])
+        steps = max(1, int(math.ceil(length / (0.5 * self._coarse_m))))
+        t = np.linspace(0.0, 1.0, steps + 1)
+        samples = a + t[:, None] * (b - a)
+        ix, iy = cell_indices(samples, self._spacing)
+        cx, cy = ix >> COARSE_BITS, iy >> COARSE_BITS
+        k = int(math.ceil(margin_m / self._coarse_m)) + 1
+        off = np.arange(-k, k + 1)
+        ox, oy = np.meshgrid(off, off)
+        keys = coarse_keys((cx[:, None] + ox.ravel()[None, :]).ravel(),
+                           (cy[:, None] + oy.ravel()[None, :]).ravel())
+        return np.unique(keys)
+
+    def coarse_cells_in_box(self, lo_xy, hi_xy) -> np.ndarray:
+        """Return the coarse keys of every coarse cell meeting the box [lo, hi]."""
+        ix, iy = cell_indices(np.array([lo_xy, hi_xy], dtype=float), self._spacing)
+        cx = np.arange(ix[0] >> COARSE_BITS, (ix[1] >> COARSE_BITS) + 1)
+        cy = np.arange(iy[0] >> COARSE_BITS, (iy[1] >> COARSE_BITS) + 1)
+        gx, gy = np.meshgrid(cx, cy, indexing='ij')
+        return coarse_keys(gx.ravel(), gy.ravel())
+
+    def indices_in_coarse(self, coarse: np.ndarray) -> np.ndarray:
+        """Return the indices of the points in the given coarse cells (binary search)."""
+        coarse = np.asarray(coarse, dtype=np.int64)
+        if coarse.size == 0 or self._keys.size == 0:
+            return np.zeros(0, dtype=np.int64)
+        lo = np.searchsorted(self._keys, coarse << (2 * COARSE_BITS))
+        hi = np.searchsorted(self._keys, (coarse + 1) << (2 * COARSE_BITS))
+        return _ranges(lo, hi)
+
+    def indices_near_segment(self, a_xy: np.ndarray, b_xy: np.ndarray,
+                             margin_m: float) -> np.ndarray:
+        """Return the indices of (a superset of) the points within ``margin_m`` of [AB]."""
+        return self.indices_in_coarse(self.coarse_cells_near_segment(a_xy, b_xy, margin_m))
+
+    def changed_since(self, coarse: np.ndarray, update_index: int) -> bool:
+        """Return True if points were inserted or removed in any of the cells after a stamp."""
+        if self._stamp_keys.size == 0 or coarse.size == 0:
+            return False
+        pos = np.searchsorted(self._stamp_keys, coarse)
+        pos = np.minimum(pos, self._stamp_keys.size - 1)
+        hit = self._stamp_keys[pos] == coarse
+        return bool((self._stamp_vals[pos[hit]] > update_index).any())
+
+    def uncertainty_from(self, center_xy: np.ndarray, indices: np.ndarray | None = None,
+                         params: PlannerParams | None = None,
+                         radius_m: float | None = None) -> np.ndarray:
+        """Return eq. 2's u_i = min(angular term, |C O_i| - r), clamped at 0, seen from C."""
+        r = params.effective_radius_m if radius_m is None else radius_m
+        p = self._xy if indices is None else self._xy[indices]
+        a = self._angular if indices is None else self._angular[indices]
+        d = np.hypot(p[:, 0] - center_xy[0], p[:, 1] - center_xy[1])
+        # eq. 2 with the stored angular term in place of r_i * delta (delta = 1, no extra)
+        return uncertainty(a, d, 1.0, r)
+
+    def field(self, center_xy: np.ndarray, params: PlannerParams,
+              within_m: float | None = None) -> ObstaclePointField:
+        """Return the remembered points as an obstacle point field seen from C.
+
+        u_i follows eq. 2 from the current C (see :meth:`uncertainty_from`), so safety.py's
+        lanes (unsafe_mask, segment_is_safe, hit_obstacle) work on it unchanged. With
+        ``within_m`` only the points of the coarse cells within that distance of C are in it.
+        The points are in storage order (not a scan's order): build no boundaries from it.
+        """
+        c = np.asarray(center_xy, dtype=float)
+        if within_m is None:
+            idx = np.arange(self.size)
+        else:
+            idx = self.indices_in_coarse(self.coarse_cells_in_box(c - within_m, c + within_m))
+        p = self._xy[idx]
+        d = np.hypot(p[:, 0] - c[0], p[:, 1] - c[1])
+        u = uncertainty(self._angular[idx], d, 1.0, params.effective_radius_m)
+        return ObstaclePointField(
+            points_xy=p, beam_index=np.full(idx.size, -1), range_m=d, distance_m=d,
+            uncertainty_m=u, center_xy=c, sensor_pose=Pose2D(float(c[0]), float(c[1]), 0.0),
+            angle_min_rad=-math.pi, angle_max_rad=math.pi, angular_resolution_rad=0.0,
+            full_circle=False, beam_count=0, invalid_count=0, range_max_m=math.inf,
+            remembered_count=int(idx.size))
+
+    # ----------------------------------------------------------------- update
+    def update(self, scan: LaserScan, opf: ObstaclePointField,
+               params: PlannerParams) -> MemoryUpdate:
+        """Clear what ``scan`` saw through, then remember its obstacle points (``opf``).
+
+        ``opf`` must be the field built from ``scan`` (build_obstacle_point_field): its sensor
+        pose places the beams in odom, its points (without any appended remembered points)
+        are the ones to keep.
+        """
+        ranges = np.asarray(scan.ranges_m, dtype=float)
+        if ranges.size != opf.beam_count:
+            raise ValueError(f'the scan has {ranges.size} beams but the field was built from '
+                             f'{opf.beam_count}')
+        self._updates += 1
+        removed = [np.zeros(0, dtype=np.int64)]
+        cleared = self._clear_seen_through(ranges, scan, opf, params, removed)
+        inserted, sharpened, new_keys = self._insert(opf, params)
+        forgotten = self._bound(opf.center_xy, params, removed)
+        removed_keys = np.unique(np.concatenate(removed))
+        changed = np.unique(coarse_of(np.concatenate((removed_keys, new_keys))))
+        self._stamp(changed)
+        return MemoryUpdate(inserted, sharpened, cleared, forgotten, removed_keys, changed,
+                            self._updates)
+
+    def _clear_seen_through(self, ranges, scan, opf, params, removed) -> int:
+        """Ray clearing: remove the points both neighbouring beams passed beyond (see above)."""
+        if self._keys.size == 0 or opf.beam_count < 2:
+            return 0
+        ret = _returns(ranges, scan)
+        n, delta = ret.beam.size, ret.delta_rad
+        # How far each counter-clockwise beam saw free space (REP 117).
+        free = np.zeros(n)
+        free[ret.valid] = ret.ranges[ret.valid]
+        no_return = np.isposinf(ret.ranges) | (ret.ranges >= scan.range_max_m)
+        free[no_return] = scan.range_max_m
+        reach = min(float(free.max()), params.memory_radius_m + self._coarse_m)
+        if reach <= scan.range_min_m:
+            return 0
+        sensor = opf.sensor_pose
+        s_xy = np.array([sensor.x_m, sensor.y_m])
+        idx = self.indices_in_coarse(self.coarse_cells_in_box(s_xy - reach, s_xy + reach))
+        if idx.size == 0:
+            return 0
+        v = self._xy[idx] - s_xy
+        rho = np.hypot(v[:, 0], v[:, 1])
+        rel = (np.arctan2(v[:, 1], v[:, 0]) - sensor.yaw_rad - ret.angle_min_rad) % (2 * math.pi)
+        j0 = np.floor(rel / delta).astype(np.int64)
+        j1 = j0 + 1
+        if ret.full_circle:
+            j0 %= n
+            j1 %= n
+            inside = np.ones(idx.size, dtype=bool)
+        else:
+            inside = j1 <= n - 1
+            j0 = np.minimum(j0, n - 1)
+            j1 = np.minimum(j1, n - 1)
+        wedge = np.minimum(free[j0], free[j1])
+        # The beam's own angular term at the point's range (eq. 2, with any range terms).
+        beam_u = uncertainty(rho, np.full(rho.size, np.inf), delta, params.effective_radius_m,
+                             params.extra_range_uncertainty_m)
+        margin = beam_u + self._angular[idx] + SQRT2 * self._spacing
+        gone = inside & (rho > scan.range_min_m) & (rho + margin < wedge)
+        if not gone.any():
+            return 0
+        drop = idx[gone]
+        removed.append(self._keys[drop])
+        self._remove(drop)
+        return int(drop.size)
+
+    def _insert(self, opf: ObstaclePointField, params: PlannerParams):
+        """Thin the scan's own points into cells and merge them, keeping the smallest term."""
+        own = opf.size - opf.remembered_count
+        if own <= 0:
+            return 0, 0, np.zeros(0, dtype=np.int64)
+        p = opf.points_xy[:own]
+        angular = uncertainty(opf.range_m[:own], np.full(own, np.inf),
+                              opf.angular_resolution_rad, params.effective_radius_m,
+                              params.extra_range_uncertainty_m)
+        keys = cell_keys(*cell_indices(p, self._spacing))
+        order = np.lexsort((angular, keys))          # per cell, the smallest term first
+        keys, first = np.unique(keys[order], return_index=True)
+        pick = order[first]
+        p, angular = p[pick], angular[pick]
+        pos = np.searchsorted(self._keys, keys)
+        old = pos < self._keys.size
+        old[old] = self._keys[pos[old]] == keys[old]
+        # A cell seen again keeps the sharper observation (ties: the newer one).
+        sharper = old.copy()
+        sharper[old] = angular[old] <= self._angular[pos[old]]
+        at = pos[sharper]
+        self._xy[at] = p[sharper]
+        self._angular[at] = angular[sharper]
+        new = ~old
+        if new.any():
+            self._keys = np.insert(self._keys, pos[new], keys[new])
+            self._xy = np.insert(self._xy, pos[new], p[new], axis=0)
+            self._angular = np.insert(self._angular, pos[new], angular[new])
+        return int(new.sum()), int(at.size), keys[new]
+
+    def _bound(self, center_xy: np.ndarray, params: PlannerParams, removed) -> int:
+        """Forget the points beyond memory_radius_m (every few updates) and over the budget."""
+        forgotten = 0
+        if self._updates % RADIUS_TRIM_EVERY == 0 and self._keys.size:
+            d2 = ((self._xy - center_xy) ** 2).sum(axis=1)
+            far = np.flatnonzero(d2 > params.memory_radius_m ** 2)
+            if far.size:
+                removed.append(self._keys[far])
+                self._remove(far)
+                forgotten += int(far.size)
+        budget = params.memory_max_points
+        if self._keys.size > budget:
+            keep = max(1, int(budget * (1.0 - BUDGET_SLACK)))
+            d2 = ((self._xy - center_xy) ** 2).sum(axis=1)
+            far = np.argpartition(d2, keep - 1)[keep:]
+            removed.append(self._keys[far])
+            self._remove(far)
+            forgotten += int(far.size)
+        return forgotten
+
+    def _remove(self, indices: np.ndarray) -> None:
+        keep = np.ones(self._keys.size, dtype=bool)
+        keep[indices] = False
+        self._keys, self._xy, self._angular = self._keys[keep], self._xy[keep], \
+            self._angular[keep]
+
+    def _stamp(self, coarse: np.ndarray) -> None:
+        """Record that the given coarse cells changed in the current update."""
+        if coarse.size == 0:
+            return
+        keys = np.union1d(self._stamp_keys, coarse)
+        vals = np.zeros(keys.size, dtype=np.int64)
+        if self._stamp_keys.size:
+            vals[np.searchsorted(keys, self._stamp_keys)] = self._stamp_vals
+        vals[np.searchsorted(keys, coarse)] = self._updates
+        self._stamp_keys, self._stamp_vals = keys, vals
+
+
+def _ranges(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Return the concatenation of arange(lo[k], hi[k]) for every k, vectorised."""
+    lengths = hi - lo
+    keep = lengths > 0
+    lo, lengths = lo[keep], lengths[keep]
+    total = int(lengths.sum())
+    if total == 0:
+        return np.zeros(0, dtype=np.int64)
+    starts = np.cumsum(lengths) - lengths
+    return np.repeat(lo - starts, lengths) + np.arange(total)

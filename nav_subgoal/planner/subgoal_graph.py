@@ -1,0 +1,528 @@
+"""A safe subgoal graph over the remembered obstacle field: the paper's vocabulary made global.
+
+Nodes are subgoal candidates placed as the paper places exits (Sec. 5, with epsilon), but taken
+from every scan's boundaries (eq. 4-6) and kept:
+
+- **End exits.** The two end points of each scan-ordered boundary get their point exits as seen
+  from C (Fig. 5): the right exit of the first (clockwise-most) point, the left exit of the last.
+  These are the paper's subgoals; they lead round what the scan saw.
+- **Corner nodes.** A boundary that turns convexly (clockwise while its points run
+  counter-clockwise) gets a node every ``memory_corner_step_rad`` of turning, at
+  O_i + (r + u_i + epsilon) n, with n the outward normal at the crossing: the expanded circle of
+  a corner is sampled round its turn, and a round obstacle gets nodes all round it. Headings are
+  taken over chords of at least ``CHORD_FACTOR`` r, so that range noise on a straight wall does
+  not look like turning. Memoryless exits from C are not enough in a maze, where every wall is
+  one boundary: corners are what a chain through a maze needs.
+- A node is kept only if it lies outside every remembered point's circle (O_i, r + u_i); a node
+  that comes too close is pushed out along its normal once (``PUSH_OUT``), then dropped. Nodes
+  closer than ``NODE_CELL_FACTOR`` r to a kept one are merged into it. A node is dropped when the
+  point it was built on is cleared from the memory, or when new points make it unsafe.
+
+Edges are segments whose lane is safe (Sec. 3) against the remembered points with r + u_i, u_i
+of eq. 2 seen from the current C (ObstacleMemory.uncertainty_from); edges from C are also
+checked against the current scan's own OPF at full resolution. Unknown space is free. An edge
+touches only the points of the coarse cells within r + max u_i of it (the memory's sorted
+keys); results are cached and re-checked only where points were inserted or removed since.
+
+Search is lazy A* (edges are checked when a node is taken off the open list, which is where
+A* needs them): the shortest safe chain C -> S_1 -> ... -> G with Euclidean costs. Node-to-node
+edges are first tried up to ``memory_edge_max_m``; only if that finds no chain are all pairs
+tried, so a verdict never rests on the length limit. When no chain exists, the same search
+with every u_i = 0 (pure r) tells whether only the uncertainty closes the way (issue 10: such
+a gap must be looked at from closer), and the first edge of that relaxed chain that u closes
+names the gap: the nearest blocking point on each side of it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import heapq
+import math
+
+import numpy as np
+
+from nav_subgoal.planner.boundaries import BoundaryField
+from nav_subgoal.planner.exits import LEFT, point_exits, RIGHT, unwrap
+from nav_subgoal.planner.obstacle_memory import dilate_coarse, MemoryUpdate, ObstacleMemory
+from nav_subgoal.planner.obstacle_points import ObstaclePointField, uncertainty
+from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.safety import LANE_TOLERANCE_M, lane_distances, unsafe_mask
+
+CHORD_FACTOR = 0.5       # corner headings over chords of at least 0.5 r
+NODE_CELL_FACTOR = 0.5   # nodes closer than about 0.5 r are merged (one per cell of 0.5 r)
+PUSH_OUT = 1             # passes that push a too-close node out along its normal
+_START, _GOAL = -1, -2   # edge-cache ids of C and G
+
+
+@dataclass(frozen=True)
+class Gap:
+    """The nearest pair of points that closes a chain only through their uncertainty."""
+
+    segment_xy: np.ndarray      # (2, 2): the edge of the u = 0 chain that u closes
+    points_xy: np.ndarray       # (2, 2): the blocking point left of the edge, then right
+    uncertainty_m: np.ndarray   # (2,): their u_i (NaN where a side has no point)
+    width_m: float              # |O_left O_right| (inf when one side is open)
+    distance_m: float           # from C to the nearer of the pair
+
+
+@dataclass(frozen=True)
+class ChainPlan:
+    """The shortest safe chain C -> S_1 -> ... -> G, or the verdict that there is none."""
+
+    found: bool
+    waypoints_xy: np.ndarray             # (K, 2) S_1 .. S_K = G (C not included)
+    length_m: float                      # |C S_1| + ... + |S_K-1 G|; inf when not found
+    goal_inside: bool = False            # G lies in some circle (O_i, r + u_i)
+    start_inside: bool = False           # C lies in some circle (O_i, r) (contact)
+    # Only when no chain is found (None otherwise):
+    chain_without_uncertainty: bool | None = None   # a chain exists with every u_i = 0
+    relaxed_waypoints_xy: np.ndarray | None = None  # that chain
+    gap: Gap | None = None               # where u closes it (the first such edge from C)
+    expansions: int = 0                  # nodes taken off the open list (all searches)
+    edge_checks: int = 0                 # lanes evaluated (not answered by the cache)
+
+    @property
+    def subgoal_xy(self) -> np.ndarray | None:
+        """Return S_1, the subgoal the controller tracks next (None when not found)."""
+        return self.waypoints_xy[0] if self.found and len(self.waypoints_xy) else None
+
+
+class SubgoalGraph:
+    """Subgoal nodes over an ObstacleMemory, with cached lazy edges and A* (module docstring)."""
+
+    def __init__(self, memory: ObstacleMemory, params: PlannerParams):
+        self.memory = memory
+        r = params.effective_radius_m
+        self._node_cell = NODE_CELL_FACTOR * r
+        self._xy = np.zeros((0, 2))
+        self._anchor = np.zeros(0, dtype=np.int64)      # memory cell key of the anchor point
+        self._alive = np.zeros(0, dtype=bool)
+        self._cells: dict[tuple[int, int], int] = {}    # node cell -> node id
+        self._cache: dict[tuple, tuple[bool, int, np.ndarray]] = {}
+        self._goal_key: tuple[float, float] | None = None
+        self.edge_checks = 0
+
+    # ----------------------------------------------------------------- nodes
+    @property
+    def nodes_xy(self) -> np.ndarray:
+        """Return the positions of the live nodes (V, 2)."""
+        return self._xy[self._alive]
+
+    @property
+    def node_count(self) -> int:
+        """Return the number of live nodes."""
+        return int(self._alive.sum())
+
+    def clear(self) -> None:
+        """Forget every node and cached edge."""
+        self._xy = np.zeros((0, 2))
+        self._anchor = np.zeros(0, dtype=np.int64)
+        self._alive = np.zeros(0, dtype=bool)
+        self._cells.clear()
+        self._cache.clear()
+
+    def add_scan(self, opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
+                 update: MemoryUpdate) -> int:
+        """Update the nodes after ``memory.update`` with this scan; return the nodes added.
+
+        Drops nodes whose anchor was cleared and nodes that new points make unsafe, then adds
+        the end exits and corner nodes of the scan's boundaries.
+        """
+        self._drop_stale(update, params)
+        xy, normals, anchors = self._candidates(opf, obf, params)
+        if xy.shape[0] == 0:
+            return 0
+        xy, keep = self._push_out(xy, normals, params)
+        xy, anchors = xy[keep], anchors[keep]
+        added = 0
+        cells = np.floor(xy / self._node_cell).astype(np.int64)
+        new_xy, new_anchor = [], []
+        base = self._xy.shape[0]
+        for k in range(xy.shape[0]):        # one pass per candidate node, not per point
+            cell = (int(cells[k, 0]), int(cells[k, 1]))
+            if cell in self._cells:
+                continue
+            self._cells[cell] = base + added
+            new_xy.append(xy[k])
+            new_anchor.append(anchors[k])
+            added += 1
+        if added:
+            self._xy = np.vstack((self._xy, np.array(new_xy)))
+            self._anchor = np.concatenate((self._anchor, np.array(new_anchor, dtype=np.int64)))
+            self._alive = np.concatenate((self._alive, np.ones(added, dtype=bool)))
+        return added
+
+    def _drop_stale(self, update: MemoryUpdate, params: PlannerParams) -> None:
+        alive = np.flatnonzero(self._alive)
+        if alive.size == 0:
+            return
+        dead = alive[np.isin(self._anchor[alive], update.removed_keys)]
+        if update.changed_coarse.size:
+            # nodes in or next to a coarse cell with new points: check them again
+            near = alive[np.isin(self.memory.coarse_cells_of(self._xy[alive]),
+                                 dilate_coarse(update.changed_coarse))]
+            if near.size:
+                unsafe = ~self._nodes_safe(self._xy[near], params)
+                dead = np.union1d(dead, near[unsafe])
+        for i in dead.tolist():
+            self._alive[i] = False
+            ix, iy = np.floor(self._xy[i] / self._node_cell).astype(np.int64)
+            if self._cells.get((int(ix), int(iy))) == i:
+                del self._cells[(int(ix), int(iy))]
+
+    def _candidates(self, opf: ObstaclePointField, obf: BoundaryField,
+                    params: PlannerParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return candidate node positions, their outward normals and anchor cell keys."""
+        r, eps = params.effective_radius_m, params.exit_clearance_m
+        own = opf.size - opf.remembered_count
+        if own == 0 or obf.count == 0:
+            return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
+        c = opf.center_xy
+        p = opf.points_xy
+        # the observation's angular term (>= the memory's smallest), as the nodes' u
+        angular = uncertainty(opf.range_m, np.full(opf.size, np.inf),
+                              opf.angular_resolution_rad, r, params.extra_range_uncertainty_m)
+        out_xy, out_n, out_i = [], [], []
+        chord = CHORD_FACTOR * r
+        for k in range(obf.count):          # one pass per boundary, vectorised inside
+            idx = obf.members(k)
+            idx = idx[idx < own]
+            if idx.size == 0:
+                continue
+            if not obf.closed:              # a closed ring round C has no ends
+                ends = idx[[0, -1]]
+                for side, j in ((RIGHT, ends[0]), (LEFT, ends[1])):
+                    radius = np.array([r + angular[j]])
+                    e, _ = point_exits(c, p[j:j + 1], radius, eps, side)
+                    n = e[0] - p[j]
+                    out_xy.append(e)
+                    out_n.append((n / max(float(np.hypot(*n)), 1e-12))[None])
+                    out_i.append([j])
+                    # whether the outline ends here or is hidden behind a nearer one cannot be
+                    # told from one scan: every end gets its arc
+                    xy, n, i = _end_arc(p, angular, idx, side, opf.sensor_pose.xy, r, eps,
+                                        chord, params.memory_corner_step_rad)
+                    out_xy.append(xy)
+                    out_n.append(n)
+                    out_i.append(i)
+            xy, n, i = _corner_nodes(p[idx], angular[idx], idx, r, eps, chord,
+                                     params.memory_corner_step_rad)
+            out_xy.append(xy)
+            out_n.append(n)
+            out_i.append(i)
+        xy = np.concatenate(out_xy) if out_xy else np.zeros((0, 2))
+        n = np.concatenate(out_n) if out_n else np.zeros((0, 2))
+        i = np.concatenate(out_i).astype(np.int64) if out_i else np.zeros(0, dtype=np.int64)
+        from_opf = p[i]
+        anchors = self.memory.cell_keys_of(from_opf)
+        return xy, n, anchors
+
+    def _intrusion(self, xy: np.ndarray, params: PlannerParams,
+                   extra_m: float = 0.0) -> np.ndarray:
+        """Return, per point, max(r + u_i + extra - |P O_i|) over the remembered points."""
+        r = params.effective_radius_m
+        reach = r + float(self._max_angular()) + extra_m
+        out = np.full(xy.shape[0], -np.inf)
+        if self.memory.size == 0 or xy.shape[0] == 0:
+            return out
+        cells = self.memory.coarse_cells_of(xy)
+        order = np.argsort(cells)
+        cells_sorted = cells[order]
+        uniq, start = np.unique(cells_sorted, return_index=True)
+        stops = np.append(start[1:], cells_sorted.size)
+        for cell, a, b in zip(uniq.tolist(), start.tolist(), stops.tolist()):
+            group = order[a:b]              # one pass per coarse cell of candidates
+            lo = xy[group].min(axis=0) - reach
+            hi = xy[group].max(axis=0) + reach
+            pts = self.memory.indices_in_coarse(self.memory.coarse_cells_in_box(lo, hi))
+            if pts.size == 0:
+                continue
+            o = self.memory.points_xy[pts]
+            d = np.hypot(xy[group, 0:1] - o[None, :, 0], xy[group, 1:2] - o[None, :, 1])
+            limit = r + self.memory.angular_m[pts] + extra_m
+            out[group] = (limit[None, :] - d).max(axis=1)
+        return out
+
+    def _nodes_safe(self, xy: np.ndarray, params: PlannerParams) -> np.ndarray:
+        """Return, per position, whether it lies outside every circle (O_i, r + u_i)."""
+        return self._intrusion(xy, params) <= LANE_TOLERANCE_M
+
+    def _push_out(self, xy: np.ndarray, normals: np.ndarray,
+                  params: PlannerParams) -> tuple[np.ndarray, np.ndarray]:
+        """Move nodes that are too close out along their normal (once); flag the safe ones."""
+        eps = params.exit_clearance_m
+        xy = xy.copy()
+        for _ in range(PUSH_OUT):
+            intrusion = self._intrusion(xy, params, eps)
+            bad = intrusion > LANE_TOLERANCE_M
+            if not bad.any():
+                break
+            xy[bad] += normals[bad] * intrusion[bad, None]
+        return xy, self._nodes_safe(xy, params)
+
+    def _max_angular(self) -> float:
+        a = self.memory.angular_m
+        return float(a.max()) if a.size else 0.0
+
+    # ----------------------------------------------------------------- edges
+    def segment_is_safe(self, a_xy: np.ndarray, b_xy: np.ndarray, params: PlannerParams,
+                        center_xy: np.ndarray, opf: ObstaclePointField | None = None,
+                        with_uncertainty: bool = True) -> bool:
+        """Return True if [AB] is safe for every remembered point (and ``opf``'s), Sec. 3.
+
+        u_i is eq. 2's seen from ``center_xy``; ``with_uncertainty`` False uses u_i = 0.
+        """
+        self.edge_checks += 1
+        a = np.asarray(a_xy, dtype=float)
+        b = np.asarray(b_xy, dtype=float)
+        if opf is not None and opf.size:
+            if with_uncertainty:
+                if unsafe_mask(opf, params, a, b).any():
+                    return False
+            elif (lane_distances(opf.points_xy, a, b) <
+                  params.effective_radius_m - LANE_TOLERANCE_M).any():
+                return False
+        return self._memory_safe(a, b, params, center_xy, with_uncertainty)[0]
+
+    def _memory_safe(self, a, b, params, center_xy, with_uncertainty,
+                     cells: np.ndarray | None = None) -> tuple[bool, np.ndarray]:
+        r = params.effective_radius_m
+        if cells is None:
+            reach = r + (self._max_angular() if with_uncertainty else 0.0)
+            cells = self._cells_near(a, b, reach)
+        if self._occupied_on(a, b, r):
+            return False, cells
+        idx = self.memory.indices_in_coarse(cells)
+        if idx.size == 0:
+            return True, cells
+        d = lane_distances(self.memory.points_xy[idx], a, b)
+        limit = r + (self.memory.uncertainty_from(center_xy, idx, params) if with_uncertainty
+                     else 0.0)
+        return not bool((d < limit - LANE_TOLERANCE_M).any()), cells
+
+    def _occupied_on(self, a: np.ndarray, b: np.ndarray, r: float) -> bool:
+        """Return True if [AB] runs through a thinning cell that holds a point (cheap reject).
+
+        Such a point is within s sqrt(2) < r of the segment: the lane is unsafe for any u_i.
+        Samples every s / 2 may step past a cell (a miss only costs the exact test).
+        """
+        s = self.memory.spacing_m
+        if self.memory.size == 0 or s * math.sqrt(2.0) >= r:
+            return False
+        length = math.hypot(b[0] - a[0], b[1] - a[1])
+        t = np.linspace(0.0, 1.0, max(2, int(math.ceil(2.0 * length / s)) + 1))
+        keys = self.memory.cell_keys_of(a + t[:, None] * (b - a))
+        stored = self.memory.keys
+        pos = np.minimum(np.searchsorted(stored, keys), stored.size - 1)
+        return bool((stored[pos] == keys).any())
+
+    def _cells_near(self, a: np.ndarray, b: np.ndarray, reach: float) -> np.ndarray:
+        """Coarse cells whose square comes within ``reach`` of [AB] (exactly, by centre)."""
+        size = self.memory.coarse_cell_m
+        lo = np.minimum(a, b) - reach
+        hi = np.maximum(a, b) + reach
+        cells = self.memory.coarse_cells_in_box(lo, hi)
+        if cells.size <= 4:
+            return cells
+        centres = self.memory.coarse_centres(cells)
+        d = lane_distances(centres, a, b)
+        return cells[d <= reach + size * math.sqrt(0.5)]
+
+    def _edge_ok(self, i: int, j: int, a, b, params, center_xy, opf, with_u: bool) -> bool:
+        """Edge (i, j) between nodes (or C / G) from the cache, or checked now."""
+        if i == _START:
+            return self.segment_is_safe(a, b, params, center_xy, opf, with_u)
+        key = (i, j, with_u) if i < j else (j, i, with_u)
+        cached = self._cache.get(key)
+        if cached is not None and not self.memory.changed_since(cached[2], cached[1]):
+            return cached[0]
+        self.edge_checks += 1
+        ok, cells = self._memory_safe(a, b, params, center_xy, with_u)
+        self._cache[key] = (ok, self.memory.update_index, cells)
+        return ok
+
+    # ----------------------------------------------------------------- search
+    def plan(self, center_xy: np.ndarray, goal_xy: np.ndarray, params: PlannerParams,
+             opf: ObstaclePointField | None = None) -> ChainPlan:
+        """Return the shortest safe chain from C to G over the nodes (see the module docstring).
+
+        ``opf`` is the current scan's field: the first segment [C S_1] is also checked
+        against it at full resolution.
+        """
+        c = np.asarray(center_xy, dtype=float)
+        g = np.asarray(goal_xy, dtype=float)
+        goal_key = (float(g[0]), float(g[1]))
+        if goal_key != self._goal_key:         # edges to G were cached for another goal
+            self._cache = {k: v for k, v in self._cache.items() if _GOAL not in k[:2]}
+            self._goal_key = goal_key
+        checks0 = self.edge_checks
+        start_inside = self._inside(c, params, c, with_u=False, opf=opf)
+        goal_inside = self._inside(g, params, c, with_u=True, opf=None)
+        expansions = 0
+        for limit in (params.memory_edge_max_m, math.inf):
+            chain, n = self._astar(c, g, params, opf, True, limit)
+            expansions += n
+            if chain is not None or params.memory_edge_max_m == math.inf:
+                break
+        if chain is not None:
+            length = float(np.hypot(*np.diff(np.vstack((c, chain)), axis=0).T).sum())
+            return ChainPlan(True, chain, length, goal_inside, start_inside,
+                             expansions=expansions, edge_checks=self.edge_checks - checks0)
+        relaxed, n = self._astar(c, g, params, opf, False, math.inf)
+        expansions += n
+        gap = self._gap(c, relaxed, params, opf) if relaxed is not None else None
+        return ChainPlan(False, np.zeros((0, 2)), math.inf, goal_inside, start_inside,
+                         chain_without_uncertainty=relaxed is not None,
+                         relaxed_waypoints_xy=relaxed, gap=gap, expansions=expansions,
+                         edge_checks=self.edge_checks - checks0)
+
+    def _inside(self, xy, params, center_xy, with_u: bool, opf) -> bool:
+        """Return True if a position lies inside some circle (O_i, r + u_i) (or r)."""
+        xy = np.asarray(xy, dtype=float)
+        return not self.segment_is_safe(xy, xy, params, center_xy, opf, with_u) \
+            if self.memory.size or opf is not None else False
+
+    def _astar(self, c, g, params, opf, with_u: bool, edge_max: float):
+        """Lazy A*: edges are checked when their far node is taken off the open list."""
+        ids = np.flatnonzero(self._alive)
+        # a node the robot stands on is not a subgoal (it is reached)
+        ids = ids[np.hypot(self._xy[ids, 0] - c[0], self._xy[ids, 1] - c[1])
+                  > params.subgoal_tolerance_m]
+        xy = np.vstack((self._xy[ids], c, g))
+        m = ids.size
+        start, goal = m, m + 1
+        h = np.hypot(xy[:, 0] - g[0], xy[:, 1] - g[1])
+        closed = np.zeros(m + 2, dtype=bool)
+        parent = np.full(m + 2, -1, dtype=np.int64)
+        heap = [(float(h[start]), 0.0, start, -1)]
+        expansions = 0
+        cache_id = np.concatenate((ids, [_START, _GOAL]))
+        while heap:
+            _, gval, n, par = heapq.heappop(heap)
+            if closed[n]:
+                continue
+            if par >= 0 and not self._edge_ok(int(cache_id[par]), int(cache_id[n]), xy[par],
+                                              xy[n], params, c, opf, with_u):
+                continue
+            closed[n] = True
+            parent[n] = par
+            if n == goal:
+                break
+            expansions += 1
+            d = np.hypot(xy[:, 0] - xy[n, 0], xy[:, 1] - xy[n, 1])
+            cand = ~closed
+            if n != start:
+                cand[:m] &= d[:m] <= edge_max
+            cand[start] = False
+            for k in np.flatnonzero(cand).tolist():   # one push per candidate edge
+                gk = gval + float(d[k])
+                heapq.heappush(heap, (gk + float(h[k]), gk, k, n))
+        if not closed[goal]:
+            return None, expansions
+        path = []
+        n = goal
+        while n != start:
+            path.append(xy[n])
+            n = int(parent[n])
+        return np.array(path[::-1]), expansions
+
+    def _gap(self, c, relaxed: np.ndarray, params, opf) -> Gap | None:
+        """Name the gap: the first edge of the relaxed chain that u closes, and its jaws."""
+        r = params.effective_radius_m
+        pts = np.vstack((c, relaxed))
+        for a, b in zip(pts[:-1], pts[1:]):
+            idx = self.memory.indices_near_segment(a, b, r + self._max_angular())
+            o = self.memory.points_xy[idx]
+            u = self.memory.uncertainty_from(c, idx, params)
+            if opf is not None and opf.size and a is pts[0]:
+                o = np.vstack((o, opf.points_xy))
+                u = np.concatenate((u, opf.uncertainty_m))
+            if o.shape[0] == 0:
+                continue
+            d = lane_distances(o, a, b)
+            intrusion = r + u - d
+            if not (intrusion > LANE_TOLERANCE_M).any():
+                continue
+            ab = b - a
+            side = np.sign(ab[0] * (o[:, 1] - a[1]) - ab[1] * (o[:, 0] - a[0]))
+            jaws, us = np.full((2, 2), np.nan), np.full(2, np.nan)
+            for row, s in enumerate((1.0, -1.0)):
+                on = side == s
+                if not on.any():
+                    continue
+                # the point of this side that intrudes most (or comes nearest the lane)
+                k = int(np.flatnonzero(on)[np.argmax(intrusion[on])])
+                jaws[row], us[row] = o[k], u[k]
+            width = float(np.hypot(*(jaws[0] - jaws[1]))) if np.isfinite(jaws).all() \
+                else math.inf
+            near = np.nanmin(np.hypot(jaws[:, 0] - c[0], jaws[:, 1] - c[1]))
+            return Gap(np.array([a, b]), jaws, us, width, float(near))
+        return None
+
+    def chain_is_safe(self, center_xy: np.ndarray, waypoints_xy: np.ndarray,
+                      params: PlannerParams, opf: ObstaclePointField | None = None) -> bool:
+        """Return True if every segment of C -> waypoints is still safe (for re-planning)."""
+        pts = np.vstack((np.asarray(center_xy, dtype=float), waypoints_xy))
+        return all(self.segment_is_safe(a, b, params, center_xy, opf if k == 0 else None)
+                   for k, (a, b) in enumerate(zip(pts[:-1], pts[1:])))
+
+
+def _end_arc(p: np.ndarray, angular: np.ndarray, idx: np.ndarray, side: int,
+             sensor_xy: np.ndarray, r: float, eps: float, chord_m: float, step_rad: float):
+    """Nodes round the expanded circle of a boundary's end, from its normal to its far side.
+
+    The outline beyond an end is unseen: the end is treated as a convex corner that turns half
+    a circle (Sec. 5's exits, all round the end point's circle r + u + epsilon).
+    """
+    end = idx[-1] if side == LEFT else idx[0]
+    pts = p[idx]
+    if side == RIGHT:
+        pts = pts[::-1]
+    arc = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))))
+    back = int(np.searchsorted(arc, arc[-1] - chord_m, side='right')) - 1
+    back = min(max(back, 0), pts.shape[0] - 1)
+    d = pts[-1] - pts[back]
+    if math.hypot(*d) < 1e-9:              # a single point: the outline runs across the ray
+        ray = p[end] - sensor_xy
+        d = np.array([-ray[1], ray[0]]) * (1.0 if side == LEFT else -1.0)
+    heading = math.atan2(d[1], d[0])       # the outline's direction of travel at the end
+    turns = int(math.ceil(math.pi / step_rad))
+    # ccw end: from the left normal clockwise round the front; cw end: the mirror image
+    angles = heading + side * (0.5 * math.pi - np.arange(turns + 1) * (math.pi / turns))
+    normal = np.column_stack((np.cos(angles), np.sin(angles)))
+    xy = p[end] + (r + angular[end] + eps) * normal
+    return xy, normal, np.full(angles.size, end, dtype=np.int64)
+
+
+def _corner_nodes(p: np.ndarray, angular: np.ndarray, idx: np.ndarray, r: float, eps: float,
+                  chord_m: float, step_rad: float):
+    """Corner nodes of one counter-clockwise boundary (see the module docstring)."""
+    empty = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=np.int64))
+    if p.shape[0] < 3:
+        return empty
+    # resample by arc length so that each chord is at least chord_m long
+    step = np.hypot(*np.diff(p, axis=0).T)
+    arc = np.concatenate(([0.0], np.cumsum(step)))
+    bins = np.floor(arc / chord_m).astype(np.int64)
+    pick = np.flatnonzero(np.diff(bins, prepend=-1))
+    if pick.size < 3:
+        return empty
+    q = p[pick]
+    heading = unwrap(np.arctan2(*(np.diff(q, axis=0).T[::-1])))
+    # vertex k (1 .. m-2) of the resampled chain turns from heading[k-1] to heading[k];
+    # a clockwise turn (convex for a boundary seen from its counter-clockwise side) crosses
+    # the levels j * step strictly below heading[k-1], down to heading[k]
+    before, after = heading[:-1], heading[1:]
+    hi = np.floor(before / step_rad)
+    lo = np.floor(after / step_rad)
+    count = np.maximum(hi - lo, 0).astype(np.int64)
+    if count.sum() == 0:
+        return empty
+    vertex = np.repeat(np.arange(1, q.shape[0] - 1), count)
+    first = np.repeat(hi, count)
+    offset = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    level = (first - offset) * step_rad          # the heading at each crossing
+    normal = np.column_stack((np.cos(level + 0.5 * math.pi), np.sin(level + 0.5 * math.pi)))
+    at = pick[vertex]
+    xy = p[at] + (r + angular[at] + eps)[:, None] * normal
+    return xy, normal, idx[at]
+
