@@ -106,8 +106,9 @@ class ObstacleMemory:
         self._xy = np.zeros((0, 2))
         self._angular = np.zeros(0)
         self._updates = 0
-        self._stamp_keys = np.zeros(0, dtype=np.int64)   # coarse keys, sorted
-        self._stamp_vals = np.zeros(0, dtype=np.int64)   # the update that last changed them
+        # per coarse cell, the last update that inserted / removed points there (sorted keys)
+        self._stamps = {kind: (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+                        for kind in ('inserted', 'removed')}
 
     # ----------------------------------------------------------------- state
     @property
@@ -158,7 +159,7 @@ class ObstacleMemory:
         self._xy = np.zeros((0, 2))
         self._angular = np.zeros(0)
         self._updates += 1
-        self._stamp(changed)
+        self._stamp('removed', changed)
 
     # ----------------------------------------------------------------- queries
     def coarse_cells_of(self, points_xy: np.ndarray) -> np.ndarray:
@@ -202,12 +203,36 @@ class ObstacleMemory:
         return np.unique(keys)
 
     def coarse_cells_in_box(self, lo_xy, hi_xy) -> np.ndarray:
-        """Return the coarse keys of every coarse cell meeting the box [lo, hi]."""
-        ix, iy = cell_indices(np.array([lo_xy, hi_xy], dtype=float), self._spacing)
-        cx = np.arange(ix[0] >> COARSE_BITS, (ix[1] >> COARSE_BITS) + 1)
-        cy = np.arange(iy[0] >> COARSE_BITS, (iy[1] >> COARSE_BITS) + 1)
-        gx, gy = np.meshgrid(cx, cy, indexing='ij')
-        return coarse_keys(gx.ravel(), gy.ravel())
+        """Return the coarse keys of every coarse cell meeting the box [lo, hi] (sorted)."""
+        s = self._spacing
+        x0 = (math.floor(lo_xy[0] / s) + _OFFSET) >> COARSE_BITS
+        x1 = (math.floor(hi_xy[0] / s) + _OFFSET) >> COARSE_BITS
+        y0 = (math.floor(lo_xy[1] / s) + _OFFSET) >> COARSE_BITS
+        y1 = (math.floor(hi_xy[1] / s) + _OFFSET) >> COARSE_BITS
+        cx = np.arange(x0, x1 + 1, dtype=np.int64)
+        cy = np.arange(y0, y1 + 1, dtype=np.int64)
+        return ((np.repeat(cx, cy.size) << _AXIS_BITS) | np.tile(cy, cx.size))
+
+    def pairs_near(self, xy: np.ndarray, reach_m: float) -> tuple[np.ndarray, np.ndarray]:
+        """Return (query, point) index pairs for the points near each query position.
+
+        Every point of the coarse cells within ``reach_m`` of a query is paired with it (a
+        superset of the points within reach), vectorised.
+        """
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        if xy.shape[0] == 0 or self._keys.size == 0:
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        ix, iy = cell_indices(xy, self._spacing)
+        cx, cy = ix >> COARSE_BITS, iy >> COARSE_BITS
+        k = int(math.ceil(reach_m / self._coarse_m))
+        off = np.arange(-k, k + 1, dtype=np.int64)
+        ox, oy = np.repeat(off, off.size), np.tile(off, off.size)
+        cells = coarse_keys((cx[:, None] + ox[None, :]).ravel(),
+                            (cy[:, None] + oy[None, :]).ravel())
+        lo = np.searchsorted(self._keys, cells << (2 * COARSE_BITS))
+        hi = np.searchsorted(self._keys, (cells + 1) << (2 * COARSE_BITS))
+        query = np.repeat(np.repeat(np.arange(xy.shape[0]), off.size * off.size), hi - lo)
+        return query, _ranges(lo, hi)
 
     def indices_in_coarse(self, coarse: np.ndarray) -> np.ndarray:
         """Return the indices of the points in the given coarse cells (binary search)."""
@@ -223,14 +248,23 @@ class ObstacleMemory:
         """Return the indices of (a superset of) the points within ``margin_m`` of [AB]."""
         return self.indices_in_coarse(self.coarse_cells_near_segment(a_xy, b_xy, margin_m))
 
-    def changed_since(self, coarse: np.ndarray, update_index: int) -> bool:
-        """Return True if points were inserted or removed in any of the cells after a stamp."""
-        if self._stamp_keys.size == 0 or coarse.size == 0:
-            return False
-        pos = np.searchsorted(self._stamp_keys, coarse)
-        pos = np.minimum(pos, self._stamp_keys.size - 1)
-        hit = self._stamp_keys[pos] == coarse
-        return bool((self._stamp_vals[pos[hit]] > update_index).any())
+    def changed_since(self, coarse: np.ndarray, update_index: int, *, inserted: bool = True,
+                      removed: bool = True) -> bool:
+        """Return True if points were inserted (or removed) in the coarse cells since a stamp.
+
+        ``update_index`` is the stamp (:attr:`update_index` when a result was cached). A
+        point replaced by a sharper one of its cell is neither (it moves by less than the
+        cell's diagonal).
+        """
+        for kind, wanted in (('inserted', inserted), ('removed', removed)):
+            keys, vals = self._stamps[kind]
+            if not wanted or keys.size == 0 or coarse.size == 0:
+                continue
+            pos = np.minimum(np.searchsorted(keys, coarse), keys.size - 1)
+            hit = keys[pos] == coarse
+            if (vals[pos[hit]] > update_index).any():
+                return True
+        return False
 
     def uncertainty_from(self, center_xy: np.ndarray, indices: np.ndarray | None = None,
                          params: PlannerParams | None = None,
@@ -286,8 +320,9 @@ class ObstacleMemory:
         inserted, sharpened, new_keys = self._insert(opf, params)
         forgotten = self._bound(opf.center_xy, params, removed)
         removed_keys = np.unique(np.concatenate(removed))
+        self._stamp('removed', np.unique(coarse_of(removed_keys)))
+        self._stamp('inserted', np.unique(coarse_of(new_keys)))
         changed = np.unique(coarse_of(np.concatenate((removed_keys, new_keys))))
-        self._stamp(changed)
         return MemoryUpdate(inserted, sharpened, cleared, forgotten, removed_keys, changed,
                             self._updates)
 
@@ -392,16 +427,17 @@ class ObstacleMemory:
         self._keys, self._xy, self._angular = self._keys[keep], self._xy[keep], \
             self._angular[keep]
 
-    def _stamp(self, coarse: np.ndarray) -> None:
-        """Record that the given coarse cells changed in the current update."""
+    def _stamp(self, kind: str, coarse: np.ndarray) -> None:
+        """Record that points were inserted or removed in the coarse cells in this update."""
         if coarse.size == 0:
             return
-        keys = np.union1d(self._stamp_keys, coarse)
+        old_keys, old_vals = self._stamps[kind]
+        keys = np.union1d(old_keys, coarse)
         vals = np.zeros(keys.size, dtype=np.int64)
-        if self._stamp_keys.size:
-            vals[np.searchsorted(keys, self._stamp_keys)] = self._stamp_vals
+        if old_keys.size:
+            vals[np.searchsorted(keys, old_keys)] = old_vals
         vals[np.searchsorted(keys, coarse)] = self._updates
-        self._stamp_keys, self._stamp_vals = keys, vals
+        self._stamps[kind] = (keys, vals)
 
 
 def _ranges(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

@@ -42,7 +42,13 @@ import numpy as np
 
 from nav_subgoal.planner.boundaries import BoundaryField
 from nav_subgoal.planner.exits import LEFT, point_exits, RIGHT, unwrap
-from nav_subgoal.planner.obstacle_memory import dilate_coarse, MemoryUpdate, ObstacleMemory
+from nav_subgoal.planner.obstacle_memory import (
+    cell_indices,
+    cell_keys,
+    dilate_coarse,
+    MemoryUpdate,
+    ObstacleMemory,
+)
 from nav_subgoal.planner.obstacle_points import ObstaclePointField, uncertainty
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import LANE_TOLERANCE_M, lane_distances, unsafe_mask
@@ -222,24 +228,12 @@ class SubgoalGraph:
         r = params.effective_radius_m
         reach = r + float(self._max_angular()) + extra_m
         out = np.full(xy.shape[0], -np.inf)
-        if self.memory.size == 0 or xy.shape[0] == 0:
+        query, pts = self.memory.pairs_near(xy, reach)
+        if pts.size == 0:
             return out
-        cells = self.memory.coarse_cells_of(xy)
-        order = np.argsort(cells)
-        cells_sorted = cells[order]
-        uniq, start = np.unique(cells_sorted, return_index=True)
-        stops = np.append(start[1:], cells_sorted.size)
-        for cell, a, b in zip(uniq.tolist(), start.tolist(), stops.tolist()):
-            group = order[a:b]              # one pass per coarse cell of candidates
-            lo = xy[group].min(axis=0) - reach
-            hi = xy[group].max(axis=0) + reach
-            pts = self.memory.indices_in_coarse(self.memory.coarse_cells_in_box(lo, hi))
-            if pts.size == 0:
-                continue
-            o = self.memory.points_xy[pts]
-            d = np.hypot(xy[group, 0:1] - o[None, :, 0], xy[group, 1:2] - o[None, :, 1])
-            limit = r + self.memory.angular_m[pts] + extra_m
-            out[group] = (limit[None, :] - d).max(axis=1)
+        o = self.memory.points_xy[pts]
+        d = np.hypot(xy[query, 0] - o[:, 0], xy[query, 1] - o[:, 1])
+        np.maximum.at(out, query, r + self.memory.angular_m[pts] + extra_m - d)
         return out
 
     def _nodes_safe(self, xy: np.ndarray, params: PlannerParams) -> np.ndarray:
@@ -309,8 +303,10 @@ class SubgoalGraph:
         if self.memory.size == 0 or s * math.sqrt(2.0) >= r:
             return False
         length = math.hypot(b[0] - a[0], b[1] - a[1])
-        t = np.linspace(0.0, 1.0, max(2, int(math.ceil(2.0 * length / s)) + 1))
-        keys = self.memory.cell_keys_of(a + t[:, None] * (b - a))
+        steps = max(1, int(math.ceil(2.0 * length / s)))
+        t = np.arange(steps + 1) * (1.0 / steps)
+        keys = cell_keys(*cell_indices(np.column_stack((a[0] + t * (b[0] - a[0]),
+                                                        a[1] + t * (b[1] - a[1]))), s))
         stored = self.memory.keys
         pos = np.minimum(np.searchsorted(stored, keys), stored.size - 1)
         return bool((stored[pos] == keys).any())
@@ -333,7 +329,9 @@ class SubgoalGraph:
             return self.segment_is_safe(a, b, params, center_xy, opf, with_u)
         key = (i, j, with_u) if i < j else (j, i, with_u)
         cached = self._cache.get(key)
-        if cached is not None and not self.memory.changed_since(cached[2], cached[1]):
+        # a safe lane can only be spoilt by new points, an unsafe one only freed by clearing
+        if cached is not None and not self.memory.changed_since(
+                cached[2], cached[1], inserted=cached[0], removed=not cached[0]):
             return cached[0]
         self.edge_checks += 1
         ok, cells = self._memory_safe(a, b, params, center_xy, with_u)
@@ -382,7 +380,12 @@ class SubgoalGraph:
             if self.memory.size or opf is not None else False
 
     def _astar(self, c, g, params, opf, with_u: bool, edge_max: float):
-        """Lazy A*: edges are checked when their far node is taken off the open list."""
+        """Lazy A*: an edge is checked when its far node is taken off the open list.
+
+        Each open node holds its best tentative parent among the closed nodes; when that edge
+        turns out unsafe, the next best closed parent is found (vectorised) and the node goes
+        back on the list, so the result is the shortest chain of safe edges.
+        """
         ids = np.flatnonzero(self._alive)
         # a node the robot stands on is not a subgoal (it is reached)
         ids = ids[np.hypot(self._xy[ids, 0] - c[0], self._xy[ids, 1] - c[1])
@@ -392,30 +395,49 @@ class SubgoalGraph:
         start, goal = m, m + 1
         h = np.hypot(xy[:, 0] - g[0], xy[:, 1] - g[1])
         closed = np.zeros(m + 2, dtype=bool)
+        best = np.full(m + 2, np.inf)
         parent = np.full(m + 2, -1, dtype=np.int64)
-        heap = [(float(h[start]), 0.0, start, -1)]
-        expansions = 0
+        best[start] = 0.0
+        heap = [(float(h[start]), start)]
+        bad: dict[int, set[int]] = {}
         cache_id = np.concatenate((ids, [_START, _GOAL]))
+        expansions = 0
         while heap:
-            _, gval, n, par = heapq.heappop(heap)
-            if closed[n]:
-                continue
+            f, n = heapq.heappop(heap)
+            if closed[n] or not abs(f - (best[n] + h[n])) <= 1e-9 * (1.0 + f):
+                continue                       # closed already, or a stale entry
+            par = int(parent[n])
             if par >= 0 and not self._edge_ok(int(cache_id[par]), int(cache_id[n]), xy[par],
                                               xy[n], params, c, opf, with_u):
+                bad.setdefault(n, set()).add(par)
+                cl = np.flatnonzero(closed)    # the next best closed parent of n
+                d = np.hypot(xy[cl, 0] - xy[n, 0], xy[cl, 1] - xy[n, 1])
+                ok = (d <= edge_max) | (cl == start) | (n == goal)
+                allowed = np.ones(m + 2, dtype=bool)
+                allowed[list(bad[n])] = False
+                ok &= allowed[cl]
+                best[n], parent[n] = np.inf, -1
+                if ok.any():
+                    cost = np.where(ok, best[cl] + d, np.inf)
+                    j = int(np.argmin(cost))
+                    best[n], parent[n] = cost[j], cl[j]
+                    heapq.heappush(heap, (float(cost[j] + h[n]), n))
                 continue
             closed[n] = True
-            parent[n] = par
             if n == goal:
                 break
             expansions += 1
             d = np.hypot(xy[:, 0] - xy[n, 0], xy[:, 1] - xy[n, 1])
-            cand = ~closed
+            gk = best[n] + d
+            better = ~closed & (gk < best)
             if n != start:
-                cand[:m] &= d[:m] <= edge_max
-            cand[start] = False
-            for k in np.flatnonzero(cand).tolist():   # one push per candidate edge
-                gk = gval + float(d[k])
-                heapq.heappush(heap, (gk + float(h[k]), gk, k, n))
+                better[:m] &= d[:m] <= edge_max
+            better[start] = False
+            improved = np.flatnonzero(better)
+            best[improved] = gk[improved]
+            parent[improved] = n
+            for k in improved.tolist():        # one push per improved node
+                heapq.heappush(heap, (float(gk[k] + h[k]), k))
         if not closed[goal]:
             return None, expansions
         path = []
