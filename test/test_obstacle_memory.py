@@ -1,0 +1,184 @@
+"""The remembered obstacle field: thinning, the smallest u kept, ray clearing, the bound."""
+from dataclasses import replace
+import math
+
+import numpy as np
+from scenes import box, cast, polyline
+
+from nav_subgoal.planner import obstacle_memory
+from nav_subgoal.planner.obstacle_memory import ObstacleMemory
+from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
+from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.safety import segment_is_safe
+from nav_subgoal.planner.types import Pose2D
+
+P = PlannerParams()                 # r = 0.13, s = r / 8
+R = P.effective_radius_m
+S = P.memory_spacing_m
+WALL = polyline((2.0, -3.0), (2.0, 3.0))
+
+
+def see(memory, pose, segments, params=P, **kw):
+    scan = cast(pose, segments, **kw)
+    opf = build_obstacle_point_field(scan, pose, params)
+    return memory.update(scan, opf, params), opf, scan
+
+
+def test_one_point_per_thinning_cell_and_every_return_near_its_cell_point():
+    memory = ObstacleMemory(P)
+    _, opf, _ = see(memory, Pose2D(1.8, 0.0), WALL, beams=3600)   # returns 0.35 mm apart
+    assert 0 < memory.size <= math.ceil(6.0 / S) + 1 < opf.size   # cells the wall crosses
+    cells = np.floor(memory.points_xy / S).astype(int)
+    assert len({tuple(c) for c in cells}) == memory.size             # one per cell
+    assert np.all(np.diff(memory.keys) > 0)                          # sorted, unique keys
+    d = np.hypot(opf.points_xy[:, None, 0] - memory.points_xy[None, :, 0],
+                 opf.points_xy[:, None, 1] - memory.points_xy[None, :, 1]).min(axis=1)
+    assert d.max() <= S * math.sqrt(2) + 1e-12
+    # thinning opens no gap: along the wall the remembered points are as close as the
+    # returns were, or within the cells' spacing (well below rho, so eq. 4 joins them)
+    gaps = np.diff(np.sort(memory.points_xy[:, 1]))
+    returns = np.diff(np.sort(opf.points_xy[:, 1]))
+    near = np.sort(memory.points_xy[:, 1])[1:]
+    own = np.interp(near, np.sort(opf.points_xy[:, 1])[1:], returns)
+    assert np.all(gaps <= np.maximum(own, 2 * S) + 2 * S * math.sqrt(2) + 1e-12)
+    assert S < 0.1 * P.rho_m
+
+
+def test_the_smallest_angular_term_is_kept_and_u_follows_eq2_from_the_current_centre():
+    memory = ObstacleMemory(P)
+    far = Pose2D(-4.0, 0.0)
+    see(memory, far, WALL)
+    far_terms = memory.angular_m.copy()
+    np.testing.assert_allclose(far_terms.min(), 6.0 * 2 * math.pi / 360, rtol=0.02)
+    near = Pose2D(1.5, 0.0)
+    see(memory, near, WALL)                  # closer: the cells it sees again get sharper
+    middle = np.abs(memory.points_xy[:, 1]) < 0.3
+    assert memory.angular_m[middle].max() < 0.6 * 2 * math.pi / 360 + 1e-9
+    sharp = memory.angular_m.copy()
+    see(memory, far, WALL)                   # far again: nothing gets blurred back
+    assert np.all(memory.angular_m[middle] <= sharp[middle] + 1e-12)
+    # exposed as an OPF from C: u_i = min(angular, |C O_i| - r), clamped at 0 (eq. 2)
+    c = np.array([1.9, 0.0])
+    field = memory.field(c, P)
+    d = np.hypot(*(field.points_xy - c).T)
+    np.testing.assert_allclose(field.uncertainty_m,
+                               np.maximum(np.minimum(memory.angular_m, d - R), 0.0))
+    assert field.uncertainty_m.min() == 0.0                # a point within r of C: contact
+    # safety.py's lanes work on it unchanged
+    assert segment_is_safe(field, P, np.array([1.5, -1.0]), np.array([1.5, 1.0]))
+    assert not segment_is_safe(field, P, np.array([1.0, 0.0]), np.array([3.0, 0.0]))
+
+
+def test_the_range_terms_of_the_parameters_are_in_the_kept_term():
+    extra = P.with_changes(extra_range_uncertainty_m=0.02)
+    memory = ObstacleMemory(extra)
+    see(memory, Pose2D(1.0, 0.0), WALL, params=extra)
+    assert memory.angular_m.min() >= 0.02
+
+
+def test_a_moved_obstacle_is_cleared_and_nodes_behind_it_stay():
+    memory = ObstacleMemory(P)
+    crate = box(0.8, -0.2, 1.2, 0.2)
+    pose = Pose2D(0.0, 0.0)
+    see(memory, pose, np.concatenate((WALL, crate)))
+    on_crate = np.abs(memory.points_xy[:, 0] - 0.8) < 0.05
+    assert on_crate.sum() > 5
+    wall_behind = memory.points_xy[:, 0] > 1.99
+    update, _, _ = see(memory, pose, WALL)   # the crate is gone: the beams pass through
+    assert not (np.abs(memory.points_xy[:, 0] - 0.8) < 0.05).any()
+    assert update.cleared >= on_crate.sum() and update.removed_keys.size >= on_crate.sum()
+    assert (memory.points_xy[:, 0] > 1.99).sum() >= wall_behind.sum()   # the wall stays
+
+
+def test_invalid_beams_clear_nothing_and_no_return_clears_up_to_range_max():
+    pose = Pose2D(0.0, 0.0)
+    memory = ObstacleMemory(P)
+    see(memory, pose, WALL)
+    before = memory.size
+    update, _, scan = see(memory, pose, np.zeros((0, 2, 2)))     # nothing there now: +inf
+    assert update.cleared == before and memory.size == 0
+    n = len(scan.ranges_m)
+    for ranges, range_max in ((np.full(n, np.nan), scan.range_max_m),          # invalid
+                              (np.full(n, 0.5 * scan.range_min_m), scan.range_max_m),
+                              (np.full(n, np.inf), 1.5)):   # no return, but only to 1.5 m
+        memory = ObstacleMemory(P)
+        see(memory, pose, WALL)
+        blank = replace(scan, ranges_m=ranges, range_max_m=range_max)
+        result = memory.update(blank, build_obstacle_point_field(blank, pose, P), P)
+        assert result.cleared == 0 and memory.size == before
+
+
+def test_a_single_dropout_next_to_a_return_does_not_open_the_wall():
+    pose = Pose2D(0.0, 0.0)
+    memory = ObstacleMemory(P)
+    _, _, scan = see(memory, pose, WALL)
+    before = memory.size
+    ranges = np.asarray(scan.ranges_m).copy()
+    ranges[::2] = np.nan                                   # every other beam drops out
+    holes = replace(scan, ranges_m=ranges)
+    result = memory.update(holes, build_obstacle_point_field(holes, pose, P), P)
+    assert result.cleared == 0 and memory.size == before
+
+
+def test_a_wall_seen_at_a_grazing_angle_is_not_cleared():
+    memory = ObstacleMemory(P)
+    wall = polyline((-3.0, 0.5), (6.0, 0.5))
+    see(memory, Pose2D(0.0, -1.0), wall)          # seen from the side
+    kept = memory.size
+    update, _, _ = see(memory, Pose2D(-2.9, 0.45 - R), wall)   # now almost along it
+    assert update.cleared <= 0.02 * kept
+
+
+def test_the_radius_and_the_budget_bound_the_memory():
+    params = P.with_changes(memory_radius_m=3.0)
+    memory = ObstacleMemory(params)
+    see(memory, Pose2D(0.0, 0.0), WALL, params=params)
+    seen = memory.size
+    far = Pose2D(-20.0, 0.0)
+    for _ in range(obstacle_memory.RADIUS_TRIM_EVERY):
+        see(memory, far, np.zeros((0, 2, 2)), params=params)
+    assert memory.size == 0 and seen > 0
+    budget = P.with_changes(memory_max_points=50)
+    memory = ObstacleMemory(budget)
+    pose = Pose2D(0.0, 0.0)
+    see(memory, pose, np.concatenate((WALL, polyline((-5.0, -3.0), (-5.0, 3.0)))),
+        params=budget)
+    assert 0 < memory.size <= 50
+    d = np.hypot(*memory.points_xy.T)
+    assert d.max() < 2.5                     # the nearest were kept: all on the near wall
+
+
+def test_an_update_reads_only_the_points_within_range_of_the_sensor(monkeypatch):
+    """O(beams + points within range): far points are never gathered (binary search)."""
+    memory = ObstacleMemory(P)
+    for x in np.arange(0.0, 60.0, 6.0):      # ten rooms far apart, each seen once
+        see(memory, Pose2D(x, 0.0), box(x - 1.0, -1.0, x + 1.0, 1.0), max_range_m=2.0)
+    total = memory.size
+    gathered = []
+    original = memory.indices_in_coarse
+    monkeypatch.setattr(memory, 'indices_in_coarse',
+                        lambda cells: gathered.append(original(cells)) or gathered[-1])
+    see(memory, Pose2D(0.0, 0.0), box(-1.0, -1.0, 1.0, 1.0), max_range_m=2.0)
+    assert sum(g.size for g in gathered) < 0.2 * total
+    assert memory.size == total
+
+
+def test_a_scan_that_does_not_match_its_field_is_refused():
+    memory = ObstacleMemory(P)
+    _, opf, scan = see(memory, Pose2D(), WALL)
+    other = replace(scan, ranges_m=np.asarray(scan.ranges_m)[:-1])
+    try:
+        memory.update(other, opf, P)
+    except ValueError as error:
+        assert 'beams' in str(error)
+    else:
+        raise AssertionError('a mismatched scan was accepted')
+
+
+def test_clear_forgets_everything():
+    memory = ObstacleMemory(P)
+    see(memory, Pose2D(), WALL)
+    stamp = memory.update_index
+    cells = memory.coarse_cells_of(memory.points_xy)
+    memory.clear()
+    assert memory.size == 0 and memory.changed_since(cells, stamp, inserted=False)
