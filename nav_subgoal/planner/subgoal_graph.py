@@ -14,9 +14,12 @@ from every scan's boundaries (eq. 4-6) and kept:
   not look like turning. Memoryless exits from C are not enough in a maze, where every wall is
   one boundary: corners are what a chain through a maze needs.
 - A node is kept only if it lies outside every remembered point's circle (O_i, r + u_i); a node
-  that comes too close is pushed out along its normal once (``PUSH_OUT``), then dropped. Nodes
-  closer than ``NODE_CELL_FACTOR`` r to a kept one are merged into it. A node is dropped when the
-  point it was built on is cleared from the memory, or when new points make it unsafe.
+  that comes too close is pushed out along its normal once (``PUSH_OUT``), then dropped. There is
+  one node per anchor cell and normal direction (directions are whole multiples of the arc
+  step), so that seeing a corner again adds nothing and every arc stays whole: the chord
+  between two neighbouring nodes of an arc clears the corner, which a merge by position would
+  break. A node is dropped when the point it was built on is cleared from the memory, or when
+  new points make it unsafe.
 
 Edges are segments whose lane is safe (Sec. 3) against the remembered points with r + u_i, u_i
 of eq. 2 seen from the current C (ObstacleMemory.uncertainty_from); edges from C are also
@@ -54,7 +57,6 @@ from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import LANE_TOLERANCE_M, lane_distances, unsafe_mask
 
 CHORD_FACTOR = 0.5       # corner headings over chords of at least 0.5 r
-NODE_CELL_FACTOR = 0.5   # nodes closer than about 0.5 r are merged (one per cell of 0.5 r)
 PUSH_OUT = 1             # passes that push a too-close node out along its normal
 _START, _GOAL = -1, -2   # edge-cache ids of C and G
 
@@ -97,12 +99,12 @@ class SubgoalGraph:
 
     def __init__(self, memory: ObstacleMemory, params: PlannerParams):
         self.memory = memory
-        r = params.effective_radius_m
-        self._node_cell = NODE_CELL_FACTOR * r
         self._xy = np.zeros((0, 2))
         self._anchor = np.zeros(0, dtype=np.int64)      # memory cell key of the anchor point
         self._alive = np.zeros(0, dtype=bool)
-        self._cells: dict[tuple[int, int], int] = {}    # node cell -> node id
+        # (anchor cell, normal direction bin) -> node id: one node per corner direction
+        self._cells: dict[tuple[int, int], int] = {}
+        self._node_keys: list[tuple[int, int]] = []
         self._cache: dict[tuple, tuple[bool, int, np.ndarray]] = {}
         self._goal_key: tuple[float, float] | None = None
         self.edge_checks = 0
@@ -124,6 +126,7 @@ class SubgoalGraph:
         self._anchor = np.zeros(0, dtype=np.int64)
         self._alive = np.zeros(0, dtype=bool)
         self._cells.clear()
+        self._node_keys.clear()
         self._cache.clear()
 
     def add_scan(self, opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
@@ -137,17 +140,19 @@ class SubgoalGraph:
         xy, normals, anchors = self._candidates(opf, obf, params)
         if xy.shape[0] == 0:
             return 0
+        bins = np.round(np.arctan2(normals[:, 1], normals[:, 0])
+                        / _arc_step(params.memory_corner_step_rad)).astype(np.int64)
         xy, keep = self._push_out(xy, normals, params)
-        xy, anchors = xy[keep], anchors[keep]
+        xy, anchors, bins = xy[keep], anchors[keep], bins[keep]
         added = 0
-        cells = np.floor(xy / self._node_cell).astype(np.int64)
         new_xy, new_anchor = [], []
         base = self._xy.shape[0]
         for k in range(xy.shape[0]):        # one pass per candidate node, not per point
-            cell = (int(cells[k, 0]), int(cells[k, 1]))
-            if cell in self._cells:
+            key = (int(anchors[k]), int(bins[k]))
+            if key in self._cells:
                 continue
-            self._cells[cell] = base + added
+            self._cells[key] = base + added
+            self._node_keys.append(key)
             new_xy.append(xy[k])
             new_anchor.append(anchors[k])
             added += 1
@@ -171,9 +176,8 @@ class SubgoalGraph:
                 dead = np.union1d(dead, near[unsafe])
         for i in dead.tolist():
             self._alive[i] = False
-            ix, iy = np.floor(self._xy[i] / self._node_cell).astype(np.int64)
-            if self._cells.get((int(ix), int(iy))) == i:
-                del self._cells[(int(ix), int(iy))]
+            if self._cells.get(self._node_keys[i]) == i:
+                del self._cells[self._node_keys[i]]
 
     def _candidates(self, opf: ObstaclePointField, obf: BoundaryField,
                     params: PlannerParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -480,12 +484,29 @@ class SubgoalGraph:
             return Gap(np.array([a, b]), jaws, us, width, float(near))
         return None
 
+    def chain_cells(self, center_xy: np.ndarray, waypoints_xy: np.ndarray,
+                    params: PlannerParams) -> np.ndarray:
+        """Return the coarse cells whose points the lanes of C -> waypoints could meet.
+
+        Re-plan when a MemoryUpdate's ``changed_coarse`` meets them (``np.isin``): new or
+        cleared points near the chain can spoil it or open a shorter one.
+        """
+        pts = np.vstack((np.asarray(center_xy, dtype=float), waypoints_xy))
+        reach = params.effective_radius_m + self._max_angular()
+        cells = [self._cells_near(a, b, reach) for a, b in zip(pts[:-1], pts[1:])]
+        return np.unique(np.concatenate(cells)) if cells else np.zeros(0, dtype=np.int64)
+
     def chain_is_safe(self, center_xy: np.ndarray, waypoints_xy: np.ndarray,
                       params: PlannerParams, opf: ObstaclePointField | None = None) -> bool:
         """Return True if every segment of C -> waypoints is still safe (for re-planning)."""
         pts = np.vstack((np.asarray(center_xy, dtype=float), waypoints_xy))
         return all(self.segment_is_safe(a, b, params, center_xy, opf if k == 0 else None)
                    for k, (a, b) in enumerate(zip(pts[:-1], pts[1:])))
+
+
+def _arc_step(step_rad: float) -> float:
+    """Return the angular step of the arcs: pi divided into whole steps of at most step_rad."""
+    return math.pi / math.ceil(math.pi / step_rad)
 
 
 def _end_arc(p: np.ndarray, angular: np.ndarray, idx: np.ndarray, side: int,
@@ -507,9 +528,14 @@ def _end_arc(p: np.ndarray, angular: np.ndarray, idx: np.ndarray, side: int,
         ray = p[end] - sensor_xy
         d = np.array([-ray[1], ray[0]]) * (1.0 if side == LEFT else -1.0)
     heading = math.atan2(d[1], d[0])       # the outline's direction of travel at the end
-    turns = int(math.ceil(math.pi / step_rad))
-    # ccw end: from the left normal clockwise round the front; cw end: the mirror image
-    angles = heading + side * (0.5 * math.pi - np.arange(turns + 1) * (math.pi / turns))
+    step = _arc_step(step_rad)
+    # ccw end: from the left normal clockwise round the front; cw end: the mirror image. The
+    # directions are whole multiples of the step, so that the same end seen again gives the
+    # same nodes (one per anchor cell and direction).
+    first = math.floor((heading + side * 0.5 * math.pi) / step) if side == LEFT else \
+        math.ceil((heading + side * 0.5 * math.pi) / step)
+    turns = int(round(math.pi / step))
+    angles = (first - side * np.arange(turns + 1)) * step
     normal = np.column_stack((np.cos(angles), np.sin(angles)))
     xy = p[end] + (r + angular[end] + eps) * normal
     return xy, normal, np.full(angles.size, end, dtype=np.int64)
@@ -534,6 +560,7 @@ def _corner_nodes(p: np.ndarray, angular: np.ndarray, idx: np.ndarray, r: float,
     # a clockwise turn (convex for a boundary seen from its counter-clockwise side) crosses
     # the levels j * step strictly below heading[k-1], down to heading[k]
     before, after = heading[:-1], heading[1:]
+    step_rad = _arc_step(step_rad)               # the same directions as the end arcs
     hi = np.floor(before / step_rad)
     lo = np.floor(after / step_rad)
     count = np.maximum(hi - lo, 0).astype(np.int64)

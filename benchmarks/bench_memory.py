@@ -1,0 +1,237 @@
+"""Time the remembered obstacle field and the safe subgoal graph, and drive them closed loop.
+
+Run: ``.venv/bin/python benchmarks/bench_memory.py [--quick] [--worlds maze rooms big]``.
+
+Three parts, figures only (issue 12's target: planner CPU p99 <= 5 ms per cycle at 1080
+beams in the largest grid maps):
+
+1. **Update cost against memory size.** The memory is filled with N points far from the robot
+   (N up to the default budget), then one 1080-beam scan of a 32 m x 32 m maze is added again
+   and again: the median and p99 of ``ObstacleMemory.update`` show that points outside the
+   sensor's range cost nothing but the sorted arrays' memcpy when cells are inserted.
+2. **Closed loop.** A point robot (the disc of radius r, checked against the world for contact)
+   scans (LaserModel, 360 degrees, 1080 beams), updates the memory and the graph, plans and
+   moves ``STEP_M`` along its chain's first segment, in ``config/worlds/maze.yaml``,
+   ``rooms.yaml`` and a 32 x 32 maze of 1 m cells (r = 0.2 m). Two re-planning policies:
+   ``always`` (A* every cycle) and ``on_demand`` (A* only when the first segment [C S_1] is no
+   longer safe for the current scan, when points were inserted or cleared near the rest of
+   the chain, or every ``REPLAN_PERIOD`` cycles for a shorter chain). It prints whether the
+   goal was reached, the path length against the straight line, and the per-cycle CPU of the
+   planner (update + add_scan + check + plan: median, p99, max) by memory size.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+import random
+import sys
+import time
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from nav_subgoal.planner.boundaries import build_boundary_field  # noqa: E402
+from nav_subgoal.planner.obstacle_memory import ObstacleMemory  # noqa: E402
+from nav_subgoal.planner.obstacle_points import (  # noqa: E402
+    build_obstacle_point_field,
+    ObstaclePointField,
+)
+from nav_subgoal.planner.params import PlannerParams  # noqa: E402
+from nav_subgoal.planner.subgoal_graph import SubgoalGraph  # noqa: E402
+from nav_subgoal.planner.types import LaserScan, Pose2D  # noqa: E402
+from nav_subgoal.sim.laser import LaserModel, LaserSettings  # noqa: E402
+from nav_subgoal.sim.runner import laser_for_world, params_for_world  # noqa: E402
+from nav_subgoal.sim.world import load_world, OccupancyGrid, World  # noqa: E402
+
+STEP_M = 0.05            # robot motion per cycle (0.4 m/s at 8 Hz; finer than any lane test)
+REPLAN_PERIOD = 20       # on_demand: a full A* at least this often (cycles)
+MAX_CYCLES = 6000
+BIG_PARAMS = PlannerParams(body_radius_m=0.17, safety_clearance_m=0.03)   # r = 0.2 m
+
+
+def big_maze(n: int = 32, cell_m: float = 1.0, wall_m: float = 0.1, seed: int = 3,
+             resolution_m: float = 0.05) -> World:
+    """Return an n x n maze of cell_m cells (a depth-first maze) as an occupancy grid world."""
+    rng = random.Random(seed)
+    px = int(round(cell_m / resolution_m))
+    t = max(1, int(round(wall_m / resolution_m)))
+    size = n * px + t
+    occ = np.ones((size, size), dtype=bool)
+    for i in range(n):
+        for j in range(n):
+            occ[j * px + t:(j + 1) * px, i * px + t:(i + 1) * px] = False
+    seen, stack = {(0, 0)}, [(0, 0)]
+    while stack:
+        cx, cy = stack[-1]
+        nbrs = [(cx + dx, cy + dy) for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1))
+                if 0 <= cx + dx < n and 0 <= cy + dy < n and (cx + dx, cy + dy) not in seen]
+        if not nbrs:
+            stack.pop()
+            continue
+        nx, ny = rng.choice(nbrs)
+        x0, x1 = sorted((cx, nx))
+        y0, y1 = sorted((cy, ny))
+        if x0 != x1:       # open the wall between two horizontal neighbours
+            occ[cy * px + t:(cy + 1) * px, x1 * px:x1 * px + t] = False
+        else:
+            occ[y1 * px:y1 * px + t, cx * px + t:(cx + 1) * px] = False
+        seen.add((nx, ny))
+        stack.append((nx, ny))
+    grid = OccupancyGrid(occ, resolution_m, Pose2D(0.0, 0.0, 0.0))
+    extent = size * resolution_m
+    centre = lambda i: (i + 0.5) * cell_m + 0.5 * t * resolution_m  # noqa: E731
+    return World(bounds=(0.0, 0.0, extent, extent), grid=grid,
+                 start=Pose2D(centre(0), centre(0), 0.0), goal=(centre(n - 1), centre(n - 1)),
+                 name=f'maze{n}')
+
+
+def _stats(ms: list[float]) -> str:
+    if not ms:
+        return '   -'
+    a = np.asarray(ms)
+    return f'median {np.median(a):6.2f}  p99 {np.percentile(a, 99):7.2f}  max {a.max():7.1f}'
+
+
+def _far_batch(rng, n: int, params: PlannerParams):
+    """Return a scan of n invalid (NaN) beams and a field of n random points 300 m away.
+
+    NaN beams clear nothing, so the batch only adds points: a way to fill the memory to a
+    given size without ray casting.
+    """
+    xy = rng.uniform(-400.0, -200.0, (n, 2))
+    sensor = Pose2D(-300.0, -300.0, 0.0)
+    rng_m = np.hypot(*(xy - sensor.xy).T)
+    scan = LaserScan(-math.pi, 2 * math.pi / n, 0.05, 1000.0, np.full(n, np.nan))
+    opf = ObstaclePointField(
+        points_xy=xy, beam_index=np.arange(n), range_m=rng_m, distance_m=rng_m,
+        uncertainty_m=np.zeros(n), center_xy=sensor.xy, sensor_pose=sensor,
+        angle_min_rad=-math.pi, angle_max_rad=math.pi, angular_resolution_rad=1e-4,
+        full_circle=True, beam_count=n, invalid_count=0)
+    return scan, opf
+
+
+def bench_update_vs_size(quick: bool) -> None:
+    """Part 1: the cost of one update, with N remembered points out of the sensor's range."""
+    world = big_maze()
+    params = BIG_PARAMS.with_changes(memory_radius_m=1e6)   # keep the far points
+    laser = LaserModel(LaserSettings(beams=1080, max_range_m=10.0))
+    pose = world.start
+    scan = laser.scan(world, pose)
+    opf = build_obstacle_point_field(scan, pose, params)
+    rng = np.random.default_rng(1)
+    print('1. ObstacleMemory.update, one 1080-beam scan of the 32 m maze, N points far away:')
+    print(f'   {"N remembered":>12s}  update ms')
+    sizes = (0, 20_000, 60_000, 180_000) if not quick else (0, 60_000)
+    for target in sizes:
+        memory = ObstacleMemory(params)
+        while memory.size < target:             # far points, 300 m away, in batches
+            memory.update(*_far_batch(rng, min(20_000, target - memory.size), params), params)
+        times = []
+        reps = 50 if quick else 200
+        for _ in range(reps):
+            t0 = time.process_time()
+            memory.update(scan, opf, params)
+            times.append(1e3 * (time.process_time() - t0))
+        print(f'   {memory.size:12d}  {_stats(times[5:])}')
+
+
+def drive(world: World, params: PlannerParams, laser: LaserModel, policy: str) -> dict:
+    """Part 2: the closed-loop driver (see the module docstring)."""
+    memory = ObstacleMemory(params)
+    graph = SubgoalGraph(memory, params)
+    pose = world.start
+    goal = np.asarray(world.goal, dtype=float)
+    path = [pose.xy]
+    cycle_ms, plan_ms, sizes = [], [], []
+    chain, cells, last_plan = None, None, -REPLAN_PERIOD
+    outcome = 'timeout'
+    for cycle in range(MAX_CYCLES):
+        scan = laser.scan(world, pose)
+        t0 = time.process_time()
+        opf = build_obstacle_point_field(scan, pose, params)
+        obf = build_boundary_field(opf, params)
+        update = memory.update(scan, opf, params)
+        graph.add_scan(opf, obf, params, update)
+        c = pose.xy
+        while chain is not None and len(chain) > 1 and \
+                math.hypot(*(chain[0] - c)) <= params.subgoal_tolerance_m:
+            chain = chain[1:]                               # the subgoal is reached
+        replan = (policy == 'always' or chain is None or cycle - last_plan >= REPLAN_PERIOD
+                  or not graph.segment_is_safe(c, chain[0], params, c, opf)
+                  or bool(np.isin(update.changed_coarse, cells).any()))
+        if replan:
+            t1 = time.process_time()
+            plan = graph.plan(c, goal, params, opf)
+            plan_ms.append(1e3 * (time.process_time() - t1))
+            last_plan = cycle
+            if not plan.found:
+                chain = None
+                outcome = 'no chain (u=0: %s)' % plan.chain_without_uncertainty
+                cycle_ms.append(1e3 * (time.process_time() - t0))
+                break
+            chain = plan.waypoints_xy
+            cells = graph.chain_cells(c, chain, params)
+        cycle_ms.append(1e3 * (time.process_time() - t0))
+        sizes.append(memory.size)
+        d = chain[0] - c
+        length = math.hypot(*d)
+        new = c + d / max(length, 1e-12) * min(STEP_M, length)
+        if world.disc_overlaps(new, params.body_radius_m)[0]:
+            outcome = 'contact'
+            break
+        pose = Pose2D(float(new[0]), float(new[1]), math.atan2(d[1], d[0]))
+        path.append(pose.xy)
+        if math.hypot(*(pose.xy - goal)) <= params.goal_tolerance_m:
+            outcome = 'reached'
+            break
+    path = np.asarray(path)
+    return {'outcome': outcome, 'cycles': len(cycle_ms),
+            'path_m': float(np.hypot(*np.diff(path, axis=0).T).sum()),
+            'straight_m': float(math.hypot(*(world.start.xy - goal))),
+            'cycle_ms': cycle_ms, 'plan_ms': plan_ms, 'sizes': sizes,
+            'memory': memory.size, 'nodes': graph.node_count}
+
+
+def bench_closed_loop(names: list[str], quick: bool) -> None:
+    """Part 2 for each world and policy."""
+    print('2. closed loop: point robot, 360 deg 1080-beam laser, step %.2f m per cycle' % STEP_M)
+    for name in names:
+        if name == 'big':
+            world, params = big_maze(16 if quick else 32), BIG_PARAMS
+            laser = LaserModel(LaserSettings(beams=1080, max_range_m=10.0))
+        else:
+            world = load_world(ROOT / 'config' / 'worlds' / f'{name}.yaml')
+            params = params_for_world(world)
+            laser = LaserModel(laser_for_world(world, beams=1080))
+        for policy in ('on_demand',) if quick else ('on_demand', 'always'):
+            r = drive(world, params, laser, policy)
+            print(f'   {world.name or name:8s} {policy:9s}: {r["outcome"]:8s} in {r["cycles"]:5d}'
+                  f' cycles, path {r["path_m"]:6.2f} m = {r["path_m"] / r["straight_m"]:.2f} x '
+                  f'straight line; memory {r["memory"]} points, {r["nodes"]} nodes')
+            print(f'      planner CPU per cycle  {_stats(r["cycle_ms"])} ms '
+                  f'({len(r["plan_ms"])} A* runs: {_stats(r["plan_ms"])} ms)')
+            sizes, ms = np.asarray(r['sizes']), np.asarray(r['cycle_ms'][:len(r['sizes'])])
+            if sizes.size > 20:
+                edges = np.quantile(sizes, [0.0, 0.25, 0.5, 0.75, 1.0])
+                for lo, hi in zip(edges[:-1], edges[1:]):
+                    sel = (sizes >= lo) & (sizes <= hi)
+                    print(f'      memory {int(lo):6d}..{int(hi):6d} points: '
+                          f'{_stats(list(ms[sel]))} ms')
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--quick', action='store_true', help='fewer sizes, a 16 x 16 maze')
+    parser.add_argument('--worlds', nargs='*', default=['maze', 'rooms', 'big'])
+    parser.add_argument('--skip-update', action='store_true')
+    args = parser.parse_args()
+    if not args.skip_update:
+        bench_update_vs_size(args.quick)
+    bench_closed_loop(args.worlds, args.quick)
+
+
+if __name__ == '__main__':
+    main()
