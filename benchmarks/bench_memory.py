@@ -14,8 +14,8 @@ beams in the largest grid maps):
    moves ``STEP_M`` along its chain's first segment, in ``config/worlds/maze.yaml``,
    ``rooms.yaml`` and a 32 x 32 maze of 1 m cells (r = 0.2 m). Two re-planning policies:
    ``always`` (A* every cycle) and ``on_demand`` (A* only when the first segment [C S_1] is no
-   longer safe for the current scan, when points were inserted or cleared near the rest of
-   the chain, or every ``REPLAN_PERIOD`` cycles for a shorter chain). It prints whether the
+   longer safe for the current scan, when points inserted or cleared near the rest of the
+   chain make it unsafe, or every ``REPLAN_PERIOD`` cycles for a shorter chain). It prints whether the
    goal was reached, the path length against the straight line, and the per-cycle CPU of the
    planner (update + add_scan + check + plan: median, p99, max) by memory size.
 """
@@ -49,7 +49,7 @@ from nav_subgoal.sim.world import load_world, OccupancyGrid, World  # noqa: E402
 STEP_M = 0.05            # robot motion per cycle (0.4 m/s at 8 Hz; finer than any lane test)
 REPLAN_PERIOD = 20       # on_demand: a full A* at least this often (cycles)
 MAX_CYCLES = 6000
-BIG_PARAMS = PlannerParams(body_radius_m=0.17, safety_clearance_m=0.03)   # r = 0.2 m
+BIG_PARAMS = PlannerParams(body_radius_m=0.17, safety_clearance_m=0.03, memory_edge_max_m=3.0)
 
 
 def big_maze(n: int = 32, cell_m: float = 1.0, wall_m: float = 0.1, seed: int = 3,
@@ -161,7 +161,8 @@ def drive(world: World, params: PlannerParams, laser: LaserModel, policy: str) -
             chain = chain[1:]                               # the subgoal is reached
         replan = (policy == 'always' or chain is None or cycle - last_plan >= REPLAN_PERIOD
                   or not graph.segment_is_safe(c, chain[0], params, c, opf)
-                  or bool(np.isin(update.changed_coarse, cells).any()))
+                  or (bool(np.isin(update.changed_coarse, cells).any())
+                      and not graph.chain_is_safe(c, chain, params, opf)))
         if replan:
             t1 = time.process_time()
             plan = graph.plan(c, goal, params, opf)
@@ -204,7 +205,7 @@ def bench_closed_loop(names: list[str], quick: bool) -> None:
             laser = LaserModel(LaserSettings(beams=1080, max_range_m=10.0))
         else:
             world = load_world(ROOT / 'config' / 'worlds' / f'{name}.yaml')
-            params = params_for_world(world)
+            params = params_for_world(world, memory_edge_max_m=3.0)
             laser = LaserModel(laser_for_world(world, beams=1080))
         for policy in ('on_demand',) if quick else ('on_demand', 'always'):
             r = drive(world, params, laser, policy)

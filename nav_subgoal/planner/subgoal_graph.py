@@ -3,9 +3,11 @@
 Nodes are subgoal candidates placed as the paper places exits (Sec. 5, with epsilon), but taken
 from every scan's boundaries (eq. 4-6) and kept:
 
-- **End exits.** The two end points of each scan-ordered boundary get their point exits as seen
-  from C (Fig. 5): the right exit of the first (clockwise-most) point, the left exit of the last.
-  These are the paper's subgoals; they lead round what the scan saw.
+- **End arcs.** The two end points of each scan-ordered boundary get point exits (Fig. 5) all
+  round them: nodes on the circle (O_end, r + u + epsilon) from the boundary's outward normal
+  round the end to its back, every arc step (Sec. 5's left / right exits seen from every side;
+  what lies beyond an end is unseen). An end that the memory already continues (a remembered
+  point within 0.45 rho just beyond it) is a break of this scan's view, not an end: no arc.
 - **Corner nodes.** A boundary that turns convexly (clockwise while its points run
   counter-clockwise) gets a node every ``memory_corner_step_rad`` of turning, at
   O_i + (r + u_i + epsilon) n, with n the outward normal at the crossing: the expanded circle of
@@ -15,8 +17,9 @@ from every scan's boundaries (eq. 4-6) and kept:
   one boundary: corners are what a chain through a maze needs.
 - A node is kept only if it lies outside every remembered point's circle (O_i, r + u_i); a node
   that comes too close is pushed out along its normal once (``PUSH_OUT``), then dropped. There is
-  one node per anchor cell and normal direction (directions are whole multiples of the arc
-  step), so that seeing a corner again adds nothing and every arc stays whole: the chord
+  one node per anchor cell (``ANCHOR_CELL_FACTOR`` r) and normal direction (directions are whole
+  multiples of the arc step), so that seeing a corner again adds nothing and every arc stays
+  whole: the chord
   between two neighbouring nodes of an arc clears the corner, which a merge by position would
   break. A node is dropped when the point it was built on is cleared from the memory, or when
   new points make it unsafe.
@@ -44,7 +47,7 @@ import math
 import numpy as np
 
 from nav_subgoal.planner.boundaries import BoundaryField
-from nav_subgoal.planner.exits import LEFT, point_exits, RIGHT, unwrap
+from nav_subgoal.planner.exits import LEFT, RIGHT, unwrap
 from nav_subgoal.planner.obstacle_memory import (
     cell_indices,
     cell_keys,
@@ -57,6 +60,7 @@ from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import LANE_TOLERANCE_M, lane_distances, unsafe_mask
 
 CHORD_FACTOR = 0.5       # corner headings over chords of at least 0.5 r
+ANCHOR_CELL_FACTOR = 0.5  # one node per direction for the anchors within a cell of 0.5 r
 PUSH_OUT = 1             # passes that push a too-close node out along its normal
 _START, _GOAL = -1, -2   # edge-cache ids of C and G
 
@@ -102,9 +106,9 @@ class SubgoalGraph:
         self._xy = np.zeros((0, 2))
         self._anchor = np.zeros(0, dtype=np.int64)      # memory cell key of the anchor point
         self._alive = np.zeros(0, dtype=bool)
-        # (anchor cell, normal direction bin) -> node id: one node per corner direction
-        self._cells: dict[tuple[int, int], int] = {}
-        self._node_keys: list[tuple[int, int]] = []
+        # (anchor cell of ANCHOR_CELL_FACTOR r, normal direction bin) -> node id
+        self._cells: dict[tuple[int, int, int], int] = {}
+        self._node_keys: list[tuple[int, int, int]] = []
         self._cache: dict[tuple, tuple[bool, int, np.ndarray]] = {}
         self._goal_key: tuple[float, float] | None = None
         self.edge_checks = 0
@@ -137,18 +141,20 @@ class SubgoalGraph:
         the end exits and corner nodes of the scan's boundaries.
         """
         self._drop_stale(update, params)
-        xy, normals, anchors = self._candidates(opf, obf, params)
+        xy, normals, anchors, anchor_xy = self._candidates(opf, obf, params)
         if xy.shape[0] == 0:
             return 0
         bins = np.round(np.arctan2(normals[:, 1], normals[:, 0])
                         / _arc_step(params.memory_corner_step_rad)).astype(np.int64)
         xy, keep = self._push_out(xy, normals, params)
         xy, anchors, bins = xy[keep], anchors[keep], bins[keep]
+        near = np.floor(anchor_xy[keep] / (ANCHOR_CELL_FACTOR * params.effective_radius_m))
+        near = near.astype(np.int64)
         added = 0
         new_xy, new_anchor = [], []
         base = self._xy.shape[0]
         for k in range(xy.shape[0]):        # one pass per candidate node, not per point
-            key = (int(anchors[k]), int(bins[k]))
+            key = (int(near[k, 0]), int(near[k, 1]), int(bins[k]))
             if key in self._cells:
                 continue
             self._cells[key] = base + added
@@ -180,13 +186,13 @@ class SubgoalGraph:
                 del self._cells[self._node_keys[i]]
 
     def _candidates(self, opf: ObstaclePointField, obf: BoundaryField,
-                    params: PlannerParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return candidate node positions, their outward normals and anchor cell keys."""
+                    params: PlannerParams) -> tuple[np.ndarray, ...]:
+        """Return candidate node positions, outward normals, anchor cell keys and anchors."""
         r, eps = params.effective_radius_m, params.exit_clearance_m
         own = opf.size - opf.remembered_count
         if own == 0 or obf.count == 0:
-            return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
-        c = opf.center_xy
+            return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=np.int64), \
+                np.zeros((0, 2))
         p = opf.points_xy
         # the observation's angular term (>= the memory's smallest), as the nodes' u
         angular = uncertainty(opf.range_m, np.full(opf.size, np.inf),
@@ -199,18 +205,12 @@ class SubgoalGraph:
             if idx.size == 0:
                 continue
             if not obf.closed:              # a closed ring round C has no ends
-                ends = idx[[0, -1]]
-                for side, j in ((RIGHT, ends[0]), (LEFT, ends[1])):
-                    radius = np.array([r + angular[j]])
-                    e, _ = point_exits(c, p[j:j + 1], radius, eps, side)
-                    n = e[0] - p[j]
-                    out_xy.append(e)
-                    out_n.append((n / max(float(np.hypot(*n)), 1e-12))[None])
-                    out_i.append([j])
-                    # whether the outline ends here or is hidden behind a nearer one cannot be
-                    # told from one scan: every end gets its arc
+                for side in (RIGHT, LEFT):
                     xy, n, i = _end_arc(p, angular, idx, side, opf.sensor_pose.xy, r, eps,
                                         chord, params.memory_corner_step_rad)
+                    if xy.shape[0] and self._continued(p[i[0]], xy[xy.shape[0] // 2] - p[i[0]],
+                                                       params):
+                        continue            # the memory has the outline beyond this end
                     out_xy.append(xy)
                     out_n.append(n)
                     out_i.append(i)
@@ -224,7 +224,27 @@ class SubgoalGraph:
         i = np.concatenate(out_i).astype(np.int64) if out_i else np.zeros(0, dtype=np.int64)
         from_opf = p[i]
         anchors = self.memory.cell_keys_of(from_opf)
-        return xy, n, anchors
+        return xy, n, anchors, from_opf
+
+    def _continued(self, end_xy: np.ndarray, ahead: np.ndarray, params: PlannerParams) -> bool:
+        """Return True if remembered points continue the outline just beyond a boundary end.
+
+        Beyond the end (``ahead``: the middle of its arc) lies a disc of radius
+        0.45 rho centred 0.5 rho ahead: a remembered point in it joins the end (eq. 4 with
+        u = 0), so the end is a break of this scan's view (a grazing angle, an occluder),
+        not the end of the outline, and needs no arc.
+        """
+        rho = params.rho_m
+        norm = math.hypot(*ahead)
+        if norm < 1e-12:
+            return False
+        centre = end_xy + (0.5 * rho / norm) * ahead
+        idx = self.memory.indices_in_coarse(self.memory.coarse_cells_in_box(centre - rho,
+                                                                            centre + rho))
+        if idx.size == 0:
+            return False
+        o = self.memory.points_xy[idx]
+        return bool((np.hypot(o[:, 0] - centre[0], o[:, 1] - centre[1]) < 0.45 * rho).any())
 
     def _intrusion(self, xy: np.ndarray, params: PlannerParams,
                    extra_m: float = 0.0) -> np.ndarray:
