@@ -15,9 +15,10 @@ beams in the largest grid maps):
    ``rooms.yaml`` and a 32 x 32 maze of 1 m cells (r = 0.2 m). Two re-planning policies:
    ``always`` (A* every cycle) and ``on_demand`` (A* only when the first segment [C S_1] is no
    longer safe for the current scan, when points inserted or cleared near the rest of the
-   chain make it unsafe, or every ``REPLAN_PERIOD`` cycles for a shorter chain). It prints whether the
-   goal was reached, the path length against the straight line, and the per-cycle CPU of the
-   planner (update + add_scan + check + plan: median, p99, max) by memory size.
+   chain make it unsafe, or every ``REPLAN_PERIOD`` cycles for a shorter chain). It prints
+   whether the goal was reached, the path length against the straight line, and the per-cycle
+   CPU of the planner (update + add_scan + check + plan: median, p99, max) by memory size.
+   The 32 x 32 maze runs only on_demand (A* every cycle there takes too long for a bench).
 """
 from __future__ import annotations
 
@@ -49,7 +50,7 @@ from nav_subgoal.sim.world import load_world, OccupancyGrid, World  # noqa: E402
 STEP_M = 0.05            # robot motion per cycle (0.4 m/s at 8 Hz; finer than any lane test)
 REPLAN_PERIOD = 20       # on_demand: a full A* at least this often (cycles)
 MAX_CYCLES = 6000
-BIG_PARAMS = PlannerParams(body_radius_m=0.17, safety_clearance_m=0.03, memory_edge_max_m=3.0)
+BIG_PARAMS = PlannerParams(body_radius_m=0.17, safety_clearance_m=0.03)   # r = 0.2 m
 
 
 def big_maze(n: int = 32, cell_m: float = 1.0, wall_m: float = 0.1, seed: int = 3,
@@ -205,9 +206,10 @@ def bench_closed_loop(names: list[str], quick: bool) -> None:
             laser = LaserModel(LaserSettings(beams=1080, max_range_m=10.0))
         else:
             world = load_world(ROOT / 'config' / 'worlds' / f'{name}.yaml')
-            params = params_for_world(world, memory_edge_max_m=3.0)
+            params = params_for_world(world)
             laser = LaserModel(laser_for_world(world, beams=1080))
-        for policy in ('on_demand',) if quick else ('on_demand', 'always'):
+        policies = ('on_demand',) if quick or name == 'big' else ('on_demand', 'always')
+        for policy in policies:
             r = drive(world, params, laser, policy)
             print(f'   {world.name or name:8s} {policy:9s}: {r["outcome"]:8s} in {r["cycles"]:5d}'
                   f' cycles, path {r["path_m"]:6.2f} m = {r["path_m"] / r["straight_m"]:.2f} x '

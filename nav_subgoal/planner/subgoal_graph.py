@@ -146,25 +146,31 @@ class SubgoalGraph:
             return 0
         bins = np.round(np.arctan2(normals[:, 1], normals[:, 0])
                         / _arc_step(params.memory_corner_step_rad)).astype(np.int64)
-        xy, keep = self._push_out(xy, normals, params)
-        xy, anchors, bins = xy[keep], anchors[keep], bins[keep]
-        near = np.floor(anchor_xy[keep] / (ANCHOR_CELL_FACTOR * params.effective_radius_m))
+        near = np.floor(anchor_xy / (ANCHOR_CELL_FACTOR * params.effective_radius_m))
         near = near.astype(np.int64)
-        added = 0
-        new_xy, new_anchor = [], []
-        base = self._xy.shape[0]
+        keys, fresh = [], []
+        seen = set()
         for k in range(xy.shape[0]):        # one pass per candidate node, not per point
             key = (int(near[k, 0]), int(near[k, 1]), int(bins[k]))
-            if key in self._cells:
-                continue
-            self._cells[key] = base + added
-            self._node_keys.append(key)
-            new_xy.append(xy[k])
-            new_anchor.append(anchors[k])
-            added += 1
+            if key not in self._cells and key not in seen:
+                seen.add(key)
+                keys.append(key)
+                fresh.append(k)
+        if not fresh:
+            return 0
+        fresh = np.asarray(fresh)
+        xy, keep = self._push_out(xy[fresh], normals[fresh], params)
+        anchors = anchors[fresh]
+        new = np.flatnonzero(keep)
+        base = self._xy.shape[0]
+        for j, k in enumerate(new.tolist()):
+            self._cells[keys[k]] = base + j
+            self._node_keys.append(keys[k])
+        added = int(new.size)
+        new_xy, new_anchor = xy[new], anchors[new]
         if added:
-            self._xy = np.vstack((self._xy, np.array(new_xy)))
-            self._anchor = np.concatenate((self._anchor, np.array(new_anchor, dtype=np.int64)))
+            self._xy = np.vstack((self._xy, new_xy))
+            self._anchor = np.concatenate((self._anchor, new_anchor.astype(np.int64)))
             self._alive = np.concatenate((self._alive, np.ones(added, dtype=bool)))
         return added
 
@@ -257,7 +263,9 @@ class SubgoalGraph:
             return out
         o = self.memory.points_xy[pts]
         d = np.hypot(xy[query, 0] - o[:, 0], xy[query, 1] - o[:, 1])
-        np.maximum.at(out, query, r + self.memory.angular_m[pts] + extra_m - d)
+        value = r + self.memory.angular_m[pts] + extra_m - d
+        starts = np.flatnonzero(np.diff(query, prepend=-1))      # query is non-decreasing
+        out[query[starts]] = np.maximum.reduceat(value, starts)
         return out
 
     def _nodes_safe(self, xy: np.ndarray, params: PlannerParams) -> np.ndarray:
