@@ -50,6 +50,17 @@ BUDGET_SLACK = 0.05               # over budget, forget down to (1 - slack) of i
 SQRT2 = math.sqrt(2.0)
 
 
+def angular_term(range_m: np.ndarray, delta_rad: float, params: PlannerParams) -> np.ndarray:
+    """Return eq. 2's first term for returns at range_m: u_i with |C O_i| = inf.
+
+    It belongs to the observation (r_i delta and the parameters' range terms), not to where the
+    robot is now; :func:`obstacle_points.uncertainty` is the one model of it.
+    """
+    range_m = np.asarray(range_m, dtype=float)
+    return uncertainty(range_m, np.full(range_m.shape, np.inf), delta_rad,
+                       params.effective_radius_m, params.extra_range_uncertainty_m)
+
+
 def cell_indices(points_xy: np.ndarray, spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
     """Return the thinning cell (ix, iy) of each point, shifted to be non-negative."""
     ij = np.floor(np.asarray(points_xy, dtype=float) / spacing_m).astype(np.int64) + _OFFSET
@@ -360,8 +371,7 @@ class ObstacleMemory:
             j1 = np.minimum(j1, n - 1)
         wedge = np.minimum(free[j0], free[j1])
         # The beam's own angular term at the point's range (eq. 2, with any range terms).
-        beam_u = uncertainty(rho, np.full(rho.size, np.inf), delta, params.effective_radius_m,
-                             params.extra_range_uncertainty_m)
+        beam_u = angular_term(rho, delta, params)
         margin = beam_u + self._angular[idx] + SQRT2 * self._spacing
         gone = inside & (rho > scan.range_min_m) & (rho + margin < wedge)
         if not gone.any():
@@ -377,9 +387,7 @@ class ObstacleMemory:
         if own <= 0:
             return 0, 0, np.zeros(0, dtype=np.int64)
         p = opf.points_xy[:own]
-        angular = uncertainty(opf.range_m[:own], np.full(own, np.inf),
-                              opf.angular_resolution_rad, params.effective_radius_m,
-                              params.extra_range_uncertainty_m)
+        angular = angular_term(opf.range_m[:own], opf.angular_resolution_rad, params)
         keys = cell_keys(*cell_indices(p, self._spacing))
         order = np.lexsort((angular, keys))          # per cell, the smallest term first
         keys, first = np.unique(keys[order], return_index=True)

@@ -46,12 +46,10 @@ def _lane_sq_distances(px: np.ndarray, py: np.ndarray, a_xy, b_xy,
 
 def _limits_sq(opf: ObstaclePointField, params: PlannerParams) -> np.ndarray:
     """Return (r + u_i - tolerance)^2, cached on the OPF."""
-    key = ('limit2', params.effective_radius_m)
-    cached = opf._radius_cache.get(key)
-    if cached is None:
+    def compute():
         limit = np.maximum(opf.expanded_radius_m(params) - LANE_TOLERANCE_M, 0.0)
-        cached = opf._radius_cache[key] = limit * limit
-    return cached
+        return limit * limit
+    return opf.derived(('limit2', params.effective_radius_m), compute)
 
 
 def unsafe_mask(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarray,
@@ -70,12 +68,10 @@ def unsafe_mask(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarray
 
 def _from_center(opf: ObstaclePointField) -> tuple[np.ndarray, np.ndarray]:
     """Return O_i - C as two contiguous arrays, cached on the OPF."""
-    cached = opf._radius_cache.get(FROM_CENTER)
-    if cached is None:   # a field built elsewhere (scan memory, tests): subtract
+    def compute():   # a field built elsewhere (scan memory, tests): subtract
         v = opf.points_xy - opf.center_xy
-        cached = opf._radius_cache[FROM_CENTER] = (np.ascontiguousarray(v[:, 0]),
-                                                   np.ascontiguousarray(v[:, 1]))
-    return cached
+        return np.ascontiguousarray(v[:, 0]), np.ascontiguousarray(v[:, 1])
+    return opf.derived(FROM_CENTER, compute)
 
 
 def unsafe_indices(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarray,
@@ -85,6 +81,19 @@ def unsafe_indices(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndar
     inside = _lane_sq_distances(p[:, 0], p[:, 1], c_xy, s_xy, open_lane) < _limits_sq(
         opf, params)[indices]
     return indices[inside]
+
+
+def lane_slack_m(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarray,
+                 s_xy: np.ndarray) -> float:
+    """Return min_i (dist(O_i, [CS]) - (r + u_i)): how far the disc may stray from [CS] (Sec. 3).
+
+    Negative when [CS] is unsafe; +inf with no points.
+    """
+    if opf.size == 0:
+        return float('inf')
+    d = lane_distances(opf.points_xy, np.asarray(c_xy, dtype=float),
+                       np.asarray(s_xy, dtype=float))
+    return float(np.min(d - opf.expanded_radius_m(params)))
 
 
 def segment_is_safe(opf: ObstaclePointField, params: PlannerParams, c_xy: np.ndarray,

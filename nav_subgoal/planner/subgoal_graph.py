@@ -49,13 +49,14 @@ import numpy as np
 from nav_subgoal.planner.boundaries import BoundaryField
 from nav_subgoal.planner.exits import LEFT, RIGHT, unwrap
 from nav_subgoal.planner.obstacle_memory import (
+    angular_term,
     cell_indices,
     cell_keys,
     dilate_coarse,
     MemoryUpdate,
     ObstacleMemory,
 )
-from nav_subgoal.planner.obstacle_points import ObstaclePointField, uncertainty
+from nav_subgoal.planner.obstacle_points import ObstaclePointField
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import LANE_TOLERANCE_M, lane_distances, unsafe_mask
 
@@ -201,8 +202,7 @@ class SubgoalGraph:
                 np.zeros((0, 2))
         p = opf.points_xy
         # the observation's angular term (>= the memory's smallest), as the nodes' u
-        angular = uncertainty(opf.range_m, np.full(opf.size, np.inf),
-                              opf.angular_resolution_rad, r, params.extra_range_uncertainty_m)
+        angular = angular_term(opf.range_m, opf.angular_resolution_rad, params)
         out_xy, out_n, out_i = [], [], []
         chord = CHORD_FACTOR * r
         for k in range(obf.count):          # one pass per boundary, vectorised inside
