@@ -12,7 +12,8 @@ returns of every scan as an obstacle point field of its own, so that the subgoal
   that belongs to the observation and a safety term that belongs to the robot's current
   centre C. Each cell keeps the observation with the smallest angular term (the model of
   :func:`obstacle_points.uncertainty` with |C O_i| = inf, so any range-noise term the
-  parameters add is in it); a closer look replaces the point and sharpens it.
+  parameters add is in it); a closer look sharpens it (the point keeps its place in its cell,
+  so that nodes and lanes built on it stay valid).
   :meth:`ObstacleMemory.field` recomputes the safety term from the current C, as eq. 2 does.
 - **Ray clearing.** A remembered point whose bearing from the sensor lies between two beams
   that both passed beyond it by more than a margin (its own angular term, the beam's at that
@@ -328,10 +329,12 @@ class ObstacleMemory:
         self._updates += 1
         removed = [np.zeros(0, dtype=np.int64)]
         cleared = self._clear_seen_through(ranges, scan, opf, params, removed)
-        inserted, sharpened, new_keys = self._insert(opf, params)
+        inserted, sharpened, new_keys, sharper_keys = self._insert(opf, params)
         forgotten = self._bound(opf.center_xy, params, removed)
         removed_keys = np.unique(np.concatenate(removed))
-        self._stamp('removed', np.unique(coarse_of(removed_keys)))
+        # a sharper term shrinks a circle: like a removal it can only free lanes
+        self._stamp('removed', np.unique(coarse_of(np.concatenate((removed_keys,
+                                                                   sharper_keys)))))
         self._stamp('inserted', np.unique(coarse_of(new_keys)))
         changed = np.unique(coarse_of(np.concatenate((removed_keys, new_keys))))
         return MemoryUpdate(inserted, sharpened, cleared, forgotten, removed_keys, changed,
@@ -385,7 +388,7 @@ class ObstacleMemory:
         """Thin the scan's own points into cells and merge them, keeping the smallest term."""
         own = opf.size - opf.remembered_count
         if own <= 0:
-            return 0, 0, np.zeros(0, dtype=np.int64)
+            return 0, 0, np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
         p = opf.points_xy[:own]
         angular = angular_term(opf.range_m[:own], opf.angular_resolution_rad, params)
         keys = cell_keys(*cell_indices(p, self._spacing))
@@ -396,18 +399,19 @@ class ObstacleMemory:
         pos = np.searchsorted(self._keys, keys)
         old = pos < self._keys.size
         old[old] = self._keys[pos[old]] == keys[old]
-        # A cell seen again keeps the sharper observation (ties: the newer one).
+        # A cell seen again keeps the smaller angular term. Its point stays where it is: the
+        # sharper return lies in the same cell, within s sqrt(2) of it, as every return the
+        # point stands for; a point that stays put keeps the nodes and lanes built on it.
         sharper = old.copy()
-        sharper[old] = angular[old] <= self._angular[pos[old]]
+        sharper[old] = angular[old] < self._angular[pos[old]]
         at = pos[sharper]
-        self._xy[at] = p[sharper]
         self._angular[at] = angular[sharper]
         new = ~old
         if new.any():
             self._keys = np.insert(self._keys, pos[new], keys[new])
             self._xy = np.insert(self._xy, pos[new], p[new], axis=0)
             self._angular = np.insert(self._angular, pos[new], angular[new])
-        return int(new.sum()), int(at.size), keys[new]
+        return int(new.sum()), int(at.size), keys[new], keys[sharper]
 
     def _bound(self, center_xy: np.ndarray, params: PlannerParams, removed) -> int:
         """Forget the points beyond memory_radius_m (every few updates) and over the budget."""

@@ -6,8 +6,11 @@ from every scan's boundaries (eq. 4-6) and kept:
 - **End arcs.** The two end points of each scan-ordered boundary get point exits (Fig. 5) all
   round them: nodes on the circle (O_end, r + u + epsilon) from the boundary's outward normal
   round the end to its back, every arc step (Sec. 5's left / right exits seen from every side;
-  what lies beyond an end is unseen). An end that the memory already continues (a remembered
-  point within 0.45 rho just beyond it) is a break of this scan's view, not an end: no arc.
+  what lies beyond an end is unseen), and one more node ``EXTENSION_FACTOR`` r further along
+  the unseen back face, the way round a thin wall into what lies behind it (unknown space is
+  free; a maze needs it to turn back behind a wall's end). An end that the memory continues
+  (a remembered point within 0.45 rho just beyond it) is a break of this scan's view, not an
+  end: no arc.
 - **Corner nodes.** A boundary that turns convexly (clockwise while its points run
   counter-clockwise) gets a node every ``memory_corner_step_rad`` of turning, at
   O_i + (r + u_i + epsilon) n, with n the outward normal at the crossing: the expanded circle of
@@ -16,13 +19,13 @@ from every scan's boundaries (eq. 4-6) and kept:
   not look like turning. Memoryless exits from C are not enough in a maze, where every wall is
   one boundary: corners are what a chain through a maze needs.
 - A node is kept only if it lies outside every remembered point's circle (O_i, r + u_i); a node
-  that comes too close is pushed out along its normal once (``PUSH_OUT``), then dropped. There is
-  one node per anchor cell (``ANCHOR_CELL_FACTOR`` r) and normal direction (directions are whole
-  multiples of the arc step), so that seeing a corner again adds nothing and every arc stays
-  whole: the chord
-  between two neighbouring nodes of an arc clears the corner, which a merge by position would
-  break. A node is dropped when the point it was built on is cleared from the memory, or when
-  new points make it unsafe.
+  nearer than r + u_i + epsilon to one is pushed out along its normal (``PUSH_OUT`` passes), and
+  dropped if it is still unsafe. There is one node per anchor cell (``ANCHOR_CELL_FACTOR`` r)
+  and normal direction (directions are whole multiples of the arc step), so that seeing a
+  corner again adds nothing and every arc stays whole: the chord between two neighbouring nodes
+  of an arc clears the corner, which a merge by position would break. A node is dropped when
+  the point it was built on is cleared from the memory, or when new points leave it without its
+  epsilon (the scans that see its corner again build it anew, pushed clear).
 
 Edges are segments whose lane is safe (Sec. 3) against the remembered points with r + u_i, u_i
 of eq. 2 seen from the current C (ObstacleMemory.uncertainty_from); edges from C are also
@@ -61,8 +64,9 @@ from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import LANE_TOLERANCE_M, lane_distances, unsafe_mask
 
 CHORD_FACTOR = 0.5       # corner headings over chords of at least 0.5 r
+EXTENSION_FACTOR = 4.0   # an end's last arc node is extended 4 r along the unseen back face
 ANCHOR_CELL_FACTOR = 0.5  # one node per direction for the anchors within a cell of 0.5 r
-PUSH_OUT = 1             # passes that push a too-close node out along its normal
+PUSH_OUT = 3             # passes that push a too-close node out along its normal
 _START, _GOAL = -1, -2   # edge-cache ids of C and G
 
 
@@ -181,12 +185,15 @@ class SubgoalGraph:
             return
         dead = alive[np.isin(self._anchor[alive], update.removed_keys)]
         if update.changed_coarse.size:
-            # nodes in or next to a coarse cell with new points: check them again
+            # nodes in or next to a coarse cell with new points: check them again. A node that
+            # new points leave without its epsilon goes (its chords would no longer clear
+            # them); the scans that see its corner again build it anew, pushed clear.
             near = alive[np.isin(self.memory.coarse_cells_of(self._xy[alive]),
                                  dilate_coarse(update.changed_coarse))]
             if near.size:
-                unsafe = ~self._nodes_safe(self._xy[near], params)
-                dead = np.union1d(dead, near[unsafe])
+                crowded = self._intrusion(self._xy[near], params, params.exit_clearance_m) \
+                    > LANE_TOLERANCE_M
+                dead = np.union1d(dead, near[crowded])
         for i in dead.tolist():
             self._alive[i] = False
             if self._cells.get(self._node_keys[i]) == i:
@@ -565,8 +572,15 @@ def _end_arc(p: np.ndarray, angular: np.ndarray, idx: np.ndarray, side: int,
     turns = int(round(math.pi / step))
     angles = (first - side * np.arange(turns + 1)) * step
     normal = np.column_stack((np.cos(angles), np.sin(angles)))
-    xy = p[end] + (r + angular[end] + eps) * normal
-    return xy, normal, np.full(angles.size, end, dtype=np.int64)
+    radius = r + angular[end] + eps
+    xy = p[end] + radius * normal
+    # and one step along the unseen back face (the way round a thin wall's end into what
+    # lies behind it): EXTENSION_FACTOR r back from the last node, against the heading
+    back_dir = -np.array([math.cos(heading), math.sin(heading)])
+    ext = xy[-1] + EXTENSION_FACTOR * r * back_dir
+    ext_dir = (ext - p[end]) / max(float(np.hypot(*(ext - p[end]))), 1e-12)
+    return (np.vstack((xy, ext)), np.vstack((normal, ext_dir)),
+            np.full(angles.size + 1, end, dtype=np.int64))
 
 
 def _corner_nodes(p: np.ndarray, angular: np.ndarray, idx: np.ndarray, r: float, eps: float,
