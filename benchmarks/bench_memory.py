@@ -1,31 +1,31 @@
 """Time the remembered obstacle field and the safe subgoal graph, and drive them closed loop.
 
-Run: ``.venv/bin/python benchmarks/bench_memory.py [--quick] [--worlds maze rooms big]``.
+Run: ``.venv/bin/python benchmarks/bench_memory.py [--quick] [--worlds maze rooms maze:1 ...]``.
 
 Three parts, figures only (issue 12's target: planner CPU p99 <= 5 ms per cycle at 1080
 beams in the largest grid maps):
 
 1. **Update cost against memory size.** The memory is filled with N points far from the robot
-   (N up to the default budget), then one 1080-beam scan of a 32 m x 32 m maze is added again
-   and again: the median and p99 of ``ObstacleMemory.update`` show that points outside the
+   (N up to the default budget), then one 1080-beam scan of a bench maze is added again and
+   again: the median and p99 of ``ObstacleMemory.update`` show that points outside the
    sensor's range cost nothing but the sorted arrays' memcpy when cells are inserted.
 2. **Closed loop.** A point robot (the disc of radius r, checked against the world for contact)
    scans (LaserModel, 360 degrees, 1080 beams), updates the memory and the graph, plans and
    moves ``STEP_M`` along its chain's first segment, in ``config/worlds/maze.yaml``,
-   ``rooms.yaml`` and a 32 x 32 maze of 1 m cells (r = 0.2 m). Two re-planning policies:
+   ``rooms.yaml`` and cases of ``nav-subgoal bench``'s grid-map families (1 m cells, r = 0.23 m,
+   with their labelled optimum). Two re-planning policies:
    ``always`` (A* every cycle) and ``on_demand`` (A* only when the first segment [C S_1] is no
    longer safe for the current scan, when points inserted or cleared near the rest of the
    chain make it unsafe, or every ``REPLAN_PERIOD`` cycles for a shorter chain). It prints
    whether the goal was reached, the path length against the straight line, and the per-cycle
    CPU of the planner (update + add_scan + check + plan: median, p99, max) by memory size.
-   The 32 x 32 maze runs only on_demand (A* every cycle there takes too long for a bench).
+   The bench cases run only on_demand (A* every cycle there takes too long for a bench).
 """
 from __future__ import annotations
 
 import argparse
 import math
 from pathlib import Path
-import random
 import sys
 import time
 
@@ -43,50 +43,33 @@ from nav_subgoal.planner.obstacle_points import (  # noqa: E402
 from nav_subgoal.planner.params import PlannerParams  # noqa: E402
 from nav_subgoal.planner.subgoal_graph import SubgoalGraph  # noqa: E402
 from nav_subgoal.planner.types import LaserScan, Pose2D  # noqa: E402
-from nav_subgoal.sim.laser import LaserModel, LaserSettings  # noqa: E402
+from nav_subgoal.sim.laser import LaserModel  # noqa: E402
 from nav_subgoal.sim.runner import laser_for_world, params_for_world  # noqa: E402
-from nav_subgoal.sim.world import load_world, OccupancyGrid, World  # noqa: E402
+from nav_subgoal.sim.world import load_world  # noqa: E402
+from nav_subgoal.bench.worlds import FAMILIES, generate_case  # noqa: E402
 
 STEP_M = 0.05            # robot motion per cycle (0.4 m/s at 8 Hz; finer than any lane test)
 REPLAN_PERIOD = 20       # on_demand: a full A* at least this often (cycles)
 MAX_CYCLES = 6000
-BIG_PARAMS = PlannerParams(body_radius_m=0.17, safety_clearance_m=0.03)   # r = 0.2 m
+BENCH_CASES = ['maze:0', 'maze:1', 'rooms:0', 'random_blocks:0']   # nav-subgoal bench cases
+LARGEST_GRID = 'maze:1'
 
 
-def big_maze(n: int = 32, cell_m: float = 1.0, wall_m: float = 0.1, seed: int = 3,
-             resolution_m: float = 0.05) -> World:
-    """Return an n x n maze of cell_m cells (a depth-first maze) as an occupancy grid world."""
-    rng = random.Random(seed)
-    px = int(round(cell_m / resolution_m))
-    t = max(1, int(round(wall_m / resolution_m)))
-    size = n * px + t
-    occ = np.ones((size, size), dtype=bool)
-    for i in range(n):
-        for j in range(n):
-            occ[j * px + t:(j + 1) * px, i * px + t:(i + 1) * px] = False
-    seen, stack = {(0, 0)}, [(0, 0)]
-    while stack:
-        cx, cy = stack[-1]
-        nbrs = [(cx + dx, cy + dy) for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1))
-                if 0 <= cx + dx < n and 0 <= cy + dy < n and (cx + dx, cy + dy) not in seen]
-        if not nbrs:
-            stack.pop()
-            continue
-        nx, ny = rng.choice(nbrs)
-        x0, x1 = sorted((cx, nx))
-        y0, y1 = sorted((cy, ny))
-        if x0 != x1:       # open the wall between two horizontal neighbours
-            occ[cy * px + t:(cy + 1) * px, x1 * px:x1 * px + t] = False
-        else:
-            occ[y1 * px:y1 * px + t, cx * px + t:(cx + 1) * px] = False
-        seen.add((nx, ny))
-        stack.append((nx, ny))
-    grid = OccupancyGrid(occ, resolution_m, Pose2D(0.0, 0.0, 0.0))
-    extent = size * resolution_m
-    centre = lambda i: (i + 0.5) * cell_m + 0.5 * t * resolution_m  # noqa: E731
-    return World(bounds=(0.0, 0.0, extent, extent), grid=grid,
-                 start=Pose2D(centre(0), centre(0), 0.0), goal=(centre(n - 1), centre(n - 1)),
-                 name=f'maze{n}')
+def bench_world(spec: str):
+    """Return (world, params, laser, optimum_m) for 'maze' / 'rooms' or 'FAMILY:INDEX'.
+
+    FAMILY:INDEX is a case of ``nav-subgoal bench`` (nav_subgoal/bench/worlds.py) with its
+    family's robot and laser and its labelled optimum; the others are config/worlds maps.
+    """
+    if ':' in spec:
+        family, index = spec.split(':')
+        case = generate_case(family, int(index))
+        fam = FAMILIES[family]
+        params = PlannerParams().with_changes(**fam.robot())
+        return case.world, params, LaserModel(fam.laser_settings()), case.optimum_m
+    world = load_world(ROOT / 'config' / 'worlds' / f'{spec}.yaml')
+    return world, params_for_world(world), LaserModel(laser_for_world(world, beams=1080)), \
+        math.nan
 
 
 def _stats(ms: list[float]) -> str:
@@ -116,14 +99,13 @@ def _far_batch(rng, n: int, params: PlannerParams):
 
 def bench_update_vs_size(quick: bool) -> None:
     """Part 1: the cost of one update, with N remembered points out of the sensor's range."""
-    world = big_maze()
-    params = BIG_PARAMS.with_changes(memory_radius_m=1e6)   # keep the far points
-    laser = LaserModel(LaserSettings(beams=1080, max_range_m=10.0))
+    world, params, laser, _ = bench_world(LARGEST_GRID)
+    params = params.with_changes(memory_radius_m=1e6)   # keep the far points
     pose = world.start
     scan = laser.scan(world, pose)
     opf = build_obstacle_point_field(scan, pose, params)
     rng = np.random.default_rng(1)
-    print('1. ObstacleMemory.update, one 1080-beam scan of the 32 m maze, N points far away:')
+    print(f'1. ObstacleMemory.update, one 1080-beam scan of {LARGEST_GRID}, N points far away:')
     print(f'   {"N remembered":>12s}  update ms')
     sizes = (0, 20_000, 60_000, 180_000) if not quick else (0, 60_000)
     for target in sizes:
@@ -139,7 +121,7 @@ def bench_update_vs_size(quick: bool) -> None:
         print(f'   {memory.size:12d}  {_stats(times[5:])}')
 
 
-def drive(world: World, params: PlannerParams, laser: LaserModel, policy: str) -> dict:
+def drive(world, params: PlannerParams, laser: LaserModel, policy: str) -> dict:
     """Part 2: the closed-loop driver (see the module docstring)."""
     memory = ObstacleMemory(params)
     graph = SubgoalGraph(memory, params)
@@ -201,19 +183,17 @@ def bench_closed_loop(names: list[str], quick: bool) -> None:
     """Part 2 for each world and policy."""
     print('2. closed loop: point robot, 360 deg 1080-beam laser, step %.2f m per cycle' % STEP_M)
     for name in names:
-        if name == 'big':
-            world, params = big_maze(16 if quick else 32), BIG_PARAMS
-            laser = LaserModel(LaserSettings(beams=1080, max_range_m=10.0))
-        else:
-            world = load_world(ROOT / 'config' / 'worlds' / f'{name}.yaml')
-            params = params_for_world(world)
-            laser = LaserModel(laser_for_world(world, beams=1080))
-        policies = ('on_demand',) if quick or name == 'big' else ('on_demand', 'always')
+        world, params, laser, optimum = bench_world(name)
+        if quick and ':' in name:
+            continue
+        policies = ('on_demand',) if quick or ':' in name else ('on_demand', 'always')
         for policy in policies:
             r = drive(world, params, laser, policy)
-            print(f'   {world.name or name:8s} {policy:9s}: {r["outcome"]:8s} in {r["cycles"]:5d}'
-                  f' cycles, path {r["path_m"]:6.2f} m = {r["path_m"] / r["straight_m"]:.2f} x '
-                  f'straight line; memory {r["memory"]} points, {r["nodes"]} nodes')
+            opt = f', {r["path_m"] / optimum:.2f} x the optimum' if math.isfinite(optimum) \
+                else ''
+            print(f'   {name:16s} {policy:9s}: {r["outcome"]:8s} in {r["cycles"]:5d} cycles, path '
+                  f'{r["path_m"]:6.2f} m = {r["path_m"] / r["straight_m"]:.2f} x straight line'
+                  f'{opt}; memory {r["memory"]} points, {r["nodes"]} nodes')
             print(f'      planner CPU per cycle  {_stats(r["cycle_ms"])} ms '
                   f'({len(r["plan_ms"])} A* runs: {_stats(r["plan_ms"])} ms)')
             sizes, ms = np.asarray(r['sizes']), np.asarray(r['cycle_ms'][:len(r['sizes'])])
@@ -228,7 +208,7 @@ def bench_closed_loop(names: list[str], quick: bool) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--quick', action='store_true', help='fewer sizes, a 16 x 16 maze')
-    parser.add_argument('--worlds', nargs='*', default=['maze', 'rooms', 'big'])
+    parser.add_argument('--worlds', nargs='*', default=['maze', 'rooms'] + BENCH_CASES)
     parser.add_argument('--skip-update', action='store_true')
     args = parser.parse_args()
     if not args.skip_update:

@@ -141,23 +141,17 @@ class ObstacleMemory:
     @property
     def points_xy(self) -> np.ndarray:
         """Return the remembered points (N, 2) in odom (read-only view)."""
-        view = self._xy.view()
-        view.setflags(write=False)
-        return view
+        return _read_only(self._xy)
 
     @property
     def angular_m(self) -> np.ndarray:
         """Return each point's smallest angular term of eq. 2 (r_i delta + range terms)."""
-        view = self._angular.view()
-        view.setflags(write=False)
-        return view
+        return _read_only(self._angular)
 
     @property
     def keys(self) -> np.ndarray:
         """Return the sorted thinning-cell keys of the points (read-only view)."""
-        view = self._keys.view()
-        view.setflags(write=False)
-        return view
+        return _read_only(self._keys)
 
     @property
     def update_index(self) -> int:
@@ -450,6 +444,13 @@ class ObstacleMemory:
             vals[np.searchsorted(keys, old_keys)] = old_vals
         vals[np.searchsorted(keys, coarse)] = self._updates
         self._stamps[kind] = (keys, vals)
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    """Return a read-only view of an array."""
+    view = array.view()
+    view.setflags(write=False)
+    return view
 
 
 def _ranges(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
