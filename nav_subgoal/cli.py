@@ -10,7 +10,7 @@ import importlib
 import sys
 
 SUBCOMMANDS = {
-    'sim': ('nav_subgoal.sim.cli', 'run the navigator in a simulated world, closed loop'),
+    'sim': ('nav_subgoal.sim_cli', 'run the navigator in a simulated world, closed loop'),
     'demo': ('nav_subgoal.demo', 'start planner_node and fake_laser_node over DDS and drive '
                                  'the default world to its goal'),
     'replay': ('nav_subgoal.bag.replay_cli', 'run the planner offline over a recorded bag'),

@@ -11,8 +11,8 @@ from nav_subgoal.sim.laser import (
     cast_segments_fan,
     LaserModel,
     LaserSettings,
-    LaserSettingsError,
 )
+from nav_subgoal.sim.laser_settings import LaserSettingsError
 from nav_subgoal.sim.world import OccupancyGrid, World
 from nav_subgoal.planner.types import Pose2D
 

@@ -7,85 +7,13 @@ coincide; a narrower one spreads N beams over [-fov/2, +fov/2]. Ranges follow RE
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from nav_subgoal.planner.types import LaserScan, Pose2D
-
-if TYPE_CHECKING:  # pragma: no cover
-    from nav_subgoal.sim.world import OccupancyGrid, World
-
-
-class LaserSettingsError(ValueError):
-    """An invalid laser setting; the message names it."""
-
-
-@dataclass(frozen=True)
-class LaserSettings:
-    """Scanner settings (Sec. 8: N_m beams per revolution, MAX_ECHO, an off-centre mount)."""
-
-    beams: int = 400
-    fov_deg: float = 360.0
-    max_range_m: float = 10.0
-    min_range_m: float = 0.05
-    noise_sigma_m: float = 0.0
-    dropout_prob: float = 0.0
-    mount_x_m: float = 0.0
-    mount_y_m: float = 0.0
-    mount_yaw_rad: float = 0.0
-
-    def __post_init__(self):
-        if isinstance(self.beams, bool) or int(self.beams) != self.beams or self.beams < 2:
-            raise LaserSettingsError(f'beams: must be an integer >= 2, got {self.beams!r}')
-        object.__setattr__(self, 'beams', int(self.beams))
-        for name in ('fov_deg', 'max_range_m', 'min_range_m', 'noise_sigma_m', 'dropout_prob',
-                     'mount_x_m', 'mount_y_m', 'mount_yaw_rad'):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-                    not math.isfinite(value):
-                raise LaserSettingsError(f'{name}: must be a finite number, got {value!r}')
-        if not 0.0 < self.fov_deg <= 360.0:
-            raise LaserSettingsError(f'fov_deg: must be in (0, 360], got {self.fov_deg!r}')
-        if self.min_range_m < 0.0:
-            raise LaserSettingsError(f'min_range_m: must be >= 0, got {self.min_range_m!r}')
-        if self.max_range_m <= self.min_range_m:
-            raise LaserSettingsError(f'max_range_m: must be > min_range_m '
-                                     f'({self.min_range_m}), got {self.max_range_m!r}')
-        if self.noise_sigma_m < 0.0:
-            raise LaserSettingsError(f'noise_sigma_m: must be >= 0, got {self.noise_sigma_m!r}')
-        if not 0.0 <= self.dropout_prob < 1.0:
-            raise LaserSettingsError(f'dropout_prob: must be in [0, 1), got '
-                                     f'{self.dropout_prob!r}')
-
-    @property
-    def full_circle(self) -> bool:
-        """Return True for a 360 degree scanner."""
-        return self.fov_deg >= 360.0
-
-    @property
-    def angle_min_rad(self) -> float:
-        """Return the angle of the first beam in the sensor frame."""
-        return -math.radians(self.fov_deg) / 2.0
-
-    @property
-    def angle_increment_rad(self) -> float:
-        """Return the (positive, counter-clockwise) angle between consecutive beams."""
-        if self.full_circle:
-            return 2.0 * math.pi / self.beams
-        return math.radians(self.fov_deg) / (self.beams - 1)
-
-    @property
-    def angles_rad(self) -> np.ndarray:
-        """Return the beam angles in the sensor frame."""
-        return self.angle_min_rad + self.angle_increment_rad * np.arange(self.beams)
-
-    @property
-    def mount(self) -> Pose2D:
-        """Return the sensor pose in the robot frame (base_link)."""
-        return Pose2D(self.mount_x_m, self.mount_y_m, self.mount_yaw_rad)
+from nav_subgoal.sim.laser_settings import LaserSettings
+from nav_subgoal.sim.world import OccupancyGrid, World
 
 
 class LaserModel:
@@ -95,7 +23,7 @@ class LaserModel:
         self.settings = settings if settings is not None else LaserSettings()
         self.rng = np.random.default_rng(seed)
 
-    def scan(self, world: 'World', robot_pose: Pose2D, stamp_s: float = 0.0) -> LaserScan:
+    def scan(self, world: World, robot_pose: Pose2D, stamp_s: float = 0.0) -> LaserScan:
         """Return the scan seen from ``robot_pose`` (base_link in the world/odom frame)."""
         st = self.settings
         sensor = robot_pose.compose(st.mount)
@@ -115,7 +43,7 @@ class LaserModel:
                          ranges_m=ranges, stamp_s=stamp_s, frame_id='laser')
 
 
-def cast_rays(world: 'World', origin_xy: np.ndarray, angles_rad: np.ndarray,
+def cast_rays(world: World, origin_xy: np.ndarray, angles_rad: np.ndarray,
               max_range_m: float) -> np.ndarray:
     """Return the exact range along each ray to the first obstacle, +inf beyond max_range_m."""
     origin = np.asarray(origin_xy, dtype=float).reshape(2)
@@ -237,7 +165,7 @@ def cast_circles(origin: np.ndarray, dirs: np.ndarray, circles: np.ndarray) -> n
     return np.where(valid, t, np.inf).min(axis=1)
 
 
-def cast_grid(grid: 'OccupancyGrid', origin: np.ndarray, dirs: np.ndarray,
+def cast_grid(grid: OccupancyGrid, origin: np.ndarray, dirs: np.ndarray,
               max_range_m: float, chunk_cells: int = 8) -> np.ndarray:
     """Return, per ray, the distance to the first occupied cell: a DDA done for all beams at once.
 

@@ -2,14 +2,11 @@
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from nav_subgoal.planner.types import Pose2D, VelocityCommand, wrap_angle
-
-if TYPE_CHECKING:  # pragma: no cover
-    from nav_subgoal.sim.world import World
+from nav_subgoal.sim.world import World
 
 
 def integrate_arc(pose: Pose2D, linear_mps: float, angular_radps: float,
@@ -47,7 +44,7 @@ class DiffDriveRobot:
         self.distance_m = 0.0
         self.in_contact = False
 
-    def step(self, command: VelocityCommand, dt_s: float, world: 'World') -> bool:
+    def step(self, command: VelocityCommand, dt_s: float, world: World) -> bool:
         """Advance by dt_s on the commanded arc; return True when the step made contact."""
         v, w = float(command.linear_mps), float(command.angular_radps)
         if not (math.isfinite(v) and math.isfinite(w)):

@@ -37,6 +37,7 @@ import yaml
 
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.types import Pose2D
+from nav_subgoal.sim.laser_settings import LaserSettings
 
 # Beyond this distance the grid distance transform is not computed exactly (it is a lower bound).
 GRID_CLEARANCE_CAP_M = 5.0
@@ -408,7 +409,6 @@ def _settings(path: Path, key: str, value, allowed: set[str]) -> dict:
 
 
 def _robot_laser(path: Path, data: dict) -> tuple[dict, dict]:
-    from nav_subgoal.sim.laser import LaserSettings
     robot = _settings(path, 'robot', data.get('robot'), {f.name for f in fields(PlannerParams)})
     laser = _settings(path, 'laser', data.get('laser'), {f.name for f in fields(LaserSettings)})
     if robot:

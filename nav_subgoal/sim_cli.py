@@ -1,5 +1,8 @@
 """``nav-subgoal sim WORLD``: run the navigator closed loop in a simulated world.
 
+It sits on top (beside cli.py), above both the simulator and the bag tools: ``--bag`` records
+the run with :func:`nav_subgoal.bag.recorder.record_sim_run`.
+
 Progress goes to stderr, a one-line summary at the end; ``--json -`` writes only the JSON
 summary to stdout. The exit code is 0 whatever the outcome, 2 for bad input.
 """
