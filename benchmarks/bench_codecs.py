@@ -5,7 +5,7 @@ For every message type the bag tools and planner_node decode or encode on a path
 on (offline replay, sim recording, the node's ~/markers), the best of ``--repeat`` timings of:
 
 - decoding: rosbags' ``Typestore.deserialize_cdr``, rclpy's ``deserialize_message`` and the
-  hand-made decoder (``nav_subgoal.bag.fastcdr``), for a 1080-beam LaserScan, an Odometry and
+  hand-made decoder (``nav_subgoal.storage.fastcdr``), for a 1080-beam LaserScan, an Odometry and
   a PoseStamped;
 - encoding from the core's values: building the message and serialising it with rosbags
   (``serialize_cdr``) or rclpy (``serialize_message``), against the hand-made encoder, for a
@@ -82,8 +82,8 @@ def main(argv: list[str] | None = None) -> int:
     from std_msgs.msg import String
     from visualization_msgs.msg import MarkerArray
 
-    from nav_subgoal.bag import fastcdr
-    from nav_subgoal.bag.io import typestore
+    from nav_subgoal.storage import fastcdr
+    from nav_subgoal.storage.reader import typestore
     from nav_subgoal.bag.offline import string_cdr, twist_cdr
     from nav_subgoal.planner.types import VelocityCommand
     from nav_subgoal.ros.conversions import markers_from_output, s_to_stamp

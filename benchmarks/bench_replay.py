@@ -18,7 +18,7 @@ import sys
 import tempfile
 import time
 
-from nav_subgoal.bag.io import open_bag
+from nav_subgoal.storage.reader import open_bag
 from nav_subgoal.bag.offline import replay
 from nav_subgoal.bag.recorder import record_sim_run
 from nav_subgoal.sim.runner import laser_for_world, params_for_world

@@ -10,7 +10,7 @@ import tempfile
 
 import numpy as np
 
-from nav_subgoal.bag.io import typestore
+from nav_subgoal.storage.reader import typestore
 from nav_subgoal.bag.recorder import record_sim_run
 from nav_subgoal.sim.runner import laser_for_world, params_for_world
 from nav_subgoal.sim.world import load_world

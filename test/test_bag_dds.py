@@ -1,7 +1,7 @@
-"""Replay through DDS: a bag played by nav_subgoal.bag.player drives planner_node as recorded.
+"""Replay through DDS: a bag played by nav_subgoal.ros.player drives planner_node as recorded.
 
 Real processes on a private domain: planner_node (with the parameters recorded in the bag)
-and the player (python -m nav_subgoal.bag.player); the test's probe node listens to cmd_vel.
+and the player (python -m nav_subgoal.ros.player); the test's probe node listens to cmd_vel.
 """
 import json
 import subprocess
@@ -13,7 +13,7 @@ from rclpy.qos import QoSProfile
 from std_msgs.msg import String
 
 from bagutil import sim_bag
-from nav_subgoal.bag.io import open_bag, read_messages
+from nav_subgoal.storage.reader import open_bag, read_messages
 from nav_subgoal.bag.recorder import PARAMS_KEY
 import rosutil
 
@@ -50,7 +50,7 @@ def test_played_bag_drives_planner_node_the_same_way():
                 planner.output()
             probe.spin_for(0.5)
             player = subprocess.Popen(
-                [sys.executable, '-m', 'nav_subgoal.bag.player', str(bag), '--topics',
+                [sys.executable, '-m', 'nav_subgoal.ros.player', str(bag), '--topics',
                  '/goal_pose', '/odom', '/scan', '--rate', '2.0', '--wait-for-subscribers',
                  '15'], env=rosutil.ros_env(domain), stdout=subprocess.PIPE,
                 stderr=subprocess.STDOUT, text=True)
@@ -81,7 +81,7 @@ def test_player_in_process_with_clock_offset_and_rate():
     from sensor_msgs.msg import LaserScan
 
     from bagutil import BAGS
-    from nav_subgoal.bag.player import BagPlayer
+    from nav_subgoal.ros.player import BagPlayer
     with rosutil.probe(rosutil.new_domain_id()) as probe:
         scans = probe.collect(LaserScan, '/replayed/scan', qos_profile_sensor_data)
         clock = probe.collect(Clock, '/clock', QoSProfile(depth=10))
@@ -106,7 +106,7 @@ def test_player_in_process_with_clock_offset_and_rate():
 
 def test_topic_recorder_records_what_the_player_plays(tmp_path):
     from bagutil import BAGS
-    from nav_subgoal.bag.player import BagPlayer
+    from nav_subgoal.ros.player import BagPlayer
     from nav_subgoal.bag.recorder import TopicRecorder
     with rosutil.probe(rosutil.new_domain_id()) as probe:
         rec = TopicRecorder(probe.node, tmp_path / 'live', {'/scan': 'sensor_msgs/msg/LaserScan',

@@ -14,9 +14,10 @@ from rosbags.rosbag2 import Reader
 import yaml
 
 from bagutil import BAGS, scan_dict, sim_bag, tmp_dir, wall_ranges, write_mcap_ros2
-from nav_subgoal.bag.io import BagError, open_bag
-from nav_subgoal.bag.player import message_class
-from nav_subgoal.bag.recorder import BagWriter, RunRecorder
+from nav_subgoal.bag.recorder import RunRecorder
+from nav_subgoal.ros.player import message_class
+from nav_subgoal.storage.reader import BagError, open_bag
+from nav_subgoal.storage.writer import BagWriter
 from nav_subgoal.planner.types import LaserScan, Mode, NavigatorOutput, Pose2D, VelocityCommand
 
 TOPICS = {'/scan': 'sensor_msgs/msg/LaserScan', '/odom': 'nav_msgs/msg/Odometry',
@@ -222,8 +223,8 @@ def test_fast_decoders_match_rosbags(frame):
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import LaserScan as LaserScanMsg
 
-    from nav_subgoal.bag.fastcdr import laser_scan, odometry
-    from nav_subgoal.bag.io import typestore
+    from nav_subgoal.storage.fastcdr import laser_scan, odometry
+    from nav_subgoal.storage.reader import typestore
     scan = LaserScanMsg()
     scan.header.stamp.sec, scan.header.stamp.nanosec = 12, 345
     scan.header.frame_id = frame
@@ -251,7 +252,7 @@ def test_fast_decoders_match_rosbags(frame):
             odometry(broken)
     from geometry_msgs.msg import PoseStamped
 
-    from nav_subgoal.bag.fastcdr import pose_stamped
+    from nav_subgoal.storage.fastcdr import pose_stamped
     goal = PoseStamped()
     goal.header.frame_id = frame
     goal.pose.position.x, goal.pose.position.y, goal.pose.orientation.w = 3.5, -2.0, 1.0

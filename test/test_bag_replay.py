@@ -11,7 +11,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from visualization_msgs.msg import MarkerArray
 
 from bagutil import BAGS, scan_dict, sim_bag, tmp_dir, wall_ranges, write_mcap_ros2
-from nav_subgoal.bag.io import read_messages
+from nav_subgoal.storage.reader import read_messages
 from nav_subgoal.ros.markers import markers_cdr
 from nav_subgoal.bag.offline import replay, string_cdr, twist_cdr
 from nav_subgoal.bag.recorder import s_to_ns

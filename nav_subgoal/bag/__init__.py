@@ -1,13 +1,11 @@
 """
-rosbag2 MCAP bags: recording runs, replaying bags offline and through DDS.
+Bag tools on top of the ROS side: recording runs and replaying bags offline.
 
-- :mod:`nav_subgoal.bag.io`: open any rosbag2 directory or single .mcap file (BagError).
-- :mod:`nav_subgoal.bag.recorder`: write bags atomically (BagWriter, RunRecorder,
-  record_sim_run).
+Files are read and written by :mod:`nav_subgoal.storage` (below the ROS side); bags are played
+through DDS by :mod:`nav_subgoal.ros.player`.
+
+- :mod:`nav_subgoal.bag.feed`: the planner fed with recorded messages, as planner_node is fed.
+- :mod:`nav_subgoal.bag.recorder`: record runs (RunRecorder, TopicRecorder, record_sim_run).
 - :mod:`nav_subgoal.bag.offline`: the planner core over every scan of a bag (replay).
-- :mod:`nav_subgoal.bag.player`: publish a bag's topics with their recorded timing (rclpy).
 - :mod:`nav_subgoal.bag.replay_cli`: ``nav-subgoal replay``.
 """
-from nav_subgoal.bag.io import BagError, open_bag
-
-__all__ = ['BagError', 'open_bag']

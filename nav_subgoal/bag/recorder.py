@@ -1,14 +1,9 @@
 """
-Writing rosbag2 bags as ``ros2 bag record -s mcap`` would.
+Recording navigation runs to rosbag2 bags (through :class:`nav_subgoal.storage.BagWriter`).
 
-A bag is a directory with metadata.yaml and one .mcap file, with the Jazzy message
-definitions (and their RIHS01 hashes) embedded, the offered QoS of every topic recorded, and
-CDR payloads from ``rclpy.serialization.serialize_message``.
+Payloads are CDR from ``rclpy.serialization.serialize_message`` of the messages that
+nav_subgoal.ros.conversions builds, as the nodes publish them.
 
-Output is written into a hidden sibling directory (``.NAME.partial-PID``) and renamed into place
-only when complete, so an interrupted run never leaves a bag that looks whole.
-
-- :class:`BagWriter`: topics and raw or rclpy messages in, a finished bag out.
 - :class:`RunRecorder`: the recording of one navigation run (sim runner, demo): scan, odom,
   cmd_vel, goal_pose, the planner's status and markers, stamped with sim time.
 - :class:`TopicRecorder`: ``ros2 bag record`` on an rclpy node (raw subscriptions), for the
@@ -22,17 +17,15 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 import json
 import math
-import os
 from pathlib import Path
-import shutil
-import struct
 from typing import Sequence
 
 import numpy as np
 
-from nav_subgoal.bag.io import LASER_SCAN, ODOMETRY, POSE_STAMPED, BagError, typestore
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.types import LaserScan, NavigatorOutput, Pose2D, VelocityCommand
+from nav_subgoal.storage.reader import LASER_SCAN, ODOMETRY, POSE_STAMPED
+from nav_subgoal.storage.writer import BagWriter, CloseOrAbort
 
 TWIST = 'geometry_msgs/msg/Twist'
 STRING = 'std_msgs/msg/String'
@@ -50,21 +43,8 @@ WORLD_TOPIC = '/fake_laser_node/world'
 #: custom_data key holding the planner parameters of the run (JSON), read back by replay.
 PARAMS_KEY = 'nav_subgoal.planner.params'
 
-#: Offered QoS by kind: sensor data (best effort), reliable, and latched (transient local).
-QOS_KINDS = ('sensor', 'reliable', 'latched')
+#: Offered QoS kind by topic (nav_subgoal.storage.writer.QOS_KINDS); the others are reliable.
 DEFAULT_QOS = {SCAN_TOPIC: 'sensor', WORLD_TOPIC: 'latched'}
-
-
-def _qos(kind: str):
-    from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
-                                    QosReliability, QosTime)
-    if kind not in QOS_KINDS:
-        raise ValueError(f'qos: must be one of {", ".join(QOS_KINDS)}, got {kind!r}')
-    zero = QosTime(0, 0)
-    return Qos(QosHistory.KEEP_LAST, 5 if kind == 'sensor' else (1 if kind == 'latched' else 10),
-               QosReliability.BEST_EFFORT if kind == 'sensor' else QosReliability.RELIABLE,
-               QosDurability.TRANSIENT_LOCAL if kind == 'latched' else QosDurability.VOLATILE,
-               zero, zero, QosLiveliness.AUTOMATIC, zero, False)
 
 
 def s_to_ns(t_s: float) -> int:
@@ -75,259 +55,6 @@ def s_to_ns(t_s: float) -> int:
 def _stamp_ns(t_ns: int):
     from builtin_interfaces.msg import Time
     return Time(sec=int(t_ns // 1_000_000_000), nanosec=int(t_ns % 1_000_000_000))
-
-
-_MESSAGE_HEAD = struct.Struct('<BQHIQQ')   # MCAP Message record: op, length, channel, seq, times
-
-
-def _writer_class():
-    """Return a rosbags Writer whose MCAP storage writes message records faster.
-
-    rosbags 0.11's McapWriter builds every message record through a BytesIO and five calls;
-    this one packs the record head in one struct call, and compresses chunks with zstd level
-    1 (zstd_fast, as rosbag2's preset) in a background thread while the next chunk fills.
-    The file is the same format.
-    """
-    global _FAST_WRITER
-    if _FAST_WRITER is not None:
-        return _FAST_WRITER
-    from collections import defaultdict
-    from io import BytesIO
-
-    from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.rosbag2.storage_mcap import McapWriter
-    try:
-        from compression import zstd
-    except ImportError:
-        from backports import zstd
-
-    class FastMcapWriter(McapWriter):
-        def __init__(self, path, compression):
-            super().__init__(path, compression)
-            self._pool = None
-            self._pending = None
-            if self.compression == 'zstd':
-                from concurrent.futures import ThreadPoolExecutor
-                self._pool = ThreadPoolExecutor(1, thread_name_prefix='mcap_zstd')
-
-        def close_chunk(self) -> None:
-            """Compress the chunk in a thread (zstd frees the GIL); write the previous one."""
-            if self._pool is None:
-                super().close_chunk()
-                return
-            done = self.chunk
-            future = self._pool.submit(zstd.compress, done.bio.getvalue(), level=1)
-            self.chunk = type(done)(2**63 - 1, 0, BytesIO(), defaultdict(list))
-            self._write_pending()
-            self._pending = (done, future)
-
-        def _write_pending(self) -> None:
-            if self._pending is None:
-                return
-            (done, future), self._pending = self._pending, None
-            compressed = future.result()
-            current, self.chunk = self.chunk, done
-            self.compressor = lambda _data: compressed
-            try:
-                super().close_chunk()        # rosbags writes the chunk and its indexes
-            finally:
-                self.chunk = current
-
-        def close(self, version: int, metadata: str) -> None:
-            # The metadata record inside the .mcap names the distro, as ros2 bag record does.
-            metadata = metadata.replace('ros_distro: rosbags', 'ros_distro: jazzy')
-            if self._pool is not None:
-                if self.chunk.bio.tell():
-                    self.close_chunk()
-                self._write_pending()
-                self._pool.shutdown()
-            super().close(version, metadata)
-
-        def abort(self) -> None:
-            if self._pool is not None:
-                self._pool.shutdown(cancel_futures=True)
-            super().abort()
-
-        def write(self, connection, timestamp: int, data) -> None:
-            self.message_start_time = min(timestamp, self.message_start_time)
-            self.message_end_time = max(timestamp, self.message_end_time)
-            self.channel_stats[connection.id] += 1
-            chunk = self.chunk
-            chunk.message_start_time = min(timestamp, chunk.message_start_time)
-            chunk.message_end_time = max(timestamp, chunk.message_end_time)
-            bio = chunk.bio
-            chunk.msgs[connection.id].append((timestamp, bio.tell()))
-            bio.write(_MESSAGE_HEAD.pack(0x05, 22 + len(data), connection.id, 0, timestamp,
-                                         timestamp))
-            bio.write(data)
-            if bio.tell() > 2**20:
-                self.close_chunk()
-
-    class FastWriter(Writer):
-        """rosbags' Writer, with metadata.yaml written by PyYAML's C dumper, in one go."""
-
-        STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: FastMcapWriter}
-        final_file_name: str | None = None    # the .mcap's name once renamed (BagWriter)
-
-        def close(self) -> None:
-            import yaml
-
-            from rosbags.rosbag2.metadata import dump_qos_v9
-            if self.storage is None or self.compression_mode.name not in ('NONE', 'STORAGE'):
-                super().close()
-                return
-            name = self.final_file_name or self.storage.path.name
-            start = self.min_timestamp if self.counts and any(self.counts.values()) else 0
-            duration = max(0, self.max_timestamp - self.min_timestamp) if start or \
-                self.max_timestamp else 0
-            count = sum(self.counts.values())
-            info = {
-                'version': self.version, 'storage_identifier': 'mcap',
-                'duration': {'nanoseconds': duration},
-                'starting_time': {'nanoseconds_since_epoch': start},
-                'message_count': count,
-                'topics_with_message_count': [
-                    {'topic_metadata': {'name': c.topic, 'type': c.msgtype,
-                                        'serialization_format': c.ext.serialization_format,
-                                        'offered_qos_profiles':
-                                            dump_qos_v9(c.ext.offered_qos_profiles),
-                                        'type_description_hash': c.digest},
-                     'message_count': self.counts[c.id]} for c in self.connections],
-                'compression_format': '', 'compression_mode': '',
-                'relative_file_paths': [name],
-                'files': [{'path': name, 'starting_time': {'nanoseconds_since_epoch': start},
-                           'duration': {'nanoseconds': duration}, 'message_count': count}],
-                'custom_data': self.custom_data or None,
-                'ros_distro': 'jazzy',
-            }
-            dump = yaml.CSafeDumper if getattr(yaml, '__with_libyaml__', False) \
-                else yaml.SafeDumper
-            self.storage.close(self.version, yaml.dump(info, Dumper=dump).strip())
-            self.storage = None
-            tmp = self.metapath.with_suffix('.yaml.tmp')
-            tmp.write_text(yaml.dump({'rosbag2_bagfile_information': info}, Dumper=dump))
-            tmp.replace(self.metapath)
-
-    _FAST_WRITER = FastWriter
-    return FastWriter
-
-
-_FAST_WRITER = None
-
-
-class _Atomic:
-    """As a context manager: close() on success, abort() on an exception."""
-
-    def close(self):  # pragma: no cover - overridden
-        raise NotImplementedError
-
-    def abort(self):  # pragma: no cover - overridden
-        raise NotImplementedError
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abort()
-
-
-class BagWriter(_Atomic):
-    """
-    Write a rosbag2 MCAP bag at ``path`` (a directory), atomically.
-
-    ``add_topic`` first, then ``write`` (CDR bytes) or ``write_msg`` (an rclpy message), then
-    ``close()`` renames the finished bag into place and returns its path. On an exception
-    inside ``with BagWriter(...)``, or on ``abort()``, nothing is left at ``path``.
-    ``compress`` uses zstd chunk compression inside the .mcap (as rosbag2's ``zstd_fast``
-    storage preset does), which ROS tools and rosbags read transparently.
-    """
-
-    def __init__(self, path: Path | str, *, overwrite: bool = False, compress: bool = True,
-                 custom_data: dict[str, str] | None = None):
-        from rosbags.rosbag2 import StoragePlugin
-        from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
-        self.path = Path(path)
-        if self.path.exists() and not overwrite:
-            raise BagError(self.path, 'exists already; not overwriting (remove it or choose '
-                                      'another output)')
-        if self.path.exists() and not self.path.is_dir():
-            raise BagError(self.path, 'exists and is not a bag directory; not overwriting')
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._tmp = self.path.parent / f'.{self.path.name}.partial-{os.getpid()}'
-        if self._tmp.exists():
-            shutil.rmtree(self._tmp)
-        self._writer = _writer_class()(self._tmp, version=9, storage_plugin=StoragePlugin.MCAP)
-        if compress:
-            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-        for key, value in (custom_data or {}).items():
-            self._writer.set_custom_data(key, str(value))
-        self._writer.open()
-        self._connections: dict[str, object] = {}
-        self._serialize = None
-        self.counts: dict[str, int] = {}
-        self.closed = False
-
-    def add_topic(self, topic: str, msgtype: str, *, qos: str | None = None,
-                  msgdef: str | None = None, digest: str | None = None,
-                  offered_qos: Sequence = ()) -> None:
-        """
-        Add a topic; its definition comes from the Jazzy type store unless given.
-
-        ``qos`` is one of 'sensor', 'reliable', 'latched' (default: by topic name);
-        ``offered_qos`` (rosbags Qos values, e.g. copied from another bag) wins over it.
-        """
-        if topic in self._connections:
-            return
-        profiles = list(offered_qos) or [_qos(qos or DEFAULT_QOS.get(topic, 'reliable'))]
-        store = typestore()
-        if not (msgdef and digest):
-            msgdef, digest = None, None
-        self._connections[topic] = self._writer.add_connection(
-            topic, msgtype, typestore=store, msgdef=msgdef, rihs01=digest,
-            offered_qos_profiles=profiles)
-        self.counts[topic] = 0
-
-    def write(self, topic: str, log_time_ns: int, data: bytes | memoryview) -> None:
-        """Write one CDR payload on an added topic at a log time (ns)."""
-        self._writer.write(self._connections[topic], int(log_time_ns), data)
-        self.counts[topic] += 1
-
-    def write_msg(self, topic: str, log_time_ns: int, msg) -> bytes:
-        """Serialise an rclpy message with rclpy.serialization, write it, return the bytes."""
-        if self._serialize is None:
-            from rclpy.serialization import serialize_message
-            self._serialize = serialize_message
-        data = self._serialize(msg)
-        self.write(topic, log_time_ns, data)
-        return data
-
-    def close(self) -> Path:
-        """Finish the bag and move it into place; return its path."""
-        if self.closed:
-            return self.path
-        final_name = f'{self.path.name}_0.mcap'
-        self._writer.final_file_name = final_name
-        self._writer.close()
-        (self._tmp / f'{self._tmp.name}.mcap').rename(self._tmp / final_name)
-        if self.path.exists():
-            shutil.rmtree(self.path)
-        self._tmp.rename(self.path)
-        self.closed = True
-        return self.path
-
-    def abort(self) -> None:
-        """Drop everything written so far; nothing is left at the destination."""
-        if self.closed:
-            return
-        self.closed = True
-        try:
-            self._writer.abort()
-        finally:
-            shutil.rmtree(self._tmp, ignore_errors=True)
-
 
 
 def params_custom_data(params: PlannerParams) -> dict[str, str]:
@@ -349,7 +76,7 @@ def params_from_custom_data(custom: dict, base: PlannerParams | None = None) -> 
         raise ValueError(f'custom_data {PARAMS_KEY}: {error}') from None
 
 
-class RunRecorder(_Atomic):
+class RunRecorder(CloseOrAbort):
     """
     Record one navigation run: the inputs and the planner's outputs, stamped with sim time.
 
@@ -369,7 +96,7 @@ class RunRecorder(_Atomic):
         for topic, msgtype in ((SCAN_TOPIC, LASER_SCAN), (ODOM_TOPIC, ODOMETRY),
                                (CMD_VEL_TOPIC, TWIST), (GOAL_TOPIC, POSE_STAMPED),
                                (STATUS_TOPIC, STRING), (MARKERS_TOPIC, MARKER_ARRAY)):
-            self._writer.add_topic(topic, msgtype)
+            self._writer.add_topic(topic, msgtype, qos=DEFAULT_QOS.get(topic, 'reliable'))
         self.laser_frame, self.odom_frame, self.base_frame = laser_frame, odom_frame, base_frame
         self.markers_rate_hz = float(markers_rate_hz)
         self._next_markers_ns = 0
@@ -393,8 +120,15 @@ class RunRecorder(_Atomic):
         t_ns = s_to_ns(t_s)
         msg = scan_to_msg(scan, _stamp_ns(t_ns), scan.frame_id or self.laser_frame,
                           scan_time_s=scan_time_s)
-        return self._as_recorded(msg, self._writer.write_msg(
+        return self._as_recorded(msg, self._write_msg(
             SCAN_TOPIC, t_ns if log_time_s is None else s_to_ns(log_time_s), msg))
+
+    def _write_msg(self, topic: str, log_time_ns: int, msg) -> bytes:
+        """Serialise an rclpy message with rclpy.serialization, write it, return the bytes."""
+        from rclpy.serialization import serialize_message
+        data = serialize_message(msg)
+        self._writer.write(topic, log_time_ns, data)
+        return data
 
     @staticmethod
     def _as_recorded(msg, data: bytes):
@@ -409,12 +143,12 @@ class RunRecorder(_Atomic):
         msg = odometry_msg(pose, twist or VelocityCommand(), _stamp_ns(t_ns),
                            odom_frame=self.odom_frame, base_frame=self.base_frame)
         self._pose = pose
-        return self._as_recorded(msg, self._writer.write_msg(ODOM_TOPIC, t_ns, msg))
+        return self._as_recorded(msg, self._write_msg(ODOM_TOPIC, t_ns, msg))
 
     def cmd_vel(self, t_s: float, command: VelocityCommand) -> None:
         """Record a velocity command (geometry_msgs/Twist) at ``t_s``."""
         from nav_subgoal.ros.conversions import twist_from_command
-        self._writer.write_msg(CMD_VEL_TOPIC, s_to_ns(t_s), twist_from_command(command))
+        self._write_msg(CMD_VEL_TOPIC, s_to_ns(t_s), twist_from_command(command))
 
     def goal(self, t_s: float, xy: Sequence[float]):
         """Record a goal (geometry_msgs/PoseStamped in odom) at ``t_s``; return it as recorded."""
@@ -426,7 +160,7 @@ class RunRecorder(_Atomic):
         msg.pose.position.x, msg.pose.position.y = float(xy[0]), float(xy[1])
         msg.pose.orientation.w = 1.0
         self._goal_xy = (float(xy[0]), float(xy[1]))
-        return self._as_recorded(msg, self._writer.write_msg(GOAL_TOPIC, t_ns, msg))
+        return self._as_recorded(msg, self._write_msg(GOAL_TOPIC, t_ns, msg))
 
     def planner_output(self, t_s: float, output: NavigatorOutput, *,
                        pose: Pose2D | None = None, outcome: str | None = None,
@@ -437,7 +171,7 @@ class RunRecorder(_Atomic):
         from nav_subgoal.ros.markers import markers_cdr
         from nav_subgoal.ros.conversions import status_text
         t_ns = s_to_ns(t_s)
-        self._writer.write_msg(STATUS_TOPIC, t_ns, String(data=status_text(
+        self._write_msg(STATUS_TOPIC, t_ns, String(data=status_text(
             output, outcome=outcome, reason=reason, goal_xy=self._goal_xy, stamp_s=t_s)))
         if self.markers_rate_hz > 0.0 and t_ns >= self._next_markers_ns:
             self._next_markers_ns = t_ns + int(1e9 / self.markers_rate_hz) - 1000
@@ -450,7 +184,7 @@ class RunRecorder(_Atomic):
         from nav_subgoal.ros.conversions import world_markers
         self._writer.add_topic(WORLD_TOPIC, MARKER_ARRAY, qos='latched')
         t_ns = s_to_ns(t_s)
-        self._writer.write_msg(WORLD_TOPIC, t_ns, world_markers(world, _stamp_ns(t_ns),
+        self._write_msg(WORLD_TOPIC, t_ns, world_markers(world, _stamp_ns(t_ns),
                                                                 self.odom_frame))
 
     def close(self) -> Path:
@@ -469,7 +203,7 @@ RECORD_TOPICS = {SCAN_TOPIC: LASER_SCAN, ODOM_TOPIC: ODOMETRY, CMD_VEL_TOPIC: TW
                  WORLD_TOPIC: MARKER_ARRAY}
 
 
-class TopicRecorder(_Atomic):
+class TopicRecorder(CloseOrAbort):
     """
     Record topics from DDS on an rclpy node, like ``ros2 bag record``.
 
@@ -484,7 +218,7 @@ class TopicRecorder(_Atomic):
                  compress: bool = True):
         from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 
-        from nav_subgoal.bag.player import message_class
+        from nav_subgoal.ros.player import message_class
         topics = dict(RECORD_TOPICS if topics is None else topics)
         custom = params_custom_data(params) if params is not None else None
         self._writer = BagWriter(path, overwrite=overwrite, compress=compress,
@@ -569,7 +303,7 @@ def record_sim_run(world, params: PlannerParams, laser_settings, path: Path | st
     of +inf, as some drivers do. The laser's mount is taken into the parameters, as the
     sim runner does. Stops at the goal, when unreachable, on contact, or at ``max_time_s``.
     """
-    from nav_subgoal.bag.offline import PlannerFeed
+    from nav_subgoal.bag.feed import PlannerFeed
     from nav_subgoal.sim.laser import LaserModel
     from nav_subgoal.sim.robot import DiffDriveRobot
     start = start if start is not None else world.start

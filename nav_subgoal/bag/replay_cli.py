@@ -15,9 +15,9 @@ import json
 from pathlib import Path
 import sys
 
-from nav_subgoal.bag.io import BagError, open_bag
 from nav_subgoal.bag.offline import default_output_path, replay
 from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.storage.reader import BagError, open_bag
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -19,7 +19,7 @@ Topics (relative):
 - publishes the world's goal once on ``goal_pose`` when ``publish_goal`` is true (for
   launch files: the planner drives off at once).
 
-In mode ``replay`` it publishes a recorded bag instead (nav_subgoal.bag.player.BagPlayer, as
+In mode ``replay`` it publishes a recorded bag instead (nav_subgoal.ros.player.BagPlayer, as
 ``ros2 bag play`` would): the recorded payloads of ``replay_topics`` (default /scan and /odom,
 published under their relative names) with their recorded timing, at ``replay_rate``, looped
 with ``replay_loop``, from ``replay_start_offset_s``, with /clock (bag time) when
@@ -158,7 +158,7 @@ class FakeLaserNode(Node):
 
     def _setup_replay(self) -> None:
         """Publish a recorded bag's topics with their recorded timing, like ros2 bag play."""
-        from nav_subgoal.bag.player import BagPlayer
+        from nav_subgoal.ros.player import BagPlayer
         for spec in REPLAY_PARAMS:
             self.declare_parameter(spec.name, spec.default,
                                    descriptor(spec.name, spec.default, spec.description,

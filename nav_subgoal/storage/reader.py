@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Iterator, Sequence
 
-from nav_subgoal.bag.fastcdr import decoder
+from nav_subgoal.storage.fastcdr import decoder
 
 LASER_SCAN = 'sensor_msgs/msg/LaserScan'
 ODOMETRY = 'nav_msgs/msg/Odometry'
@@ -330,7 +330,7 @@ class Bag:
         Return the decoded message; BagError when it does not decode.
 
         LaserScan and Odometry in little-endian CDR come from the fast decoders
-        (nav_subgoal.bag.fastcdr: same field names); the rest are rosbags dataclasses.
+        (nav_subgoal.storage.fastcdr: same field names); the rest are rosbags dataclasses.
         """
         fast = decoder(message.msgtype, message.data)
         try:

@@ -12,7 +12,7 @@ the others are reliable, depth 10.
 
 As its own process (a small player node)::
 
-    python -m nav_subgoal.bag.player BAG [--rate R] [--loop] [--start-offset S] [--clock]
+    python -m nav_subgoal.ros.player BAG [--rate R] [--loop] [--start-offset S] [--clock]
         [--topics /scan /odom /goal_pose] [--wait-for-subscribers S]
 """
 from __future__ import annotations
@@ -25,7 +25,7 @@ import threading
 import time
 from typing import Sequence
 
-from nav_subgoal.bag.io import LASER_SCAN, BagError, open_bag
+from nav_subgoal.storage.reader import BagError, LASER_SCAN, open_bag
 
 DEFAULT_TOPICS = ('/scan', '/odom')
 
@@ -171,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     """Play a bag from a small node of its own, until it ends (or Ctrl-C with --loop)."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
-    parser = argparse.ArgumentParser(prog='python -m nav_subgoal.bag.player',
+    parser = argparse.ArgumentParser(prog='python -m nav_subgoal.ros.player',
                                      description='Publish a bag like ros2 bag play.')
     parser.add_argument('bag', type=Path)
     parser.add_argument('--rate', type=float, default=1.0)
