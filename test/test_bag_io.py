@@ -61,6 +61,64 @@ def test_recorded_bag_is_rosbag2_with_jazzy_definitions_and_rclpy_payloads():
     assert all(seen.values()), seen
 
 
+def test_recorded_bag_is_read_by_the_mcap_tools_with_its_embedded_definitions():
+    """The .mcap alone: ros2 profile, ros2msg schemas, cdr channels with QoS and type hash."""
+    from mcap.reader import make_reader, NonSeekingReader
+    from mcap_ros2.decoder import DecoderFactory
+    bag = sim_bag()
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in meta['topics_with_message_count']}
+    hashes = {t['topic_metadata']['name']: t['topic_metadata']['type_description_hash']
+              for t in meta['topics_with_message_count']}
+    path = bag / meta['relative_file_paths'][0]
+    with open(path, 'rb') as f:
+        reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == 'ros2'
+        summary = reader.get_summary()
+        channels = {c.topic: c for c in summary.channels.values()}
+        for topic, msgtype in TOPICS.items():
+            channel = channels[topic]
+            schema = summary.schemas[channel.schema_id]
+            assert (schema.name, schema.encoding, channel.message_encoding) == \
+                (msgtype, 'ros2msg', 'cdr')
+            assert channel.metadata['topic_type_hash'] == hashes[topic]
+            assert summary.statistics.channel_message_counts[channel.id] == counts[topic]
+        scan_qos = yaml.safe_load(channels['/scan'].metadata['offered_qos_profiles'])
+        assert scan_qos[0]['reliability'] == 'best_effort' and scan_qos[0]['depth'] == 5
+        assert summary.statistics.message_count == meta['message_count']
+        assert all(c.compression == 'zstd' for c in summary.chunk_indexes)
+        first = {}
+        for _schema, channel, _message, ros_msg in reader.iter_decoded_messages():
+            first.setdefault(channel.topic, ros_msg)
+        assert len(first['/scan'].ranges) == 400 and first['/scan'].header.frame_id == 'laser'
+        assert first['/planner_node/markers'].markers[0].action == 3
+        records = [m for m in reader.iter_metadata() if m.name == 'rosbag2']
+    inside = yaml.safe_load(records[0].metadata['serialized_metadata'])
+    assert inside['custom_data'] == meta['custom_data']
+    with open(path, 'rb') as f:         # the whole file, record by record, CRCs checked
+        assert sum(1 for _ in NonSeekingReader(f, validate_crcs=True).iter_messages()) == \
+            meta['message_count']
+
+
+def test_copied_topic_keeps_a_definition_the_jazzy_store_does_not_know(tmp_path):
+    definition = 'int32 count\nstring label\n'
+    with BagWriter(tmp_path / 'custom') as w:
+        w.add_topic('/thing', 'my_pkg/msg/Thing', msgdef=definition)
+        w.write('/thing', 5, b'\x00\x01\x00\x00' + (7).to_bytes(4, 'little')
+                + (3).to_bytes(4, 'little') + b'ab\x00')
+        w.add_topic('/cmd_vel', 'geometry_msgs/msg/Twist', msgdef=None)
+        with pytest.raises(ValueError, match='not a Jazzy message type'):
+            w.add_topic('/other', 'my_pkg/msg/Other')
+        with pytest.raises(ValueError, match='not a geometry_msgs/msg/String'):
+            w.add_topic('/cmd_vel', 'geometry_msgs/msg/String')
+    with open_bag(tmp_path / 'custom') as bag:
+        assert bag.topics['/thing'].msgdef == definition
+        assert bag.topics['/cmd_vel'].digest.startswith('RIHS01_')
+        msg = bag.decode(next(bag.messages(['/thing'])))
+    assert (msg.count, msg.label) == (7, 'ab')
+
+
 def test_run_recorder_api_round_trips_through_rclpy(tmp_path):
     scan = LaserScan(-math.pi / 2, math.pi / 360, 0.05, 8.0,
                      np.r_[np.full(180, 2.5), np.full(181, np.inf)], stamp_s=1.5)

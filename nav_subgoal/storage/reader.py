@@ -14,11 +14,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Iterator, Sequence
 
+import yaml
+
 from nav_subgoal.storage.fastcdr import decoder
 
 LASER_SCAN = 'sensor_msgs/msg/LaserScan'
 ODOMETRY = 'nav_msgs/msg/Odometry'
 POSE_STAMPED = 'geometry_msgs/msg/PoseStamped'
+
+try:
+    from yaml import CSafeLoader as _Loader
+except ImportError:  # pragma: no cover - PyYAML built without libyaml
+    from yaml import SafeLoader as _Loader
 
 
 class BagError(ValueError):
@@ -74,25 +81,33 @@ def _friendly(error: BaseException) -> str:
     return text[0].lower() + text[1:] if text[:1].isupper() and text[1:2].islower() else text
 
 
-def _simple_directory(path: Path) -> tuple[Path, dict] | None:
-    """Return (its .mcap, metadata) for a one-file, uncompressed MCAP bag directory, else None.
+def _directory_metadata(path: Path) -> dict | None:
+    """Return the rosbag2_bagfile_information of a bag directory's metadata.yaml, else None.
+
+    None when it does not parse: rosbags then reports what is wrong with it.
+    """
+    try:
+        info = yaml.load((path / 'metadata.yaml').read_text(), Loader=_Loader)
+        info = info['rosbag2_bagfile_information']
+        return info if isinstance(info, dict) else None
+    except Exception:  # noqa: BLE001 - let rosbags report what is wrong with it
+        return None
+
+
+def _single_mcap(path: Path, info: dict | None) -> Path | None:
+    """Return the .mcap of a one-file, uncompressed MCAP bag directory, else None.
 
     Such a bag is read through its .mcap directly (the summary holds everything), which skips
     rosbags' slow YAML parse of metadata.yaml; anything else goes to rosbags' directory reader.
     """
-    import yaml
     try:
-        loader = yaml.CSafeLoader if getattr(yaml, '__with_libyaml__', False) else \
-            yaml.SafeLoader
-        info = yaml.load((path / 'metadata.yaml').read_text(), Loader=loader)
-        info = info['rosbag2_bagfile_information']
         files = info['relative_file_paths']
         if info.get('storage_identifier') != 'mcap' or len(files) != 1 or \
                 str(info.get('compression_mode') or 'none').lower() not in ('', 'none') or \
                 int(info.get('version', 0)) > 9:
             return None
         mcap = path / Path(files[0]).name
-        return (mcap, info) if mcap.is_file() else None
+        return mcap if mcap.is_file() else None
     except Exception:  # noqa: BLE001 - let rosbags report what is wrong with it
         return None
 
@@ -140,11 +155,9 @@ class Bag:
         from rosbags.rosbag2 import Reader
         self.path = Path(path)
         target = _resolve(self.path)
-        self._dir_meta: dict | None = None
-        if target.is_dir():
-            simple = _simple_directory(target)
-            if simple is not None:
-                target, self._dir_meta = simple
+        self._dir_meta = _directory_metadata(target) if target.is_dir() else None
+        if self._dir_meta is not None:
+            target = _single_mcap(target, self._dir_meta) or target
         self._target = target
         try:
             self._reader = Reader(target)
@@ -156,6 +169,7 @@ class Bag:
             raise BagError(self.path, _describe_open_error(problem_path, error)) from None
         self._connections = {}
         topics: dict[str, TopicInfo] = {}
+        digests = self._metadata_digests()
         for c in self._reader.connections:
             if c.topic in topics and topics[c.topic].msgtype != c.msgtype:
                 raise BagError(self.path, f"topic '{c.topic}' has two types "
@@ -166,12 +180,23 @@ class Bag:
             topics[c.topic] = TopicInfo(c.topic, c.msgtype, (old.count if old else 0)
                                         + int(c.msgcount), qos or (old.qos if old else ()),
                                         c.msgdef.data or (old.msgdef if old else ''), fmt,
-                                        c.digest)
+                                        c.digest or digests.get(c.topic, ''))
             self._connections.setdefault(c.topic, []).append(c)
         self.topics = topics
         self._registered: set[str] = set()
 
     # -- metadata --------------------------------------------------------------------------
+    def _metadata_digests(self) -> dict[str, str]:
+        """Return each topic's type_description_hash from metadata.yaml (none for a .mcap)."""
+        out = {}
+        for item in (self._dir_meta or {}).get('topics_with_message_count') or ():
+            try:
+                meta = item['topic_metadata']
+                out[str(meta['name'])] = str(meta.get('type_description_hash') or '')
+            except (KeyError, TypeError):
+                continue
+        return out
+
     @property
     def start_ns(self) -> int:
         """Return the log time of the first message (ns), 0 for an empty bag."""
@@ -197,11 +222,7 @@ class Bag:
         """Return the metadata's custom_data (for a single .mcap: its rosbag2 metadata record)."""
         if self._dir_meta is not None:
             return dict(self._dir_meta.get('custom_data') or {})
-        meta = getattr(self._reader.storage, 'metadata', None)
-        custom = dict(getattr(meta, 'custom', None) or {})
-        if not custom and self._target.is_file():
-            custom = dict(self._mcap_metadata().get('custom_data') or {})
-        return custom
+        return dict(self._mcap_metadata().get('custom_data') or {})
 
     @property
     def ros_distro(self) -> str:
@@ -218,13 +239,12 @@ class Bag:
         if not hasattr(self, '_mcap_meta'):
             self._mcap_meta = {}
             try:
-                import yaml
                 from mcap.reader import make_reader
                 with open(self._target, 'rb') as f:
                     for record in make_reader(f).iter_metadata():
                         if record.name == 'rosbag2':
                             text = record.metadata.get('serialized_metadata', '')
-                            loaded = yaml.safe_load(text) or {}
+                            loaded = yaml.load(text, Loader=_Loader) or {}
                             self._mcap_meta = loaded.get('rosbag2_bagfile_information',
                                                          loaded)
             except Exception:  # noqa: BLE001 - optional information; the bag itself is fine

@@ -1,27 +1,51 @@
 """
-Writing rosbag2 bags as ``ros2 bag record -s mcap`` would (no rclpy: CDR bytes in).
+Writing rosbag2 bags as ``ros2 bag record -s mcap`` does: CDR bytes in, a bag directory out.
 
-A bag is a directory with metadata.yaml and one .mcap file, with the Jazzy message
-definitions (and their RIHS01 hashes) embedded and the offered QoS of every topic recorded.
+Only public APIs: the .mcap is written by the mcap package's ``Writer``, the message
+definitions and their RIHS01 hashes come from rosbags' Jazzy type store (``generate_msgdef``,
+``hash_rihs01``) or from the bag a topic is copied from, and metadata.yaml is written with
+PyYAML. On disk, for a bag ``NAME``:
 
-Output is written into a hidden sibling directory (``.NAME.partial-PID``) and renamed into place
-only when complete, so an interrupted run never leaves a bag that looks whole.
+- ``NAME/metadata.yaml``: rosbag2 metadata version 9 (each topic's type, serialization
+  format, offered QoS profiles and type description hash; message counts, start and
+  duration; ``custom_data``; ``ros_distro: jazzy``), as ``ros2 bag info`` reads it;
+- ``NAME/NAME_0.mcap``: profile ``ros2``; one schema per message type (encoding ``ros2msg``:
+  the definition with its dependencies, as rosbag2_storage_mcap embeds it); one channel per
+  topic (encoding ``cdr``, metadata ``offered_qos_profiles`` and ``topic_type_hash``); zstd
+  chunks with message indexes, the summary, and the ``rosbag2`` metadata record, so that a
+  single .mcap copied out of the bag keeps its custom_data.
+
+The bag is written into a hidden sibling directory ``.NAME.partial-PID`` and renamed into
+place only when complete, so an interrupted run never leaves a bag that looks whole.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 import os
 from pathlib import Path
 import shutil
-import struct
 from typing import Sequence
 
+import yaml
+
+from nav_subgoal import __version__
 from nav_subgoal.storage.reader import BagError, typestore
+
+try:
+    from yaml import CSafeDumper as _Dumper
+except ImportError:  # pragma: no cover - PyYAML built without libyaml
+    from yaml import SafeDumper as _Dumper
 
 #: Offered QoS by kind: sensor data (best effort), reliable, and latched (transient local).
 QOS_KINDS = ('sensor', 'reliable', 'latched')
+#: The ROS distribution whose message definitions the type store holds.
+ROS_DISTRO = 'jazzy'
+METADATA_VERSION = 9
+_IDL_MARK = '=' * 80 + '\nIDL: '    # how an IDL definition starts in rosbag2 and rosbags
 
 
-def _qos(kind: str):
+def qos_profile(kind: str):
+    """Return the rosbags ``Qos`` offered by a publisher of this kind (see QOS_KINDS)."""
     from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
                                     QosReliability, QosTime)
     if kind not in QOS_KINDS:
@@ -33,142 +57,21 @@ def _qos(kind: str):
                zero, zero, QosLiveliness.AUTOMATIC, zero, False)
 
 
-_MESSAGE_HEAD = struct.Struct('<BQHIQQ')   # MCAP Message record: op, length, channel, seq, times
+def qos_metadata(profiles: Sequence) -> list[dict]:
+    """Return rosbags ``Qos`` profiles as rosbag2 metadata version 9 writes them."""
+    def duration(t) -> dict:
+        return {'sec': int(t.sec), 'nsec': int(t.nsec)}
+    return [{'history': q.history.name.lower(), 'depth': int(q.depth),
+             'reliability': q.reliability.name.lower(),
+             'durability': q.durability.name.lower(), 'deadline': duration(q.deadline),
+             'lifespan': duration(q.lifespan), 'liveliness': q.liveliness.name.lower(),
+             'liveliness_lease_duration': duration(q.liveliness_lease_duration),
+             'avoid_ros_namespace_conventions': bool(q.avoid_ros_namespace_conventions)}
+            for q in profiles]
 
 
-def _writer_class():
-    """Return a rosbags Writer whose MCAP storage writes message records faster.
-
-    rosbags 0.11's McapWriter builds every message record through a BytesIO and five calls;
-    this one packs the record head in one struct call, and compresses chunks with zstd level
-    1 (zstd_fast, as rosbag2's preset) in a background thread while the next chunk fills.
-    The file is the same format.
-    """
-    global _FAST_WRITER
-    if _FAST_WRITER is not None:
-        return _FAST_WRITER
-    from collections import defaultdict
-    from io import BytesIO
-
-    from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.rosbag2.storage_mcap import McapWriter
-    try:
-        from compression import zstd
-    except ImportError:
-        from backports import zstd
-
-    class FastMcapWriter(McapWriter):
-        def __init__(self, path, compression):
-            super().__init__(path, compression)
-            self._pool = None
-            self._pending = None
-            if self.compression == 'zstd':
-                from concurrent.futures import ThreadPoolExecutor
-                self._pool = ThreadPoolExecutor(1, thread_name_prefix='mcap_zstd')
-
-        def close_chunk(self) -> None:
-            """Compress the chunk in a thread (zstd frees the GIL); write the previous one."""
-            if self._pool is None:
-                super().close_chunk()
-                return
-            done = self.chunk
-            future = self._pool.submit(zstd.compress, done.bio.getvalue(), level=1)
-            self.chunk = type(done)(2**63 - 1, 0, BytesIO(), defaultdict(list))
-            self._write_pending()
-            self._pending = (done, future)
-
-        def _write_pending(self) -> None:
-            if self._pending is None:
-                return
-            (done, future), self._pending = self._pending, None
-            compressed = future.result()
-            current, self.chunk = self.chunk, done
-            self.compressor = lambda _data: compressed
-            try:
-                super().close_chunk()        # rosbags writes the chunk and its indexes
-            finally:
-                self.chunk = current
-
-        def close(self, version: int, metadata: str) -> None:
-            # The metadata record inside the .mcap names the distro, as ros2 bag record does.
-            metadata = metadata.replace('ros_distro: rosbags', 'ros_distro: jazzy')
-            if self._pool is not None:
-                if self.chunk.bio.tell():
-                    self.close_chunk()
-                self._write_pending()
-                self._pool.shutdown()
-            super().close(version, metadata)
-
-        def abort(self) -> None:
-            if self._pool is not None:
-                self._pool.shutdown(cancel_futures=True)
-            super().abort()
-
-        def write(self, connection, timestamp: int, data) -> None:
-            self.message_start_time = min(timestamp, self.message_start_time)
-            self.message_end_time = max(timestamp, self.message_end_time)
-            self.channel_stats[connection.id] += 1
-            chunk = self.chunk
-            chunk.message_start_time = min(timestamp, chunk.message_start_time)
-            chunk.message_end_time = max(timestamp, chunk.message_end_time)
-            bio = chunk.bio
-            chunk.msgs[connection.id].append((timestamp, bio.tell()))
-            bio.write(_MESSAGE_HEAD.pack(0x05, 22 + len(data), connection.id, 0, timestamp,
-                                         timestamp))
-            bio.write(data)
-            if bio.tell() > 2**20:
-                self.close_chunk()
-
-    class FastWriter(Writer):
-        """rosbags' Writer, with metadata.yaml written by PyYAML's C dumper, in one go."""
-
-        STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: FastMcapWriter}
-        final_file_name: str | None = None    # the .mcap's name once renamed (BagWriter)
-
-        def close(self) -> None:
-            import yaml
-
-            from rosbags.rosbag2.metadata import dump_qos_v9
-            if self.storage is None or self.compression_mode.name not in ('NONE', 'STORAGE'):
-                super().close()
-                return
-            name = self.final_file_name or self.storage.path.name
-            start = self.min_timestamp if self.counts and any(self.counts.values()) else 0
-            duration = max(0, self.max_timestamp - self.min_timestamp) if start or \
-                self.max_timestamp else 0
-            count = sum(self.counts.values())
-            info = {
-                'version': self.version, 'storage_identifier': 'mcap',
-                'duration': {'nanoseconds': duration},
-                'starting_time': {'nanoseconds_since_epoch': start},
-                'message_count': count,
-                'topics_with_message_count': [
-                    {'topic_metadata': {'name': c.topic, 'type': c.msgtype,
-                                        'serialization_format': c.ext.serialization_format,
-                                        'offered_qos_profiles':
-                                            dump_qos_v9(c.ext.offered_qos_profiles),
-                                        'type_description_hash': c.digest},
-                     'message_count': self.counts[c.id]} for c in self.connections],
-                'compression_format': '', 'compression_mode': '',
-                'relative_file_paths': [name],
-                'files': [{'path': name, 'starting_time': {'nanoseconds_since_epoch': start},
-                           'duration': {'nanoseconds': duration}, 'message_count': count}],
-                'custom_data': self.custom_data or None,
-                'ros_distro': 'jazzy',
-            }
-            dump = yaml.CSafeDumper if getattr(yaml, '__with_libyaml__', False) \
-                else yaml.SafeDumper
-            self.storage.close(self.version, yaml.dump(info, Dumper=dump).strip())
-            self.storage = None
-            tmp = self.metapath.with_suffix('.yaml.tmp')
-            tmp.write_text(yaml.dump({'rosbag2_bagfile_information': info}, Dumper=dump))
-            tmp.replace(self.metapath)
-
-    _FAST_WRITER = FastWriter
-    return FastWriter
-
-
-_FAST_WRITER = None
+def _dump(data) -> str:
+    return yaml.dump(data, Dumper=_Dumper, default_flow_style=False, sort_keys=True)
 
 
 class CloseOrAbort:
@@ -190,21 +93,28 @@ class CloseOrAbort:
             self.abort()
 
 
+@dataclass
+class _Topic:
+    channel_id: int
+    msgtype: str
+    qos: list
+    digest: str
+
+
 class BagWriter(CloseOrAbort):
     """
     Write a rosbag2 MCAP bag at ``path`` (a directory), atomically.
 
-    ``add_topic`` first, then ``write`` (CDR bytes), then
-    ``close()`` renames the finished bag into place and returns its path. On an exception
-    inside ``with BagWriter(...)``, or on ``abort()``, nothing is left at ``path``.
-    ``compress`` uses zstd chunk compression inside the .mcap (as rosbag2's ``zstd_fast``
-    storage preset does), which ROS tools and rosbags read transparently.
+    ``add_topic`` first, then ``write`` (CDR bytes), then ``close()`` renames the finished bag
+    into place and returns its path. On an exception inside ``with BagWriter(...)``, or on
+    ``abort()``, nothing is left at ``path``. ``compress`` uses zstd chunk compression inside
+    the .mcap (as rosbag2's ``zstd_fast`` storage preset does), which ROS tools, the mcap
+    tools and rosbags read transparently.
     """
 
     def __init__(self, path: Path | str, *, overwrite: bool = False, compress: bool = True,
                  custom_data: dict[str, str] | None = None):
-        from rosbags.rosbag2 import StoragePlugin
-        from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+        from mcap.writer import CompressionType, Writer
         self.path = Path(path)
         if self.path.exists() and not overwrite:
             raise BagError(self.path, 'exists already; not overwriting (remove it or choose '
@@ -215,49 +125,106 @@ class BagWriter(CloseOrAbort):
         self._tmp = self.path.parent / f'.{self.path.name}.partial-{os.getpid()}'
         if self._tmp.exists():
             shutil.rmtree(self._tmp)
-        self._writer = _writer_class()(self._tmp, version=9, storage_plugin=StoragePlugin.MCAP)
-        if compress:
-            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-        for key, value in (custom_data or {}).items():
-            self._writer.set_custom_data(key, str(value))
-        self._writer.open()
-        self._connections: dict[str, object] = {}
+        self._tmp.mkdir()
+        self.file_name = f'{self.path.name}_0.mcap'       # as ros2 bag record names it
+        self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
+        self._file = open(self._tmp / self.file_name, 'wb')
+        self._mcap = Writer(self._file, compression=CompressionType.ZSTD if compress
+                            else CompressionType.NONE)
+        self._mcap.start(profile='ros2', library=f'nav_subgoal {__version__} (mcap-python)')
+        self._topics: dict[str, _Topic] = {}
+        self._channel: dict[str, int] = {}
+        self._schemas: dict[tuple[str, str], int] = {}
         self.counts: dict[str, int] = {}
+        self._first_ns: int | None = None
+        self._last_ns = 0
         self.closed = False
 
     def add_topic(self, topic: str, msgtype: str, *, qos: str | None = None,
                   msgdef: str | None = None, digest: str | None = None,
                   offered_qos: Sequence = ()) -> None:
         """
-        Add a topic; its definition comes from the Jazzy type store unless given.
+        Add a topic; its definition and type hash come from the Jazzy type store unless given.
 
-        ``qos`` is one of 'sensor', 'reliable', 'latched' (default reliable);
-        ``offered_qos`` (rosbags Qos values, e.g. copied from another bag) wins over it.
+        ``qos`` is one of 'sensor', 'reliable', 'latched' (default reliable); ``offered_qos``
+        (rosbags Qos values, e.g. copied from another bag) wins over it. ``msgdef`` (with
+        ``digest``, its RIHS01 hash, when known) is the definition a copied topic's payloads
+        follow. Adding a topic again with the same type does nothing.
         """
-        if topic in self._connections:
+        if topic in self._topics:
+            if self._topics[topic].msgtype != msgtype:
+                raise ValueError(f"topic '{topic}' is a {self._topics[topic].msgtype}, "
+                                 f'not a {msgtype}')
             return
-        profiles = list(offered_qos) or [_qos(qos or 'reliable')]
         store = typestore()
-        if not (msgdef and digest):
-            msgdef, digest = None, None
-        self._connections[topic] = self._writer.add_connection(
-            topic, msgtype, typestore=store, msgdef=msgdef, rihs01=digest,
-            offered_qos_profiles=profiles)
+        if not msgdef:
+            if msgtype not in store.types:
+                raise ValueError(f'{msgtype}: not a Jazzy message type, and no definition '
+                                 'given')
+            msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
+            digest = store.hash_rihs01(msgtype)
+        elif not digest and msgtype in store.types and \
+                msgdef == store.generate_msgdef(msgtype, ros_version=2)[0]:
+            digest = store.hash_rihs01(msgtype)
+        key = (msgtype, msgdef)
+        if key not in self._schemas:
+            encoding = 'ros2idl' if msgdef.startswith(_IDL_MARK) else 'ros2msg'
+            self._schemas[key] = self._mcap.register_schema(msgtype, encoding,
+                                                            msgdef.encode('utf-8'))
+        profiles = list(offered_qos) or [qos_profile(qos or 'reliable')]
+        metadata = {'offered_qos_profiles': _dump(qos_metadata(profiles)).strip()}
+        if digest:
+            metadata['topic_type_hash'] = digest
+        channel = self._mcap.register_channel(topic, 'cdr', self._schemas[key], metadata)
+        self._topics[topic] = _Topic(channel, msgtype, profiles, digest or '')
+        self._channel[topic] = channel
         self.counts[topic] = 0
 
     def write(self, topic: str, log_time_ns: int, data: bytes | memoryview) -> None:
         """Write one CDR payload on an added topic at a log time (ns)."""
-        self._writer.write(self._connections[topic], int(log_time_ns), data)
+        t = int(log_time_ns)
+        self._mcap.add_message(self._channel[topic], t, data, t)
         self.counts[topic] += 1
+        if self._first_ns is None or t < self._first_ns:
+            self._first_ns = t
+        if t > self._last_ns:
+            self._last_ns = t
+
+    def metadata(self) -> dict:
+        """Return the rosbag2 metadata (the ``rosbag2_bagfile_information`` mapping) so far."""
+        start = self._first_ns or 0
+        duration = max(0, self._last_ns - start) if self._first_ns is not None else 0
+        count = sum(self.counts.values())
+        return {
+            'version': METADATA_VERSION, 'storage_identifier': 'mcap',
+            'duration': {'nanoseconds': duration},
+            'starting_time': {'nanoseconds_since_epoch': start},
+            'message_count': count,
+            'topics_with_message_count': [
+                {'topic_metadata': {'name': name, 'type': t.msgtype,
+                                    'serialization_format': 'cdr',
+                                    'offered_qos_profiles': qos_metadata(t.qos),
+                                    'type_description_hash': t.digest},
+                 'message_count': self.counts[name]} for name, t in self._topics.items()],
+            'compression_format': '', 'compression_mode': '',
+            'relative_file_paths': [self.file_name],
+            'files': [{'path': self.file_name,
+                       'starting_time': {'nanoseconds_since_epoch': start},
+                       'duration': {'nanoseconds': duration}, 'message_count': count}],
+            'custom_data': dict(self.custom_data) or None,
+            'ros_distro': ROS_DISTRO,
+        }
 
     def close(self) -> Path:
         """Finish the bag and move it into place; return its path."""
         if self.closed:
             return self.path
-        final_name = f'{self.path.name}_0.mcap'
-        self._writer.final_file_name = final_name
-        self._writer.close()
-        (self._tmp / f'{self._tmp.name}.mcap').rename(self._tmp / final_name)
+        info = self.metadata()
+        self._mcap.add_metadata('rosbag2', {'serialized_metadata': _dump(info).strip()})
+        self._mcap.finish()
+        self._file.close()
+        meta = self._tmp / 'metadata.yaml'
+        meta.write_text(_dump({'rosbag2_bagfile_information': info}))
         if self.path.exists():
             shutil.rmtree(self.path)
         self._tmp.rename(self.path)
@@ -270,6 +237,6 @@ class BagWriter(CloseOrAbort):
             return
         self.closed = True
         try:
-            self._writer.abort()
+            self._file.close()
         finally:
             shutil.rmtree(self._tmp, ignore_errors=True)
