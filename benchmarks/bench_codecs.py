@@ -1,16 +1,20 @@
 """
-CDR codecs: the libraries' (rosbags, rclpy) against the hand-made ones, per message.
+CDR codecs: the libraries' (rosbags, rclpy) against the one hand-made encoder left, per message.
 
 For every message type the bag tools and planner_node decode or encode on a path a user waits
 on (offline replay, sim recording, the node's ~/markers), the best of ``--repeat`` timings of:
 
-- decoding: rosbags' ``Typestore.deserialize_cdr``, rclpy's ``deserialize_message`` and the
-  hand-made decoder (``nav_subgoal.storage.fastcdr``), for a 1080-beam LaserScan, an Odometry and
-  a PoseStamped;
+- decoding: rosbags' ``Typestore.deserialize_cdr`` (what nav_subgoal.storage uses) and rclpy's
+  ``deserialize_message``, for a 1080-beam LaserScan, an Odometry and a PoseStamped;
 - encoding from the core's values: building the message and serialising it with rosbags
-  (``serialize_cdr``) or rclpy (``serialize_message``), against the hand-made encoder, for a
-  Twist (cmd_vel), a String (the status line) and the planner's MarkerArray of a 1080-beam
-  scan (u_trap, the first blocked cycle: obstacle points, uncertainty, boundaries, exits).
+  (``serialize_cdr``) or rclpy (``serialize_message``), for a Twist (cmd_vel) and a String
+  (the status line); and for the planner's MarkerArray of a 1080-beam scan (u_trap, the first
+  blocked cycle: obstacle points, uncertainty, boundaries, exits) against the hand-made
+  encoder ``nav_subgoal.ros.markers.markers_cdr``.
+
+Hand-made decoders for LaserScan, Odometry and PoseStamped and encoders for Twist and String
+were measured with this script (commit 78cca81) and removed: rosbags decodes as fast (1.0-1.3x)
+and the encoders saved 1-2 us of a replay scan's ~430 us.
 
     .venv/bin/python benchmarks/bench_codecs.py [--repeat 5] [--json FILE]
 """
@@ -82,20 +86,17 @@ def main(argv: list[str] | None = None) -> int:
     from std_msgs.msg import String
     from visualization_msgs.msg import MarkerArray
 
-    from nav_subgoal.storage import fastcdr
-    from nav_subgoal.storage.reader import typestore
-    from nav_subgoal.bag.offline import string_cdr, twist_cdr
     from nav_subgoal.planner.types import VelocityCommand
+    from nav_subgoal.storage.reader import typestore
     from nav_subgoal.ros.conversions import markers_from_output, s_to_stamp
     from nav_subgoal.ros.markers import markers_cdr
     store = typestore()
     rows = []
     for name, msgtype, cls, data in decode_cases():
-        hand = fastcdr.decoder(msgtype, data)
         rows.append(('decode', name, len(data), {
             'rosbags': best_us(lambda: store.deserialize_cdr(data, msgtype), args.repeat),
             'rclpy': best_us(lambda: deserialize_message(data, cls), args.repeat),
-            'hand': best_us(lambda: hand(data), args.repeat) if hand else None}))
+            'hand': None}))
 
     cmd = VelocityCommand(0.3, -0.2)
     vector3 = store.types['geometry_msgs/msg/Vector3']
@@ -112,17 +113,16 @@ def main(argv: list[str] | None = None) -> int:
         return serialize_message(msg)
     rows.append(('encode', 'Twist', len(twist_rclpy()), {
         'rosbags': best_us(twist_rosbags, args.repeat),
-        'rclpy': best_us(twist_rclpy, args.repeat),
-        'hand': best_us(lambda: twist_cdr(cmd), args.repeat)}))
+        'rclpy': best_us(twist_rclpy, args.repeat), 'hand': None}))
     text = json.dumps({'mode': 'moving_to_goal', 'outcome': 'active', 'reason': '',
                        'd_min_m': 0.84, 'distance_to_goal_m': 3.2, 'goal': [4.0, 0.0],
                        'subgoal': [1.2, 0.4], 'cmd': [0.4, 0.1], 'stamp': 12.3})
     string_t = store.types['std_msgs/msg/String']
-    rows.append(('encode', 'String (status line)', len(string_cdr(text)), {
+    rows.append(('encode', 'String (status line)', len(serialize_message(String(data=text))), {
         'rosbags': best_us(lambda: store.serialize_cdr(string_t(data=text),
                                                        'std_msgs/msg/String'), args.repeat),
         'rclpy': best_us(lambda: serialize_message(String(data=text)), args.repeat),
-        'hand': best_us(lambda: string_cdr(text), args.repeat)}))
+        'hand': None}))
 
     output, pose = marker_scene()
     kwargs = dict(pose=pose, radius_m=0.13, goal_xy=(8.5, 4.0))

@@ -275,52 +275,6 @@ def test_undecodable_scan_messages():
     _check_bad(d / 'garbage', "on '/scan'", 'does not decode', out=d / 'out')
 
 
-@pytest.mark.parametrize('frame', ['', 'l', 'laser', 'base_scan_front'])
-def test_fast_decoders_match_rosbags(frame):
-    from nav_msgs.msg import Odometry
-    from rclpy.serialization import serialize_message
-    from sensor_msgs.msg import LaserScan as LaserScanMsg
-
-    from nav_subgoal.storage.fastcdr import laser_scan, odometry
-    from nav_subgoal.storage.reader import typestore
-    scan = LaserScanMsg()
-    scan.header.stamp.sec, scan.header.stamp.nanosec = 12, 345
-    scan.header.frame_id = frame
-    scan.angle_min, scan.angle_increment, scan.range_max = -1.5, 0.01, 8.0
-    scan.ranges = [1.0, float('inf'), float('nan'), 2.5, 3.0]
-    scan.intensities = [float(i) for i in range(len(frame) % 3 * 5)] if frame else []
-    data = serialize_message(scan)
-    fast, slow = laser_scan(data), typestore().deserialize_cdr(data, 'sensor_msgs/msg/LaserScan')
-    assert fast.header.frame_id == slow.header.frame_id == frame
-    assert fast.header.stamp.nanosec == 345 and fast.angle_min == slow.angle_min
-    assert np.array_equal(fast.ranges, slow.ranges, equal_nan=True)
-    assert np.array_equal(fast.intensities, slow.intensities)
-    odom = Odometry()
-    odom.header.frame_id, odom.child_frame_id = frame, frame + 'x'
-    odom.pose.pose.position.x, odom.pose.pose.orientation.z = 1.25, 0.5
-    odom.pose.covariance[7] = 3.0
-    odom.twist.twist.angular.z = -0.75
-    data = serialize_message(odom)
-    fast, slow = odometry(data), typestore().deserialize_cdr(data, 'nav_msgs/msg/Odometry')
-    assert fast.child_frame_id == slow.child_frame_id
-    assert fast.pose.pose.position.x == 1.25 and fast.pose.pose.orientation.z == 0.5
-    assert fast.pose.covariance[7] == 3.0 and fast.twist.twist.angular.z == -0.75
-    for broken in (data[:-20], data[:10], b'\x00\x00\x00\x00' + data[4:]):
-        with pytest.raises(ValueError):
-            odometry(broken)
-    from geometry_msgs.msg import PoseStamped
-
-    from nav_subgoal.storage.fastcdr import pose_stamped
-    goal = PoseStamped()
-    goal.header.frame_id = frame
-    goal.pose.position.x, goal.pose.position.y, goal.pose.orientation.w = 3.5, -2.0, 1.0
-    data = serialize_message(goal)
-    fast = pose_stamped(data)
-    slow = typestore().deserialize_cdr(data, 'geometry_msgs/msg/PoseStamped')
-    assert fast.header.frame_id == slow.header.frame_id
-    assert (fast.pose.position.x, fast.pose.position.y) == (3.5, -2.0)
-
-
 def test_corrupt_chunk_part_way_leaves_no_output():
     from mcap.reader import make_reader
     d = tmp_dir()

@@ -157,14 +157,29 @@ def test_cli_json_to_stdout_only(tmp_path):
         assert key in summary
     assert summary['scans_processed'] > 100 and summary['final_mode'] == 'goal_reached'
     assert (out / 'metadata.yaml').exists()
+    assert _chunk_compressions(out) == {'lz4'}          # the default: fastest to write
+    first = commands(out)
     again = subprocess.run(
         [sys.executable, '-m', 'nav_subgoal.cli', 'replay', str(BAGS / 'u_trap_sick180.mcap'),
          '--out', str(out)], capture_output=True, text=True, timeout=120)
     assert again.returncode == 2 and 'exists already' in again.stderr
+    zstd = subprocess.run(
+        [sys.executable, '-m', 'nav_subgoal.cli', 'replay', str(BAGS / 'u_trap_sick180.mcap'),
+         '--out', str(out), '--overwrite', '--compression', 'zstd', '--markers-rate', '0'],
+        capture_output=True, text=True, timeout=120)
+    assert zstd.returncode == 0, zstd.stderr
+    assert _chunk_compressions(out) == {'zstd'}
+    assert commands(out) == first
     info = subprocess.run([sys.executable, '-m', 'nav_subgoal.cli', 'replay',
                            str(BAGS / 'default_world'), '--info'],
                           capture_output=True, text=True, timeout=60)
     assert info.returncode == 0 and 'sensor_msgs/msg/LaserScan' in info.stdout
+
+
+def _chunk_compressions(bag) -> set:
+    from mcap.reader import make_reader
+    with open(next(bag.glob('*.mcap')), 'rb') as f:
+        return {c.compression for c in make_reader(f).get_summary().chunk_indexes}
 
 
 def test_goal_option_and_parameters(tmp_path):
@@ -174,13 +189,16 @@ def test_goal_option_and_parameters(tmp_path):
         replay(BAGS / 'default_world', param_overrides={'strategy': 'sideways'})
 
 
-def test_fast_encoders_match_rclpy():
+def test_replay_payloads_decode_in_rclpy():
     from geometry_msgs.msg import Twist
     from std_msgs.msg import String
-    cmd = VelocityCommand(0.25, -1.0 / 3.0)
-    twist = deserialize_message(twist_cdr(cmd), Twist)
+    twist = deserialize_message(twist_cdr(VelocityCommand(0.25, -1.0 / 3.0)), Twist)
     assert (twist.linear.x, twist.angular.z) == (0.25, -1.0 / 3.0)
+    assert (twist.linear.y, twist.linear.z, twist.angular.x, twist.angular.y) == (0, 0, 0, 0)
     assert deserialize_message(string_cdr('{"mode": "é"}'), String).data == '{"mode": "é"}'
+
+
+def test_markers_cdr_matches_rclpy():
     world = load_world(BAGS.parent / 'config' / 'worlds' / 'u_trap.yaml')
     run = run_closed_loop(world, params_for_world(world), laser_for_world(world, beams=1080),
                           max_time_s=20.0)

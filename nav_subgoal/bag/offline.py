@@ -25,7 +25,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
-import struct
 import time
 from typing import Callable, Sequence
 
@@ -38,26 +37,28 @@ from nav_subgoal.bag.recorder import (CMD_VEL_TOPIC, MARKER_ARRAY, MARKERS_TOPIC
                                       params_from_custom_data)
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.types import json_numbers, LaserScan, Mode, Pose2D, VelocityCommand
-from nav_subgoal.ros.conversions import OUTCOME_BY_MODE, status_dict
+from nav_subgoal.ros.conversions import OUTCOME_BY_MODE, status_text
 from nav_subgoal.ros.markers import markers_cdr
-from nav_subgoal.storage.reader import BagError, ODOMETRY, open_bag, POSE_STAMPED
+from nav_subgoal.storage.reader import BagError, ODOMETRY, open_bag, POSE_STAMPED, typestore
 from nav_subgoal.storage.writer import BagWriter
 
 STOP_AFTER_S = 0.2        # planner_node's scan_timeout_s: when the watchdog stops the robot
-CDR_LE = b'\x00\x01\x00\x00'
 CHUNK_SCANS = 32          # scans whose fields are built in one vectorised pass (cache-sized)
 
 
 def twist_cdr(command: VelocityCommand) -> bytes:
-    """Return the CDR payload of geometry_msgs/Twist for a command (linear.x, angular.z)."""
-    return CDR_LE + struct.pack('<6d', float(command.linear_mps), 0.0, 0.0, 0.0, 0.0,
-                                float(command.angular_radps))
+    """Return geometry_msgs/Twist of a command (linear.x, angular.z), serialised by rosbags."""
+    store = typestore()
+    vector3, twist = store.types['geometry_msgs/msg/Vector3'], store.types[TWIST]
+    return bytes(store.serialize_cdr(
+        twist(linear=vector3(x=float(command.linear_mps), y=0.0, z=0.0),
+              angular=vector3(x=0.0, y=0.0, z=float(command.angular_radps))), TWIST))
 
 
 def string_cdr(text: str) -> bytes:
-    """Return the CDR payload of std_msgs/String."""
-    data = text.encode('utf-8') + b'\x00'
-    return CDR_LE + struct.pack('<I', len(data)) + data
+    """Return std_msgs/String of a text, serialised by rosbags."""
+    store = typestore()
+    return bytes(store.serialize_cdr(store.types[STRING](data=text), STRING))
 
 
 @dataclass
@@ -120,7 +121,7 @@ def replay(bag_path: Path | str, *, scan_topic: str = '/scan', odom_topic: str |
            goal_topic: str = '/goal_pose', goal: Sequence[float] | None = None,
            params: PlannerParams | None = None, param_overrides: dict | None = None,
            out: Path | str | None = None, overwrite: bool = False,
-           markers_rate_hz: float = 5.0, compress: bool = True, gap_s: float = 1.0,
+           markers_rate_hz: float = 5.0, compression: str = 'lz4', gap_s: float = 1.0,
            progress: Callable[[str], None] | None = None) -> ReplaySummary:
     """
     Run the planner over every scan of a bag; write the outputs to ``out`` when given.
@@ -128,9 +129,10 @@ def replay(bag_path: Path | str, *, scan_topic: str = '/scan', odom_topic: str |
     The output bag holds the scan, odometry and goal topics copied from the input and the
     planner's /cmd_vel (every scan), /planner_node/status (every scan) and
     /planner_node/markers (at ``markers_rate_hz`` of bag time; 0 = none), logged at the
-    scan's log time. ``params``: default the parameters recorded in the bag (our bags), else
-    PlannerParams(); ``param_overrides`` are applied on top. Raises BagError for a bag that
-    cannot be read; the output is then removed.
+    scan's log time, with lz4 chunks by default (``compression``: about 5x faster to write
+    than zstd, the figure a user waits on; files ~40% larger). ``params``: default the
+    parameters recorded in the bag (our bags), else PlannerParams(); ``param_overrides`` are
+    applied on top. Raises BagError for a bag that cannot be read; the output is then removed.
     """
     wall0 = time.perf_counter()
     path = Path(bag_path)
@@ -154,7 +156,7 @@ def replay(bag_path: Path | str, *, scan_topic: str = '/scan', odom_topic: str |
         if out is not None:
             if Path(out).resolve() == path.resolve():
                 raise BagError(path, 'the output would overwrite the input bag')
-            writer = BagWriter(out, overwrite=overwrite, compress=compress,
+            writer = BagWriter(out, overwrite=overwrite, compression=compression,
                                custom_data={**params_custom_data(params),
                                             'nav_subgoal.replayed_from': str(path)})
         try:
@@ -193,7 +195,6 @@ def _run(bag, feed: PlannerFeed, summary: ReplaySummary, writer: BagWriter | Non
     beams: set[int] = set()
     fovs: set[float] = set()
     last_mode = None
-    last_status = None
     first_ns = last_ns = None
     next_markers_ns = 0
     next_progress = time.monotonic() + 2.0
@@ -244,9 +245,9 @@ def _run(bag, feed: PlannerFeed, summary: ReplaySummary, writer: BagWriter | Non
         summary.commands += 1
         if writer is not None:
             writer.write(cmd_topic, m.log_time_ns, twist_cdr(out.command))
-            last_status = status_dict(out, goal_xy=feed.goal_xy,
-                                      stamp_s=step.scan.stamp_s if step.scan else None)
-            writer.write(STATUS_TOPIC, m.log_time_ns, string_cdr(_json(last_status)))
+            status = status_text(out, goal_xy=feed.goal_xy,
+                                 stamp_s=step.scan.stamp_s if step.scan else None)
+            writer.write(STATUS_TOPIC, m.log_time_ns, string_cdr(status))
             if markers_rate_hz > 0 and m.log_time_ns >= next_markers_ns:
                 next_markers_ns = m.log_time_ns + int(1e9 / markers_rate_hz) - 1000
                 writer.write(MARKERS_TOPIC, m.log_time_ns, markers_cdr(
@@ -322,7 +323,3 @@ def _prepare_chunk(bag, feed: PlannerFeed, chunk: list, scan_topic: str) -> list
         perceptions[i] = fields
     return list(zip(chunk, items, perceptions))
 
-
-def _json(d: dict) -> str:
-    import json
-    return json.dumps(d, separators=(', ', ': '))

@@ -89,9 +89,9 @@ class RunRecorder(CloseOrAbort):
     def __init__(self, path: Path | str, *, params: PlannerParams | None = None,
                  world=None, markers_rate_hz: float = 2.0, laser_frame: str = 'laser',
                  odom_frame: str = 'odom', base_frame: str = 'base_link',
-                 overwrite: bool = False, compress: bool = True):
+                 overwrite: bool = False, compression: str = 'zstd'):
         self.params = params if params is not None else PlannerParams()
-        self._writer = BagWriter(path, overwrite=overwrite, compress=compress,
+        self._writer = BagWriter(path, overwrite=overwrite, compression=compression,
                                  custom_data=params_custom_data(self.params))
         for topic, msgtype in ((SCAN_TOPIC, LASER_SCAN), (ODOM_TOPIC, ODOMETRY),
                                (CMD_VEL_TOPIC, TWIST), (GOAL_TOPIC, POSE_STAMPED),
@@ -215,13 +215,13 @@ class TopicRecorder(CloseOrAbort):
 
     def __init__(self, node, path: Path | str, topics: dict[str, str] | None = None, *,
                  params: PlannerParams | None = None, overwrite: bool = False,
-                 compress: bool = True):
+                 compression: str = 'zstd'):
         from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 
         from nav_subgoal.ros.player import message_class
         topics = dict(RECORD_TOPICS if topics is None else topics)
         custom = params_custom_data(params) if params is not None else None
-        self._writer = BagWriter(path, overwrite=overwrite, compress=compress,
+        self._writer = BagWriter(path, overwrite=overwrite, compression=compression,
                                  custom_data=custom)
         self._node = node
         self._subs = []
@@ -290,7 +290,7 @@ def record_sim_run(world, params: PlannerParams, laser_settings, path: Path | st
                    start: Pose2D | None = None, goal: Sequence[float] | None = None,
                    control_period_s: float = 0.1, markers_rate_hz: float = 2.0,
                    scan_delay_s: float = 0.001, max_as_value: bool = False,
-                   overwrite: bool = False, compress: bool = True) -> SimRecording:
+                   overwrite: bool = False, compression: str = 'zstd') -> SimRecording:
     """
     Run the navigator closed loop in a simulated world and record the run to a bag.
 
@@ -324,7 +324,7 @@ def record_sim_run(world, params: PlannerParams, laser_settings, path: Path | st
     cycle = 0
     t = 0.0
     with RunRecorder(path, params=params, world=world, markers_rate_hz=markers_rate_hz,
-                     overwrite=overwrite, compress=compress) as rec:
+                     overwrite=overwrite, compression=compression) as rec:
         feed.goal(rec.goal(0.0, goal))
         for cycle in range(n_max + 1):
             t = cycle * control_period_s

@@ -18,6 +18,7 @@ import sys
 from nav_subgoal.bag.offline import default_output_path, replay
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.storage.reader import BagError, open_bag
+from nav_subgoal.storage.writer import COMPRESSIONS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -50,8 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--gap', type=float, default=1.0, metavar='S',
                         help='a pause between scans longer than this counts as a gap (robot '
                              'stopped; default 1 s)')
-    parser.add_argument('--no-compress', action='store_true',
-                        help='write the output .mcap without zstd chunk compression')
+    parser.add_argument('--compression', choices=COMPRESSIONS, default='lz4',
+                        help='chunk compression of the output .mcap (default lz4: the fastest '
+                             'to write; zstd: smaller)')
     parser.add_argument('--info', action='store_true',
                         help='only print what the bag holds (like ros2 bag info) and exit')
 
@@ -91,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
                          goal_topic=args.goal_topic, goal=args.goal,
                          param_overrides=parse_params(args.param), out=out,
                          overwrite=args.overwrite, markers_rate_hz=args.markers_rate,
-                         compress=not args.no_compress, gap_s=args.gap,
+                         compression=args.compression, gap_s=args.gap,
                          progress=None if quiet else (lambda s: print(s, file=sys.stderr)))
     except BagError as error:
         print(f'nav-subgoal replay: error: {error}', file=sys.stderr)

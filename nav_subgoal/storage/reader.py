@@ -16,7 +16,6 @@ from typing import Iterable, Iterator, Sequence
 
 import yaml
 
-from nav_subgoal.storage.fastcdr import decoder
 
 LASER_SCAN = 'sensor_msgs/msg/LaserScan'
 ODOMETRY = 'nav_msgs/msg/Odometry'
@@ -347,15 +346,12 @@ class Bag:
 
     def decode(self, message: BagMessage):
         """
-        Return the decoded message; BagError when it does not decode.
+        Return the decoded message (a rosbags dataclass); BagError when it does not decode.
 
-        LaserScan and Odometry in little-endian CDR come from the fast decoders
-        (nav_subgoal.storage.fastcdr: same field names); the rest are rosbags dataclasses.
+        rosbags' ``deserialize_cdr`` reads either byte order; a 1080-beam LaserScan takes about
+        5 us, as fast as a hand-made decoder (benchmarks/bench_codecs.py).
         """
-        fast = decoder(message.msgtype, message.data)
         try:
-            if fast is not None:
-                return fast(message.data)
             self._ensure_type(message.msgtype)
             return typestore().deserialize_cdr(message.data, message.msgtype)
         except BagError:

@@ -11,9 +11,10 @@ PyYAML. On disk, for a bag ``NAME``:
   duration; ``custom_data``; ``ros_distro: jazzy``), as ``ros2 bag info`` reads it;
 - ``NAME/NAME_0.mcap``: profile ``ros2``; one schema per message type (encoding ``ros2msg``:
   the definition with its dependencies, as rosbag2_storage_mcap embeds it); one channel per
-  topic (encoding ``cdr``, metadata ``offered_qos_profiles`` and ``topic_type_hash``); zstd
-  chunks with message indexes, the summary, and the ``rosbag2`` metadata record, so that a
-  single .mcap copied out of the bag keeps its custom_data.
+  topic (encoding ``cdr``, metadata ``offered_qos_profiles`` and ``topic_type_hash``);
+  chunks (zstd, lz4 or uncompressed: every MCAP reader reads all three) with message
+  indexes; the summary; and the ``rosbag2`` metadata record, so that a single .mcap copied
+  out of the bag keeps its custom_data.
 
 The bag is written into a hidden sibling directory ``.NAME.partial-PID`` and renamed into
 place only when complete, so an interrupted run never leaves a bag that looks whole.
@@ -38,6 +39,8 @@ except ImportError:  # pragma: no cover - PyYAML built without libyaml
 
 #: Offered QoS by kind: sensor data (best effort), reliable, and latched (transient local).
 QOS_KINDS = ('sensor', 'reliable', 'latched')
+#: Chunk compression: zstd (smaller), lz4 (about 5x faster to write, files ~40% larger), none.
+COMPRESSIONS = ('zstd', 'lz4', 'none')
 #: The ROS distribution whose message definitions the type store holds.
 ROS_DISTRO = 'jazzy'
 METADATA_VERSION = 9
@@ -107,14 +110,17 @@ class BagWriter(CloseOrAbort):
 
     ``add_topic`` first, then ``write`` (CDR bytes), then ``close()`` renames the finished bag
     into place and returns its path. On an exception inside ``with BagWriter(...)``, or on
-    ``abort()``, nothing is left at ``path``. ``compress`` uses zstd chunk compression inside
-    the .mcap (as rosbag2's ``zstd_fast`` storage preset does), which ROS tools, the mcap
-    tools and rosbags read transparently.
+    ``abort()``, nothing is left at ``path``. ``compression`` (one of COMPRESSIONS) is the
+    chunk compression inside the .mcap, which ROS tools, the mcap tools and rosbags read
+    transparently.
     """
 
-    def __init__(self, path: Path | str, *, overwrite: bool = False, compress: bool = True,
+    def __init__(self, path: Path | str, *, overwrite: bool = False, compression: str = 'zstd',
                  custom_data: dict[str, str] | None = None):
         from mcap.writer import CompressionType, Writer
+        if compression not in COMPRESSIONS:
+            raise ValueError(f'compression: must be one of {", ".join(COMPRESSIONS)}, got '
+                             f'{compression!r}')
         self.path = Path(path)
         if self.path.exists() and not overwrite:
             raise BagError(self.path, 'exists already; not overwriting (remove it or choose '
@@ -129,8 +135,7 @@ class BagWriter(CloseOrAbort):
         self.file_name = f'{self.path.name}_0.mcap'       # as ros2 bag record names it
         self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
         self._file = open(self._tmp / self.file_name, 'wb')
-        self._mcap = Writer(self._file, compression=CompressionType.ZSTD if compress
-                            else CompressionType.NONE)
+        self._mcap = Writer(self._file, compression=CompressionType[compression.upper()])
         self._mcap.start(profile='ros2', library=f'nav_subgoal {__version__} (mcap-python)')
         self._topics: dict[str, _Topic] = {}
         self._channel: dict[str, int] = {}
