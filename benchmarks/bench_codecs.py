@@ -88,8 +88,8 @@ def main(argv: list[str] | None = None) -> int:
 
     from nav_subgoal.planner.types import VelocityCommand
     from nav_subgoal.storage.reader import typestore
-    from nav_subgoal.ros.conversions import markers_from_output, s_to_stamp
-    from nav_subgoal.ros.markers import markers_cdr
+    from nav_subgoal.ros.conversions import s_to_stamp
+    from nav_subgoal.ros.markers import markers_cdr, markers_from_output, planner_markers
     store = typestore()
     rows = []
     for name, msgtype, cls, data in decode_cases():
@@ -126,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
 
     output, pose = marker_scene()
     kwargs = dict(pose=pose, radius_m=0.13, goal_xy=(8.5, 4.0))
-    data = markers_cdr(output, stamp_ns=12_300_000_000, **kwargs)
+    data = markers_cdr(planner_markers(output, **kwargs), stamp_ns=12_300_000_000)
     as_rosbags = store.deserialize_cdr(data, 'visualization_msgs/msg/MarkerArray')
     assert deserialize_message(data, MarkerArray) is not None
     rows.append(('encode', f'MarkerArray ({len(output.opf.points_xy)} points, '
@@ -135,8 +135,8 @@ def main(argv: list[str] | None = None) -> int:
             as_rosbags, 'visualization_msgs/msg/MarkerArray'), args.repeat),
         'rclpy': best_us(lambda: serialize_message(markers_from_output(
             output, stamp=s_to_stamp(12.3), **kwargs)), args.repeat),
-        'hand': best_us(lambda: markers_cdr(output, stamp_ns=12_300_000_000, **kwargs),
-                        args.repeat)}))
+        'hand': best_us(lambda: markers_cdr(planner_markers(output, **kwargs),
+                                            stamp_ns=12_300_000_000), args.repeat)}))
 
     print(f'{"":6} {"message":<40} {"bytes":>7} {"rosbags us":>11} {"rclpy us":>10} '
           f'{"hand us":>9} {"best library / hand":>20}')
@@ -149,8 +149,9 @@ def main(argv: list[str] | None = None) -> int:
               f'{hand} {ratio:>20}')
         figures.append({'kind': kind, 'message': name, 'bytes': size,
                         **{k: (round(v, 3) if v is not None else None) for k, v in t.items()}})
-    print('MarkerArray with rosbags: serialising a ready rosbags message only (building its '
-          'Point objects costs more); with rclpy: building the message and serialising it.')
+    print('MarkerArray: hand = planner_markers (the one description) + markers_cdr; rclpy = '
+          'planner_markers + the rclpy message + serialize_message; rosbags = serialising a '
+          'ready rosbags message only (building its Point objects costs more).')
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=2) + '\n')
     return 0

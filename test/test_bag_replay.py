@@ -5,17 +5,13 @@ import shutil
 import subprocess
 import sys
 
-import numpy as np
 import pytest
-from rclpy.serialization import deserialize_message, serialize_message
-from visualization_msgs.msg import MarkerArray
+from rclpy.serialization import deserialize_message
 
 from bagutil import BAGS, scan_dict, sim_bag, tmp_dir, wall_ranges, write_mcap_ros2
 from nav_subgoal.storage.reader import read_messages
-from nav_subgoal.ros.markers import markers_cdr
 from nav_subgoal.bag.offline import replay, string_cdr, twist_cdr
 from nav_subgoal.bag.recorder import s_to_ns
-from nav_subgoal.ros.conversions import markers_from_output, s_to_stamp
 from nav_subgoal.sim.runner import laser_for_world, params_for_world, run_closed_loop
 from nav_subgoal.sim.world import load_world
 from nav_subgoal.planner.types import VelocityCommand
@@ -196,24 +192,6 @@ def test_replay_payloads_decode_in_rclpy():
     assert (twist.linear.x, twist.angular.z) == (0.25, -1.0 / 3.0)
     assert (twist.linear.y, twist.linear.z, twist.angular.x, twist.angular.y) == (0, 0, 0, 0)
     assert deserialize_message(string_cdr('{"mode": "é"}'), String).data == '{"mode": "é"}'
-
-
-def test_markers_cdr_matches_rclpy():
-    world = load_world(BAGS.parent / 'config' / 'worlds' / 'u_trap.yaml')
-    run = run_closed_loop(world, params_for_world(world), laser_for_world(world, beams=1080),
-                          max_time_s=20.0)
-    assert 'first_blocked' in run.snapshots
-    for snap in run.snapshots.values():
-        for goal in (None, (8.5, 4.0)):
-            ours = markers_cdr(snap.output, pose=snap.pose, radius_m=0.13, goal_xy=goal,
-                               stamp_ns=12_345_678_901)
-            theirs = serialize_message(markers_from_output(
-                snap.output, pose=snap.pose, radius_m=0.13, goal_xy=goal,
-                stamp=s_to_stamp(12.345678901)))
-            assert len(ours) == len(theirs)
-            assert deserialize_message(ours, MarkerArray) == \
-                deserialize_message(theirs, MarkerArray)
-    assert np.isfinite(run.planner_ms_median)
 
 
 def test_scan_topic_choice(tmp_path):

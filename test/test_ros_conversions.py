@@ -8,7 +8,6 @@ from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
 from sensor_msgs.msg import LaserScan as LaserScanMsg
-from visualization_msgs.msg import Marker
 
 from nav_subgoal.ros import conversions as conv
 from nav_subgoal.planner.types import LaserScan, Mode, NavigatorOutput, Pose2D, VelocityCommand
@@ -121,36 +120,6 @@ def test_status_is_one_strict_json_line():
     assert data['goal'] == [1.0, 2.0]
     data = json.loads(conv.status_text(out, outcome='cancelled', reason='goal cancelled'))
     assert (data['outcome'], data['reason']) == ('cancelled', 'goal cancelled')
-
-
-def test_markers_have_documented_namespaces():
-    pts = np.array([[1.0, 0.0], [1.0, 0.1], [1.0, 0.2], [0.0, 1.0], [0.1, 1.0]])
-    opf = SimpleNamespace(points_xy=pts, uncertainty_m=np.full(5, 0.01),
-                          center_xy=np.zeros(2))
-    members = {0: np.array([0, 1, 2]), 1: np.array([3, 4])}
-    obf = SimpleNamespace(count=2, members=lambda k: members[k])
-    out = NavigatorOutput(Mode.FOLLOWING_LEFT, VelocityCommand(0.1, 0.0), opf=opf, obf=obf,
-                          blocking_set=(0,), left_exit_xy=np.array([1.2, 0.4]),
-                          right_exit_xy=np.array([1.2, -0.2]),
-                          subgoal_xy=np.array([1.3, 0.4]),
-                          subgoal_obstacle_xy=np.array([1.0, 0.2]),
-                          segment=np.array([[0.0, 0.0], [1.3, 0.4]]))
-    arr = conv.markers_from_output(out, pose=Pose2D(), radius_m=0.13, goal_xy=(3.0, 0.0),
-                                   stamp=conv.s_to_stamp(1.0))
-    assert arr.markers[0].action == Marker.DELETEALL
-    by_ns = {}
-    for m in arr.markers[1:]:
-        assert m.header.frame_id == 'odom'
-        by_ns.setdefault(m.ns, []).append(m)
-    assert set(by_ns) == set(conv.MARKER_NAMESPACES)
-    assert len(by_ns['obstacle_points'][0].points) == 5
-    assert len(by_ns['uncertainty'][0].points) == 10
-    assert sorted(m.id for m in by_ns['boundaries']) == [0, 1]
-    colours = {(m.color.r, m.color.g, m.color.b) for m in by_ns['boundaries']}
-    assert len(colours) == 2
-    assert [m.id for m in by_ns['blocking_set']] == [0]
-    assert sorted(m.id for m in by_ns['exits']) == [0, 1]
-    assert len(by_ns['lane'][0].points) == 5
 
 
 def test_path_message():

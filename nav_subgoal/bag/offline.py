@@ -38,7 +38,7 @@ from nav_subgoal.bag.recorder import (CMD_VEL_TOPIC, MARKER_ARRAY, MARKERS_TOPIC
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.types import json_numbers, LaserScan, Mode, Pose2D, VelocityCommand
 from nav_subgoal.ros.conversions import OUTCOME_BY_MODE, status_text
-from nav_subgoal.ros.markers import markers_cdr
+from nav_subgoal.ros.markers import markers_cdr, planner_markers
 from nav_subgoal.storage.reader import BagError, ODOMETRY, open_bag, POSE_STAMPED, typestore
 from nav_subgoal.storage.writer import BagWriter
 
@@ -250,9 +250,10 @@ def _run(bag, feed: PlannerFeed, summary: ReplaySummary, writer: BagWriter | Non
             writer.write(STATUS_TOPIC, m.log_time_ns, string_cdr(status))
             if markers_rate_hz > 0 and m.log_time_ns >= next_markers_ns:
                 next_markers_ns = m.log_time_ns + int(1e9 / markers_rate_hz) - 1000
-                writer.write(MARKERS_TOPIC, m.log_time_ns, markers_cdr(
-                    out, pose=step.pose, radius_m=feed.params.effective_radius_m,
-                    goal_xy=feed.goal_xy, stamp_ns=m.log_time_ns))
+                specs = planner_markers(out, pose=step.pose, goal_xy=feed.goal_xy,
+                                        radius_m=feed.params.effective_radius_m)
+                writer.write(MARKERS_TOPIC, m.log_time_ns,
+                             markers_cdr(specs, stamp_ns=m.log_time_ns))
         summary.final_mode, summary.reason = mode, out.reason
         if progress is not None and time.monotonic() >= next_progress:
             next_progress += 2.0

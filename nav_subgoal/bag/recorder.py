@@ -168,24 +168,25 @@ class RunRecorder(CloseOrAbort):
         """Record the status line and (rate-limited) the markers of one planner step."""
         from std_msgs.msg import String
 
-        from nav_subgoal.ros.markers import markers_cdr
         from nav_subgoal.ros.conversions import status_text
+        from nav_subgoal.ros.markers import markers_cdr, planner_markers
         t_ns = s_to_ns(t_s)
         self._write_msg(STATUS_TOPIC, t_ns, String(data=status_text(
             output, outcome=outcome, reason=reason, goal_xy=self._goal_xy, stamp_s=t_s)))
         if self.markers_rate_hz > 0.0 and t_ns >= self._next_markers_ns:
             self._next_markers_ns = t_ns + int(1e9 / self.markers_rate_hz) - 1000
-            self._writer.write(MARKERS_TOPIC, t_ns, markers_cdr(
-                output, pose=pose or self._pose, radius_m=self.params.effective_radius_m,
-                goal_xy=self._goal_xy, stamp_ns=t_ns, frame_id=self.odom_frame))
+            specs = planner_markers(output, pose=pose or self._pose, goal_xy=self._goal_xy,
+                                    radius_m=self.params.effective_radius_m)
+            self._writer.write(MARKERS_TOPIC, t_ns,
+                               markers_cdr(specs, stamp_ns=t_ns, frame_id=self.odom_frame))
 
     def world(self, t_s: float, world) -> None:
         """Record the world's markers once, on a latched topic (as fake_laser_node does)."""
-        from nav_subgoal.ros.conversions import world_markers
+        from nav_subgoal.ros.markers import world_markers
         self._writer.add_topic(WORLD_TOPIC, MARKER_ARRAY, qos='latched')
         t_ns = s_to_ns(t_s)
         self._write_msg(WORLD_TOPIC, t_ns, world_markers(world, _stamp_ns(t_ns),
-                                                                self.odom_frame))
+                                                         self.odom_frame))
 
     def close(self) -> Path:
         """Finish the bag and move it into place; return its path."""

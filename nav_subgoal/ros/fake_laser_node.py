@@ -57,6 +57,7 @@ from nav_subgoal.ros import conversions as conv
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.ros.common import (NodeParam, declare_node_params, descriptor,
                                     run_node)
+from nav_subgoal.ros.markers import world_markers
 from nav_subgoal.sim.laser import LaserModel, LaserSettings
 from nav_subgoal.sim.robot import DiffDriveRobot
 from nav_subgoal.sim.world import default_world_path, load_world
@@ -236,8 +237,7 @@ class FakeLaserNode(Node):
         self.create_timer(1.0 / self.get_parameter('odom_rate_hz').value, self.physics_callback,
                           clock=self._steady)
         self.create_timer(scan_period, self.scan_callback, clock=self._steady)
-        self._world_pub.publish(conv.world_markers(self._world, self._stamp(),
-                                                   self._odom_frame))
+        self._world_pub.publish(world_markers(self._world, self._stamp(), self._odom_frame))
         self._tf_pub = None
         if self.get_parameter('publish_tf').value:
             if TFMessage is None:

@@ -16,7 +16,7 @@ Topics (relative, so ``__ns`` and remappings work):
   the watchdog, the cancel service and shutdown carry the current time), one per scan while
   a goal is active, and a zero command whenever the robot is to stop;
 - publishes ``~/markers`` (visualization_msgs/MarkerArray, in odom, at ``markers_rate_hz``
-  while subscribed): see nav_subgoal.ros.conversions.markers_from_output for the namespaces;
+  while subscribed): see nav_subgoal.ros.markers.planner_markers for the namespaces;
 - publishes ``~/path`` (nav_msgs/Path, in odom): the travelled path, then the active subgoal
   (the end of the lane being checked) when there is one;
 - publishes ``~/status`` (std_msgs/String): one compact JSON line, e.g.
@@ -49,7 +49,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from nav_subgoal.ros import conversions as conv
-from nav_subgoal.ros.markers import markers_cdr
+from nav_subgoal.ros.markers import markers_cdr, planner_markers
 from nav_subgoal.planner.navigator import Navigator
 from nav_subgoal.planner.params import ParameterError
 from nav_subgoal.ros.common import (
@@ -217,11 +217,11 @@ class PlannerNode(Node):
         stamp = self.get_clock().now().to_msg()
         frame = self._settings.odom_frame
         if self._markers_pub.get_subscription_count():
-            # The serialised bytes of conv.markers_from_output(...), written with numpy in
-            # about 0.5 ms for 1080 beams (rclpy would take ~50 ms converting the Points).
-            self._markers_pub.publish(markers_cdr(
-                out, pose=self._pose, radius_m=self._navigator.params.effective_radius_m,
-                goal_xy=self._goal_xy, stamp_ns=now, frame_id=frame))
+            # The serialised MarkerArray, written with numpy in about 0.2 ms for 1080 beams
+            # (an rclpy MarkerArray takes ~7 ms, converting the Points one by one).
+            specs = planner_markers(out, pose=self._pose, goal_xy=self._goal_xy,
+                                    radius_m=self._navigator.params.effective_radius_m)
+            self._markers_pub.publish(markers_cdr(specs, stamp_ns=now, frame_id=frame))
         if self._path_pub.get_subscription_count():
             stride = max(1, math.ceil(len(self._path) / PATH_POSES_PUBLISHED))
             points = self._path[::stride] + ([self._path[-1]] if stride > 1 else [])
