@@ -1,6 +1,7 @@
 """Offline replay: determinism, bags of other writers and scanners, gaps, rejected scans, CLI."""
 import json
 import math
+from pathlib import Path
 import shutil
 import subprocess
 import sys
@@ -9,7 +10,7 @@ import pytest
 from rclpy.serialization import deserialize_message
 
 from bagutil import BAGS, scan_dict, sim_bag, tmp_dir, wall_ranges, write_mcap_ros2
-from nav_subgoal.storage.reader import read_messages
+from nav_subgoal.storage.reader import open_bag, read_messages
 from nav_subgoal.bag.offline import replay, string_cdr, twist_cdr
 from nav_subgoal.bag.recorder import s_to_ns
 from nav_subgoal.sim.runner import laser_for_world, params_for_world, run_closed_loop
@@ -176,6 +177,59 @@ def _chunk_compressions(bag) -> set:
     from mcap.reader import make_reader
     with open(next(bag.glob('*.mcap')), 'rb') as f:
         return {c.compression for c in make_reader(f).get_summary().chunk_indexes}
+
+
+def _listing(folder: Path) -> dict:
+    return {str(p.relative_to(folder)): (p.stat().st_mtime_ns, p.stat().st_size)
+            for p in sorted(folder.rglob('*'))}
+
+
+def _replay_cli(*args, cwd):
+    return subprocess.run([sys.executable, '-m', 'nav_subgoal.cli', 'replay', *map(str, args)],
+                          capture_output=True, text=True, timeout=120, cwd=cwd)
+
+
+def test_replay_without_out_writes_under_out_in_the_working_directory(tmp_path):
+    """Never into or beside the input: its folder may be read-only (or shared)."""
+    data, work = tmp_path / 'data', tmp_path / 'work'
+    shutil.copytree(BAGS / 'default_world', data / 'run1')
+    shutil.copyfile(BAGS / 'u_trap_sick180.mcap', data / 'sick.mcap')
+    work.mkdir()
+    for p in [*data.rglob('*'), data]:
+        p.chmod(0o555 if p.is_dir() else 0o444)
+    before = _listing(data)
+    try:
+        first = _replay_cli(data / 'run1', '--markers-rate', '0', cwd=work)
+        second = _replay_cli(data / 'sick.mcap', '--markers-rate', '0', cwd=work)
+        again = _replay_cli(data / 'run1', cwd=work)
+    finally:
+        for p in [data, *data.rglob('*')]:
+            p.chmod(0o755 if p.is_dir() else 0o644)
+    assert first.returncode == 0, first.stderr
+    assert second.returncode == 0, second.stderr
+    assert _listing(data) == before                  # nothing written into or beside it
+    assert sorted(p.name for p in (work / 'out').iterdir()) == ['run1_replay', 'sick_replay']
+    assert 'output out/run1_replay' in first.stdout
+    with open_bag(work / 'out' / 'run1_replay') as bag:
+        assert bag.custom_data['nav_subgoal.replayed_from'] == str(data / 'run1')
+    assert commands(work / 'out' / 'sick_replay')
+    assert again.returncode == 2 and 'exists already' in again.stderr
+
+
+def test_replay_refuses_outputs_that_could_harm_the_input(tmp_path):
+    bag = tmp_path / 'run1'
+    shutil.copytree(BAGS / 'default_world', bag)
+    before = _listing(tmp_path)
+    inside = _replay_cli('.', cwd=bag)                    # out/ would be inside the bag
+    holder = _replay_cli(bag, '--out', tmp_path, '--overwrite', cwd=tmp_path)
+    same = _replay_cli(bag, '--out', bag, '--overwrite', cwd=tmp_path)
+    for result, words in ((inside, 'inside the input bag'), (holder, 'hold the input bag'),
+                          (same, 'overwrite the input bag')):
+        assert result.returncode == 2 and words in result.stderr, result.stderr
+        assert len(result.stderr.strip().splitlines()) == 1
+    assert _listing(tmp_path) == before
+    beside = _replay_cli(bag, '--out', tmp_path / 'run1_replayed', cwd=tmp_path)  # asked for
+    assert beside.returncode == 0 and (tmp_path / 'run1_replayed' / 'metadata.yaml').exists()
 
 
 def test_goal_option_and_parameters(tmp_path):

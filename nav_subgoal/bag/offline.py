@@ -110,11 +110,36 @@ class ReplaySummary:
                 + (f'; output {self.output}' if self.output else ''))
 
 
-def default_output_path(bag: Path) -> Path:
-    """Return ``BAG_replay`` beside the input (``NAME_replay`` for ``NAME.mcap``)."""
-    bag = Path(bag)
+#: Where ``nav-subgoal replay`` writes when no output is given, relative to the working
+#: directory: never into or beside the input, whose folder may be read-only or shared.
+OUTPUT_DIR = Path('out')
+
+
+def default_output_path(bag: Path | str) -> Path:
+    """Return ``out/NAME_replay`` (relative: under the working directory) for bag NAME.
+
+    ``NAME`` is the bag directory's name, or the file's stem for ``NAME.mcap``.
+    """
+    bag = Path(bag).absolute()
     stem = bag.stem if bag.suffix == '.mcap' else bag.name
-    return bag.parent / f'{stem}_replay'
+    return OUTPUT_DIR / f'{stem}_replay'
+
+
+def check_output_path(bag: Path | str, out: Path | str) -> None:
+    """Raise BagError when writing ``out`` could harm the input bag.
+
+    Refused: the input itself, a path inside the input bag, and a folder holding the input
+    (``--overwrite`` would remove it with the rest).
+    """
+    bag, out = Path(bag).resolve(), Path(out).resolve()
+    if out == bag:
+        raise BagError(bag, 'the output would overwrite the input bag')
+    if out.is_relative_to(bag):
+        raise BagError(bag, f'the output {out} would be inside the input bag; give --out '
+                            'somewhere else')
+    if bag.is_relative_to(out):
+        raise BagError(bag, f'the output {out} would hold the input bag; give --out '
+                            'somewhere else')
 
 
 def replay(bag_path: Path | str, *, scan_topic: str = '/scan', odom_topic: str | None = '/odom',
@@ -154,8 +179,7 @@ def replay(bag_path: Path | str, *, scan_topic: str = '/scan', odom_topic: str |
                                 odom)
         writer = None
         if out is not None:
-            if Path(out).resolve() == path.resolve():
-                raise BagError(path, 'the output would overwrite the input bag')
+            check_output_path(path, out)
             writer = BagWriter(out, overwrite=overwrite, compression=compression,
                                custom_data={**params_custom_data(params),
                                             'nav_subgoal.replayed_from': str(path)})

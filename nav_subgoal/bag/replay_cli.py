@@ -3,8 +3,9 @@
 
 BAG is a rosbag2 directory (metadata.yaml + .mcap) or a single .mcap file, from any writer,
 with a sensor_msgs/msg/LaserScan topic. The planner (the core, no DDS) runs on every scan as
-fast as it can; a new bag (default BAG_replay beside the input) holds the scan, odom and goal
-topics copied from the input and the planner's /cmd_vel, /planner_node/status and
+fast as it can; a new bag (default ``out/NAME_replay`` under the working directory, never
+into or beside the input, whose folder may be read-only or shared) holds the scan, odom and
+goal topics copied from the input and the planner's /cmd_vel, /planner_node/status and
 /planner_node/markers. A summary goes to stdout (``--json -``: only the JSON). A bad bag is
 one line on stderr naming the file and the problem, exit code 2, and no output is left.
 """
@@ -35,7 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--goal', nargs=2, type=float, metavar=('X', 'Y'), default=None,
                         help='goal in odom (default: the goals recorded in the bag)')
     parser.add_argument('--out', type=Path, default=None,
-                        help='output bag directory (default: BAG_replay beside the input)')
+                        help='output bag directory (default: out/NAME_replay under the '
+                             'current directory, for bag NAME)')
     parser.add_argument('--no-out', action='store_true', help='write no output bag')
     parser.add_argument('--overwrite', action='store_true',
                         help='replace the output bag when it exists')
