@@ -27,10 +27,11 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-pil</exec_depend>
-  <!-- The bag tools (nav_subgoal.bag) also need the pip packages mcap, mcap-ros2-support and
-       rosbags, pinned in requirements.txt (pip install -r requirements.txt); they have no
-       rosdep key that resolves on every platform. The nodes do not import them unless a bag
-       is replayed or recorded. -->
+  <!-- The bag tools (nav_subgoal.storage, nav_subgoal.bag) also need the pip packages mcap,
+       mcap-ros2-support and rosbags, pinned in requirements.txt (pip install -r
+       requirements.txt); they have no rosdep key that resolves on every platform. The nodes
+       do not import them unless a bag is replayed or recorded. rviz2 is not a dependency:
+       launch/sim.launch.py starts it only with rviz:=true. -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
 

@@ -46,8 +46,9 @@ def test_ament_index_finds_the_package_and_its_files(installed, monkeypatch):
     monkeypatch.setenv('AMENT_PREFIX_PATH', str(installed))
     assert Path(get_package_prefix('nav_subgoal')) == installed
     share = Path(get_package_share_directory('nav_subgoal'))
-    for name in ('package.xml', 'config/nav_subgoal.yaml', 'config/worlds/default.yaml',
-                 'config/worlds/paper_fig8.yaml', 'launch/sim.launch.py'):
+    for name in ('package.xml', 'config/nav_subgoal.yaml', 'config/nav_subgoal.rviz',
+                 'config/worlds/default.yaml', 'config/worlds/paper_fig8.yaml',
+                 'launch/sim.launch.py'):
         assert (share / name).is_file(), name
     tracked = subprocess.run(['git', 'ls-files', 'config', 'bags', 'launch'], cwd=REPO,
                              check=True, capture_output=True, text=True).stdout.split()
@@ -84,17 +85,36 @@ def test_installed_executables_talk(installed, tmp_path):
         laser.stop()
 
 
+def _keywords(call: ast.Call) -> dict:
+    return {kw.arg: kw.value for kw in call.keywords}
+
+
 def test_launch_file_compiles_and_names_installed_executables():
     source = (REPO / 'launch' / 'sim.launch.py').read_text()
     tree = ast.parse(compile(source, 'sim.launch.py', 'exec', ast.PyCF_ONLY_AST))
-    executables = {kw.value.value for node in ast.walk(tree) if isinstance(node, ast.Call)
-                   for kw in node.keywords if kw.arg == 'executable'}
+    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)]
+    nodes = {_keywords(c)['executable'].value: _keywords(c) for c in calls
+             if getattr(c.func, 'id', '') == 'Node'}
     setup = (REPO / 'setup.py').read_text()
     scripts = {line.split('=')[0].strip().strip("'") for line in setup.splitlines()
                if ':main' in line}
-    assert executables == {'planner_node', 'fake_laser_node'}
-    assert executables <= scripts
+    ours = {exe for exe, kw in nodes.items() if kw['package'].value == 'nav_subgoal'}
+    assert ours == {'planner_node', 'fake_laser_node'}
+    assert ours <= scripts
     assert 'generate_launch_description' in source
+    # rviz2 only with rviz:=true (default false), with the installed config/nav_subgoal.rviz.
+    assert set(nodes) == ours | {'rviz2'} and nodes['rviz2']['package'].value == 'rviz2'
+    arguments = {c.args[0].value: ast.unparse(_keywords(c)['default_value']) for c in calls
+                 if getattr(c.func, 'id', '') == 'DeclareLaunchArgument'}
+    assert arguments['rviz'] == "'false'"
+    condition = nodes['rviz2']['condition']
+    assert condition.func.id == 'IfCondition'
+    assert ast.unparse(condition.args[0]) == "LaunchConfiguration('rviz')"
+    assert [ast.unparse(a) for a in nodes['rviz2']['arguments'].elts] == ["'-d'", 'rviz_config']
+    config = next(n.value for n in ast.walk(tree) if isinstance(n, ast.Assign)
+                  and getattr(n.targets[0], 'id', '') == 'rviz_config')
+    assert [a.value for a in config.args[1:]] == ['config', 'nav_subgoal.rviz']
+    assert (REPO / 'config' / 'nav_subgoal.rviz').is_file()
 
 
 def test_package_xml_lists_every_ros_import():
