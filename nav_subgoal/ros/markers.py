@@ -33,6 +33,12 @@ MARKER_NAMESPACES = ('robot', 'goal', 'obstacle_points', 'uncertainty', 'boundar
 WORLD_MARKER_NAMESPACES = ('bounds', 'obstacles', 'circles', 'grid', 'start', 'goal')
 MAX_GRID_CELLS = 50_000  # larger grids are drawn with every other cell (and so on)
 
+# visualization_msgs/Marker's constants, read once (on the class, each read is a call).
+ARROW, CUBE_LIST, CYLINDER, SPHERE = Marker.ARROW, Marker.CUBE_LIST, Marker.CYLINDER, \
+    Marker.SPHERE
+LINE_STRIP, LINE_LIST, POINTS = Marker.LINE_STRIP, Marker.LINE_LIST, Marker.POINTS
+ADD, DELETEALL = Marker.ADD, Marker.DELETEALL
+
 _PALETTE = ((0.90, 0.10, 0.29), (0.24, 0.71, 0.29), (0.26, 0.39, 0.85), (0.96, 0.51, 0.19),
             (0.57, 0.12, 0.71), (0.27, 0.94, 0.94), (0.94, 0.20, 0.90), (0.74, 0.96, 0.05),
             (0.98, 0.75, 0.83), (0.00, 0.50, 0.50), (0.60, 0.39, 0.16), (0.50, 0.00, 0.00))
@@ -54,7 +60,7 @@ class MarkerSpec:
     type: int
     rgba: tuple[float, float, float, float]
     scale: tuple[float, float, float]
-    action: int = Marker.ADD
+    action: int = ADD
     position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
     points: np.ndarray = field(default_factory=lambda: _NO_POINTS)
@@ -106,22 +112,22 @@ def planner_markers(output: NavigatorOutput, *, pose: Pose2D | None, radius_m: f
     ``subgoal`` (id 0 a SPHERE at S, id 1 a LINE_LIST to its obstacle point) and ``lane``
     (LINE_STRIP: the outline of the 2 r wide lane C-S being checked).
     """
-    specs = [MarkerSpec('', 0, Marker.ARROW, (0.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
-                        action=Marker.DELETEALL)]
+    specs = [MarkerSpec('', 0, ARROW, (0.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
+                        action=DELETEALL)]
     if pose is not None:
         ring = np.column_stack([pose.x_m + radius_m * _RING_COS, pose.y_m + radius_m * _RING_SIN])
         ring = np.vstack([ring, [pose.x_m, pose.y_m],
                           [pose.x_m + radius_m * math.cos(pose.yaw_rad),
                            pose.y_m + radius_m * math.sin(pose.yaw_rad)]])
-        specs.append(MarkerSpec('robot', 0, Marker.LINE_STRIP, (1.0, 1.0, 1.0, 0.9),
+        specs.append(MarkerSpec('robot', 0, LINE_STRIP, (1.0, 1.0, 1.0, 0.9),
                                 (0.01, 0.0, 0.0), points=_xyz(ring)))
     if goal_xy is not None:
-        specs.append(MarkerSpec('goal', 0, Marker.CYLINDER, (1.0, 0.84, 0.0, 0.8),
+        specs.append(MarkerSpec('goal', 0, CYLINDER, (1.0, 0.84, 0.0, 0.8),
                                 (0.15, 0.15, 0.05), position=(*_xy(goal_xy), 0.0)))
     opf = output.opf
     pts = np.asarray(getattr(opf, 'points_xy', np.zeros((0, 2))), dtype=float).reshape(-1, 2)
     if len(pts):
-        specs.append(MarkerSpec('obstacle_points', 0, Marker.POINTS, (0.7, 0.7, 0.7, 1.0),
+        specs.append(MarkerSpec('obstacle_points', 0, POINTS, (0.7, 0.7, 0.7, 1.0),
                                 (0.02, 0.02, 0.0), points=_xyz(pts)))
         u = np.asarray(getattr(opf, 'uncertainty_m', np.zeros(len(pts))), dtype=float)
         centre = getattr(opf, 'center_xy', None)
@@ -132,7 +138,7 @@ def planner_markers(output: NavigatorOutput, *, pose: Pose2D | None, radius_m: f
         ends = np.empty((2 * len(pts), 2))
         ends[0::2] = pts - unit * u[:, None]
         ends[1::2] = pts + unit * u[:, None]
-        specs.append(MarkerSpec('uncertainty', 0, Marker.LINE_LIST, (1.0, 0.55, 0.0, 0.6),
+        specs.append(MarkerSpec('uncertainty', 0, LINE_LIST, (1.0, 0.55, 0.0, 0.6),
                                 (0.005, 0.0, 0.0), points=_xyz(ends)))
     obf = output.obf
     count = int(getattr(obf, 'count', 0) or 0)
@@ -141,7 +147,7 @@ def planner_markers(output: NavigatorOutput, *, pose: Pose2D | None, radius_m: f
         idx = np.asarray(obf.members(k), dtype=int)
         if idx.size == 0:
             continue
-        kind = Marker.LINE_STRIP if idx.size > 1 else Marker.POINTS
+        kind = LINE_STRIP if idx.size > 1 else POINTS
         specs.append(MarkerSpec('boundaries', k, kind, (*boundary_colour(k), 1.0),
                                 (0.02, 0.02, 0.0), points=_xyz(pts[idx], 0.01)))
         if k in blocking:
@@ -150,18 +156,18 @@ def planner_markers(output: NavigatorOutput, *, pose: Pose2D | None, radius_m: f
     for mid, xy, rgb in ((0, output.left_exit_xy, (0.0, 0.9, 0.0)),
                          (1, output.right_exit_xy, (0.1, 0.3, 1.0))):
         if xy is not None:
-            specs.append(MarkerSpec('exits', mid, Marker.SPHERE, (*rgb, 0.9), (0.08, 0.08, 0.08),
+            specs.append(MarkerSpec('exits', mid, SPHERE, (*rgb, 0.9), (0.08, 0.08, 0.08),
                                     position=(*_xy(xy), 0.0)))
     if output.subgoal_xy is not None:
         s = _xy(output.subgoal_xy)
-        specs.append(MarkerSpec('subgoal', 0, Marker.SPHERE, (1.0, 1.0, 0.0, 1.0),
+        specs.append(MarkerSpec('subgoal', 0, SPHERE, (1.0, 1.0, 0.0, 1.0),
                                 (0.07, 0.07, 0.07), position=(*s, 0.0)))
         if output.subgoal_obstacle_xy is not None:
-            specs.append(MarkerSpec('subgoal', 1, Marker.LINE_LIST, (1.0, 1.0, 0.0, 0.7),
+            specs.append(MarkerSpec('subgoal', 1, LINE_LIST, (1.0, 1.0, 0.0, 0.7),
                                     (0.01, 0.0, 0.0),
                                     points=_xyz([s, _xy(output.subgoal_obstacle_xy)])))
     if output.segment is not None:
-        specs.append(MarkerSpec('lane', 0, Marker.LINE_STRIP, (0.0, 1.0, 1.0, 0.8),
+        specs.append(MarkerSpec('lane', 0, LINE_STRIP, (0.0, 1.0, 1.0, 0.8),
                                 (0.01, 0.0, 0.0),
                                 points=_xyz(lane_outline(output.segment, radius_m))))
     return specs
@@ -177,15 +183,15 @@ def world_marker_specs(world) -> list[MarkerSpec]:
     ``goal`` (CYLINDER).
     """
     xmin, ymin, xmax, ymax = world.bounds
-    specs = [MarkerSpec('bounds', 0, Marker.LINE_STRIP, (0.5, 0.5, 0.5, 1.0), (0.02, 0.0, 0.0),
+    specs = [MarkerSpec('bounds', 0, LINE_STRIP, (0.5, 0.5, 0.5, 1.0), (0.02, 0.0, 0.0),
                         points=_xyz([[xmin, ymin], [xmax, ymin], [xmax, ymax], [xmin, ymax],
                                      [xmin, ymin]]))]
     for i, poly in enumerate(world.polygons):
         poly = np.asarray(poly, dtype=float).reshape(-1, 2)
-        specs.append(MarkerSpec('obstacles', i, Marker.LINE_STRIP, (0.1, 0.1, 0.1, 1.0),
+        specs.append(MarkerSpec('obstacles', i, LINE_STRIP, (0.1, 0.1, 0.1, 1.0),
                                 (0.03, 0.0, 0.0), points=_xyz(np.vstack([poly, poly[:1]]))))
     for i, (cx, cy, r) in enumerate(np.asarray(world.circles, dtype=float).reshape(-1, 3)):
-        specs.append(MarkerSpec('circles', i, Marker.CYLINDER, (0.2, 0.2, 0.2, 1.0),
+        specs.append(MarkerSpec('circles', i, CYLINDER, (0.2, 0.2, 0.2, 1.0),
                                 (2 * r, 2 * r, 0.2), position=(cx, cy, 0.1)))
     grid = getattr(world, 'grid', None)
     if grid is not None:
@@ -197,15 +203,15 @@ def world_marker_specs(world) -> list[MarkerSpec]:
         lx, ly = (cols + 0.5) * res, (rows + 0.5) * res
         xy = np.column_stack([grid.origin.x_m + c * lx - s * ly,
                               grid.origin.y_m + s * lx + c * ly])
-        specs.append(MarkerSpec('grid', 0, Marker.CUBE_LIST, (0.0, 0.0, 0.0, 1.0),
+        specs.append(MarkerSpec('grid', 0, CUBE_LIST, (0.0, 0.0, 0.0, 1.0),
                                 (res, res, 0.1), points=_xyz(xy, 0.05)))
     start = world.start
-    specs.append(MarkerSpec('start', 0, Marker.ARROW, (0.0, 0.6, 1.0, 1.0), (0.3, 0.05, 0.05),
+    specs.append(MarkerSpec('start', 0, ARROW, (0.0, 0.6, 1.0, 1.0), (0.3, 0.05, 0.05),
                             position=(start.x_m, start.y_m, 0.0),
                             orientation=(0.0, 0.0, math.sin(0.5 * start.yaw_rad),
                                          math.cos(0.5 * start.yaw_rad))))
     if world.goal is not None:
-        specs.append(MarkerSpec('goal', 0, Marker.CYLINDER, (1.0, 0.84, 0.0, 0.8),
+        specs.append(MarkerSpec('goal', 0, CYLINDER, (1.0, 0.84, 0.0, 0.8),
                                 (0.15, 0.15, 0.05), position=(*_xy(world.goal), 0.0)))
     return specs
 
@@ -311,20 +317,25 @@ def markers_cdr(specs: Sequence[MarkerSpec], *, stamp_ns: int, frame_id: str = '
     frame = frame_id.encode('utf-8') + b'\x00'
     head = _STAMP.pack(sec, nanosec) + _U32.pack(len(frame)) + frame
     buf = bytearray(_CDR_HEADER)
-    _u32(buf, len(specs))
-    for spec in specs:
-        _pad(buf, 4)
+    buf += _U32.pack(len(specs))
+    zeros = b'\x00' * 8
+    for spec in specs:                   # offsets count from after the 4-byte CDR header
+        buf += zeros[:-(len(buf) - 4) % 4]
         buf += head                                    # header: stamp, frame_id
-        _string(buf, spec.ns)
-        _pad(buf, 4)
-        buf += _ID_TYPE_ACTION.pack(int(spec.id), int(spec.type), int(spec.action))
-        _pad(buf, 8)
+        name = spec.ns.encode('utf-8') + b'\x00'
+        buf += zeros[:-(len(buf) - 4) % 4]
+        buf += _U32.pack(len(name))
+        buf += name
+        buf += zeros[:-(len(buf) - 4) % 4]
+        buf += _ID_TYPE_ACTION.pack(spec.id, spec.type, spec.action)
+        buf += zeros[:-(len(buf) - 4) % 8]
         buf += _POSE_TO_LOCKED.pack(*spec.position, *spec.orientation, *spec.scale, *spec.rgba,
                                     0, 0, 0)
         points = spec.points
-        _u32(buf, len(points))
+        buf += zeros[:-(len(buf) - 4) % 4]
+        buf += _U32.pack(len(points))
         if len(points):
-            _pad(buf, 8)
+            buf += zeros[:-(len(buf) - 4) % 8]
             buf += np.ascontiguousarray(points, dtype='<f8').tobytes()
         buf += _TRAILERS[(len(buf) - 4) % 4]
     return bytes(buf)
