@@ -5,7 +5,10 @@ A closed-loop run of the default world is recorded first (1080 beams over 360 de
 odometry at 40 Hz, the goal on /goal_pose), into a temporary directory. Then
 ``nav_subgoal.bag.offline.replay`` runs the planner over every scan, with the output bag
 written (cmd_vel and status every scan, markers at 5 Hz as planner_node, zstd) and without,
-best of ``--repeat`` runs. Targets: >= 100x real time with output, >= 200x without.
+best of ``--repeat`` runs. Targets: >= 100x real time with output, >= 200x without (issue 8
+accepts down to 50x with the output bag written). "x real time" is by wall time; "x by CPU"
+divides by the process's CPU time instead (all its threads; the best run by that measure),
+which other programs on a shared machine disturb less.
 
     .venv/bin/python benchmarks/bench_replay.py [--repeat 3] [--json FILE]
 """
@@ -59,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
         open_s = min(opens)
         figures = {}
         for label, with_out in (('with_output', True), ('without_output', False)):
-            best = None
+            best, least_cpu = None, None
             for i in range(max(1, args.repeat)):
                 out = Path(tmp) / f'out_{label}_{i}' if with_out else None
                 cpu0 = time.process_time()
@@ -67,12 +70,15 @@ def main(argv: list[str] | None = None) -> int:
                 cpu = time.process_time() - cpu0
                 if best is None or s.wall_s < best.wall_s:
                     best, best_cpu = s, cpu
+                least_cpu = cpu if least_cpu is None else min(least_cpu, cpu)
             figures[label] = {'speed_x_real_time': round(best.speed_x_real_time, 1),
                               'wall_s': round(best.wall_s, 3), 'scans': best.scans_processed,
                               'bag_duration_s': round(best.duration_s, 3),
                               'planner_ms_median': round(best.planner_ms_median, 3),
                               'planner_ms_p99': round(best.planner_ms_p99, 3),
                               'scan_period_ms': 25.0, 'cpu_s': round(best_cpu, 3),
+                              'x_real_time_cpu': round(best.duration_s / max(least_cpu, 1e-9),
+                                                       1),
                               'planner_s': round(best.planner_s_total, 3),
                               'x_real_time_planner_only': round(
                                   best.duration_s / best.planner_s_total, 1),
@@ -82,11 +88,12 @@ def main(argv: list[str] | None = None) -> int:
                               'x_real_time_after_open': round(
                                   best.duration_s / max(best.wall_s - open_s, 1e-9), 1)}
     targets = {'with_output': TARGET_WITH_OUTPUT, 'without_output': TARGET_WITHOUT_OUTPUT}
-    print(f'{"case":<16} {"x real time":>12} {"target":>8} {"ms/scan":>9} '
+    print(f'{"case":<16} {"x real time":>12} {"x by CPU":>9} {"target":>8} {"ms/scan":>9} '
           f'{"planner ms p50/p99":>20} {"planner share":>14} {"planner-only x":>15}')
     for label, f in figures.items():
         share = f['planner_s'] / f['wall_s'] if f['wall_s'] else 0.0
-        print(f'{label:<16} {f["speed_x_real_time"]:>11.1f}x {targets[label]:>7.0f}x '
+        print(f'{label:<16} {f["speed_x_real_time"]:>11.1f}x {f["x_real_time_cpu"]:>8.1f}x '
+              f'{targets[label]:>7.0f}x '
               f'{f["ms_per_scan"]:>9.3f} {f["planner_ms_median"]:>9.3f}/'
               f'{f["planner_ms_p99"]:<9.3f} {100 * share:>13.0f}% '
               f'{f["x_real_time_planner_only"]:>14.1f}x')
