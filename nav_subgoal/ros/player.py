@@ -10,6 +10,9 @@ for a node's namespace), and waiting for subscribers before the first message.
 QoS: LaserScan topics use sensor-data QoS; topics recorded as transient local are latched;
 the others are reliable, depth 10.
 
+It belongs to the ROS side (it publishes on an rclpy node) and reads the bag through
+nav_subgoal.storage, below it, so fake_laser_node's replay mode needs nothing of the bag tools.
+
 As its own process (a small player node)::
 
     python -m nav_subgoal.ros.player BAG [--rate R] [--loop] [--start-offset S] [--clock]
