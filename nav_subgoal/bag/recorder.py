@@ -1,5 +1,5 @@
 """
-Recording navigation runs to rosbag2 bags (through :class:`nav_subgoal.storage.BagWriter`).
+Recording navigation runs to rosbag2 bags (through :class:`nav_subgoal.storage.writer.BagWriter`).
 
 Payloads are CDR from ``rclpy.serialization.serialize_message`` of the messages that
 nav_subgoal.ros.conversions builds, as the nodes publish them.
