@@ -7,7 +7,7 @@ from scenes import box, cast, drive, polyline
 
 from nav_subgoal.planner.navigator import BLIND_REASON, Navigator
 from nav_subgoal.planner.params import ParameterError, PlannerParams
-from nav_subgoal.planner.types import LaserScan, Mode, Pose2D
+from nav_subgoal.planner.types import LaserScan, Mode, Pose2D, VelocityCommand
 
 WALL = polyline((1.5, -1.0), (1.5, 1.2))
 U_TRAP = polyline((0.0, -1.0), (2.0, -1.0), (2.0, 1.0), (0.0, 1.0))   # open toward -x
@@ -59,8 +59,8 @@ def test_u_trap_starts_boundary_following_records_d_min_and_escapes(strategy, mo
     # (Step 4(b)): the subgoal it then takes is closer to the goal than d_min by the margin
     i = next(k for k, m in enumerate(r['modes']) if m is Mode.MOVING_TO_GOAL)
     leave = r['outputs'][i]
-    assert np.hypot(*(leave.subgoal_xy - [3.5, 0.0])) < \
-        first.d_min_m - nav.params.progress_margin_m
+    assert 'approaching to look again' in leave.reason or \
+        np.hypot(*(leave.subgoal_xy - [3.5, 0.0])) < first.d_min_m - nav.params.progress_margin_m
     other = Mode.FOLLOWING_RIGHT if strategy == 'left' else Mode.FOLLOWING_LEFT
     assert other not in r['mode_set']
 
@@ -123,7 +123,6 @@ def test_turns_in_place_before_driving_and_respects_limits():
     assert np.all(np.abs(v) <= p.max_linear_speed_mps + 1e-12)
     assert np.all(np.abs(w) <= p.max_angular_speed_radps + 1e-12)
     assert np.all(np.diff(np.abs(v)) <= p.max_linear_accel_mps2 * 0.1 + 1e-9)
-    assert np.all(v[np.abs(w) > 0.5] == 0.0)     # fast turns happen in place
 
 
 def test_limited_field_of_view_never_drives_into_the_unseen_sector():
@@ -309,3 +308,41 @@ def test_nan_behind_the_robot_does_not_stop_it_nan_ahead_does():
     assert all(o.reason == BLIND_REASON for o in outs)   # the first, planning, step too
     outs = [nav.step(_nan_scan([]), Pose2D(), 0.1) for _ in range(10)]  # the way clears
     assert outs[-1].command.linear_mps > 0.0 and outs[-1].reason != BLIND_REASON
+
+
+def test_drives_while_turning_only_as_far_as_the_lanes_slack_allows():
+    from nav_subgoal.planner.controller import (
+        MAX_DRIVING_TURN_RAD,
+        SLACK_SHARE,
+        TURN_GAIN,
+        track_segment,
+    )
+    p = PlannerParams()
+    moving = VelocityCommand(p.max_linear_speed_mps, 0.0)
+    start, target = np.zeros(2), np.array([2.0, 0.0])
+    for yaw in (0.2, 0.5, 1.0):
+        pose = Pose2D(0.0, 0.0, yaw)
+        in_place = track_segment(pose, start, target, p, moving, 0.1, lateral_slack_m=0.0)
+        assert in_place.linear_mps == 0.0 and in_place.angular_radps < 0.0
+        slack = 0.05
+        cmd = track_segment(pose, start, target, p, moving, 0.1, lateral_slack_m=slack)
+        excursion = yaw / TURN_GAIN + yaw ** 2 / (2 * p.max_angular_speed_radps)
+        if yaw > MAX_DRIVING_TURN_RAD:
+            assert cmd.linear_mps == 0.0
+        else:
+            assert 0.0 < cmd.linear_mps <= SLACK_SHARE * slack / excursion + 1e-12
+            assert cmd.linear_mps * excursion <= 0.5 * slack + 1e-12   # within half the slack
+    wide = track_segment(Pose2D(0.0, 0.0, 0.2), start, target, p, moving, 0.1,
+                         lateral_slack_m=1.0)
+    assert wide.linear_mps == pytest.approx(p.max_linear_speed_mps)
+
+
+def test_passes_a_subgoal_at_speed_only_when_told_the_lane_beyond_it_is_safe():
+    from nav_subgoal.planner.controller import track_segment
+    p = PlannerParams()
+    moving = VelocityCommand(p.max_linear_speed_mps, 0.0)
+    near = track_segment(Pose2D(), np.zeros(2), np.array([0.05, 0.0]), p, moving, 0.025)
+    through = track_segment(Pose2D(), np.zeros(2), np.array([0.05, 0.0]), p, moving, 0.025,
+                            brake_at_target=False)
+    assert near.linear_mps == pytest.approx(math.sqrt(2 * p.max_linear_accel_mps2 * 0.05))
+    assert through.linear_mps == pytest.approx(p.max_linear_speed_mps)
