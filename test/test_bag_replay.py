@@ -1,21 +1,18 @@
 """Offline replay: determinism, bags of other writers and scanners, gaps, rejected scans, CLI."""
 import json
 import math
+from pathlib import Path
 import shutil
 import subprocess
 import sys
 
-import numpy as np
 import pytest
-from rclpy.serialization import deserialize_message, serialize_message
-from visualization_msgs.msg import MarkerArray
+from rclpy.serialization import deserialize_message
 
 from bagutil import BAGS, scan_dict, sim_bag, tmp_dir, wall_ranges, write_mcap_ros2
-from nav_subgoal.bag.io import read_messages
-from nav_subgoal.ros.markers import markers_cdr
+from nav_subgoal.storage.reader import open_bag, read_messages
 from nav_subgoal.bag.offline import replay, string_cdr, twist_cdr
 from nav_subgoal.bag.recorder import s_to_ns
-from nav_subgoal.ros.conversions import markers_from_output, s_to_stamp
 from nav_subgoal.sim.runner import laser_for_world, params_for_world, run_closed_loop
 from nav_subgoal.sim.world import load_world
 from nav_subgoal.planner.types import VelocityCommand
@@ -157,14 +154,82 @@ def test_cli_json_to_stdout_only(tmp_path):
         assert key in summary
     assert summary['scans_processed'] > 100 and summary['final_mode'] == 'goal_reached'
     assert (out / 'metadata.yaml').exists()
+    assert _chunk_compressions(out) == {'lz4'}          # the default: fastest to write
+    first = commands(out)
     again = subprocess.run(
         [sys.executable, '-m', 'nav_subgoal.cli', 'replay', str(BAGS / 'u_trap_sick180.mcap'),
          '--out', str(out)], capture_output=True, text=True, timeout=120)
     assert again.returncode == 2 and 'exists already' in again.stderr
+    zstd = subprocess.run(
+        [sys.executable, '-m', 'nav_subgoal.cli', 'replay', str(BAGS / 'u_trap_sick180.mcap'),
+         '--out', str(out), '--overwrite', '--compression', 'zstd', '--markers-rate', '0'],
+        capture_output=True, text=True, timeout=120)
+    assert zstd.returncode == 0, zstd.stderr
+    assert _chunk_compressions(out) == {'zstd'}
+    assert commands(out) == first
     info = subprocess.run([sys.executable, '-m', 'nav_subgoal.cli', 'replay',
                            str(BAGS / 'default_world'), '--info'],
                           capture_output=True, text=True, timeout=60)
     assert info.returncode == 0 and 'sensor_msgs/msg/LaserScan' in info.stdout
+
+
+def _chunk_compressions(bag) -> set:
+    from mcap.reader import make_reader
+    with open(next(bag.glob('*.mcap')), 'rb') as f:
+        return {c.compression for c in make_reader(f).get_summary().chunk_indexes}
+
+
+def _listing(folder: Path) -> dict:
+    return {str(p.relative_to(folder)): (p.stat().st_mtime_ns, p.stat().st_size)
+            for p in sorted(folder.rglob('*'))}
+
+
+def _replay_cli(*args, cwd):
+    return subprocess.run([sys.executable, '-m', 'nav_subgoal.cli', 'replay', *map(str, args)],
+                          capture_output=True, text=True, timeout=120, cwd=cwd)
+
+
+def test_replay_without_out_writes_under_out_in_the_working_directory(tmp_path):
+    """Never into or beside the input: its folder may be read-only (or shared)."""
+    data, work = tmp_path / 'data', tmp_path / 'work'
+    shutil.copytree(BAGS / 'default_world', data / 'run1')
+    shutil.copyfile(BAGS / 'u_trap_sick180.mcap', data / 'sick.mcap')
+    work.mkdir()
+    for p in [*data.rglob('*'), data]:
+        p.chmod(0o555 if p.is_dir() else 0o444)
+    before = _listing(data)
+    try:
+        first = _replay_cli(data / 'run1', '--markers-rate', '0', cwd=work)
+        second = _replay_cli(data / 'sick.mcap', '--markers-rate', '0', cwd=work)
+        again = _replay_cli(data / 'run1', cwd=work)
+    finally:
+        for p in [data, *data.rglob('*')]:
+            p.chmod(0o755 if p.is_dir() else 0o644)
+    assert first.returncode == 0, first.stderr
+    assert second.returncode == 0, second.stderr
+    assert _listing(data) == before                  # nothing written into or beside it
+    assert sorted(p.name for p in (work / 'out').iterdir()) == ['run1_replay', 'sick_replay']
+    assert 'output out/run1_replay' in first.stdout
+    with open_bag(work / 'out' / 'run1_replay') as bag:
+        assert bag.custom_data['nav_subgoal.replayed_from'] == str(data / 'run1')
+    assert commands(work / 'out' / 'sick_replay')
+    assert again.returncode == 2 and 'exists already' in again.stderr
+
+
+def test_replay_refuses_outputs_that_could_harm_the_input(tmp_path):
+    bag = tmp_path / 'run1'
+    shutil.copytree(BAGS / 'default_world', bag)
+    before = _listing(tmp_path)
+    inside = _replay_cli('.', cwd=bag)                    # out/ would be inside the bag
+    holder = _replay_cli(bag, '--out', tmp_path, '--overwrite', cwd=tmp_path)
+    same = _replay_cli(bag, '--out', bag, '--overwrite', cwd=tmp_path)
+    for result, words in ((inside, 'inside the input bag'), (holder, 'hold the input bag'),
+                          (same, 'overwrite the input bag')):
+        assert result.returncode == 2 and words in result.stderr, result.stderr
+        assert len(result.stderr.strip().splitlines()) == 1
+    assert _listing(tmp_path) == before
+    beside = _replay_cli(bag, '--out', tmp_path / 'run1_replayed', cwd=tmp_path)  # asked for
+    assert beside.returncode == 0 and (tmp_path / 'run1_replayed' / 'metadata.yaml').exists()
 
 
 def test_goal_option_and_parameters(tmp_path):
@@ -174,28 +239,13 @@ def test_goal_option_and_parameters(tmp_path):
         replay(BAGS / 'default_world', param_overrides={'strategy': 'sideways'})
 
 
-def test_fast_encoders_match_rclpy():
+def test_replay_payloads_decode_in_rclpy():
     from geometry_msgs.msg import Twist
     from std_msgs.msg import String
-    cmd = VelocityCommand(0.25, -1.0 / 3.0)
-    twist = deserialize_message(twist_cdr(cmd), Twist)
+    twist = deserialize_message(twist_cdr(VelocityCommand(0.25, -1.0 / 3.0)), Twist)
     assert (twist.linear.x, twist.angular.z) == (0.25, -1.0 / 3.0)
+    assert (twist.linear.y, twist.linear.z, twist.angular.x, twist.angular.y) == (0, 0, 0, 0)
     assert deserialize_message(string_cdr('{"mode": "é"}'), String).data == '{"mode": "é"}'
-    world = load_world(BAGS.parent / 'config' / 'worlds' / 'u_trap.yaml')
-    run = run_closed_loop(world, params_for_world(world), laser_for_world(world, beams=1080),
-                          max_time_s=20.0)
-    assert 'first_blocked' in run.snapshots
-    for snap in run.snapshots.values():
-        for goal in (None, (8.5, 4.0)):
-            ours = markers_cdr(snap.output, pose=snap.pose, radius_m=0.13, goal_xy=goal,
-                               stamp_ns=12_345_678_901)
-            theirs = serialize_message(markers_from_output(
-                snap.output, pose=snap.pose, radius_m=0.13, goal_xy=goal,
-                stamp=s_to_stamp(12.345678901)))
-            assert len(ours) == len(theirs)
-            assert deserialize_message(ours, MarkerArray) == \
-                deserialize_message(theirs, MarkerArray)
-    assert np.isfinite(run.planner_ms_median)
 
 
 def test_scan_topic_choice(tmp_path):

@@ -3,8 +3,9 @@
 
 BAG is a rosbag2 directory (metadata.yaml + .mcap) or a single .mcap file, from any writer,
 with a sensor_msgs/msg/LaserScan topic. The planner (the core, no DDS) runs on every scan as
-fast as it can; a new bag (default BAG_replay beside the input) holds the scan, odom and goal
-topics copied from the input and the planner's /cmd_vel, /planner_node/status and
+fast as it can; a new bag (default ``out/NAME_replay`` under the working directory, never
+into or beside the input, whose folder may be read-only or shared) holds the scan, odom and
+goal topics copied from the input and the planner's /cmd_vel, /planner_node/status and
 /planner_node/markers. A summary goes to stdout (``--json -``: only the JSON). A bad bag is
 one line on stderr naming the file and the problem, exit code 2, and no output is left.
 """
@@ -15,9 +16,10 @@ import json
 from pathlib import Path
 import sys
 
-from nav_subgoal.bag.io import BagError, open_bag
 from nav_subgoal.bag.offline import default_output_path, replay
 from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.storage.reader import BagError, open_bag
+from nav_subgoal.storage.writer import COMPRESSIONS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -34,7 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--goal', nargs=2, type=float, metavar=('X', 'Y'), default=None,
                         help='goal in odom (default: the goals recorded in the bag)')
     parser.add_argument('--out', type=Path, default=None,
-                        help='output bag directory (default: BAG_replay beside the input)')
+                        help='output bag directory (default: out/NAME_replay under the '
+                             'current directory, for bag NAME)')
     parser.add_argument('--no-out', action='store_true', help='write no output bag')
     parser.add_argument('--overwrite', action='store_true',
                         help='replace the output bag when it exists')
@@ -50,8 +53,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--gap', type=float, default=1.0, metavar='S',
                         help='a pause between scans longer than this counts as a gap (robot '
                              'stopped; default 1 s)')
-    parser.add_argument('--no-compress', action='store_true',
-                        help='write the output .mcap without zstd chunk compression')
+    parser.add_argument('--compression', choices=COMPRESSIONS, default='lz4',
+                        help='chunk compression of the output .mcap (default lz4: the fastest '
+                             'to write; zstd: smaller)')
     parser.add_argument('--info', action='store_true',
                         help='only print what the bag holds (like ros2 bag info) and exit')
 
@@ -91,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
                          goal_topic=args.goal_topic, goal=args.goal,
                          param_overrides=parse_params(args.param), out=out,
                          overwrite=args.overwrite, markers_rate_hz=args.markers_rate,
-                         compress=not args.no_compress, gap_s=args.gap,
+                         compression=args.compression, gap_s=args.gap,
                          progress=None if quiet else (lambda s: print(s, file=sys.stderr)))
     except BagError as error:
         print(f'nav-subgoal replay: error: {error}', file=sys.stderr)

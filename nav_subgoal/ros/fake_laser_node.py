@@ -19,7 +19,7 @@ Topics (relative):
 - publishes the world's goal once on ``goal_pose`` when ``publish_goal`` is true (for
   launch files: the planner drives off at once).
 
-In mode ``replay`` it publishes a recorded bag instead (nav_subgoal.bag.player.BagPlayer, as
+In mode ``replay`` it publishes a recorded bag instead (nav_subgoal.ros.player.BagPlayer, as
 ``ros2 bag play`` would): the recorded payloads of ``replay_topics`` (default /scan and /odom,
 published under their relative names) with their recorded timing, at ``replay_rate``, looped
 with ``replay_loop``, from ``replay_start_offset_s``, with /clock (bag time) when
@@ -57,6 +57,7 @@ from nav_subgoal.ros import conversions as conv
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.ros.common import (NodeParam, declare_node_params, descriptor,
                                     run_node)
+from nav_subgoal.ros.markers import world_markers
 from nav_subgoal.sim.laser import LaserModel, LaserSettings
 from nav_subgoal.sim.robot import DiffDriveRobot
 from nav_subgoal.sim.world import default_world_path, load_world
@@ -158,7 +159,7 @@ class FakeLaserNode(Node):
 
     def _setup_replay(self) -> None:
         """Publish a recorded bag's topics with their recorded timing, like ros2 bag play."""
-        from nav_subgoal.bag.player import BagPlayer
+        from nav_subgoal.ros.player import BagPlayer
         for spec in REPLAY_PARAMS:
             self.declare_parameter(spec.name, spec.default,
                                    descriptor(spec.name, spec.default, spec.description,
@@ -236,8 +237,7 @@ class FakeLaserNode(Node):
         self.create_timer(1.0 / self.get_parameter('odom_rate_hz').value, self.physics_callback,
                           clock=self._steady)
         self.create_timer(scan_period, self.scan_callback, clock=self._steady)
-        self._world_pub.publish(conv.world_markers(self._world, self._stamp(),
-                                                   self._odom_frame))
+        self._world_pub.publish(world_markers(self._world, self._stamp(), self._odom_frame))
         self._tf_pub = None
         if self.get_parameter('publish_tf').value:
             if TFMessage is None:
