@@ -53,9 +53,9 @@ def planner_values(world) -> dict:
 def planner_overrides(world) -> list[str]:
     """Return ``name:=value`` planner parameters that match a world's robot and laser mount."""
     from nav_subgoal.planner.params import INTEGER_FIELDS
-    return [f'{name}:={value}' if isinstance(value, str) else
-            f'{name}:={int(value)}' if name in INTEGER_FIELDS else f'{name}:={float(value)!r}'
-            for name, value in planner_values(world).items()]
+    return [f'{name}:={value}' if isinstance(value, str) else f'{name}:={str(value).lower()}'
+            if isinstance(value, bool) else f'{name}:={int(value)}' if name in INTEGER_FIELDS
+            else f'{name}:={float(value)!r}' for name, value in planner_values(world).items()]
 
 
 def _planner_params(world, extra: list[str]):
@@ -66,7 +66,8 @@ def _planner_params(world, extra: list[str]):
 
     from nav_subgoal.planner.params import PlannerParams
     known = {f.name for f in fields(PlannerParams)}
-    values = {k: float(v) if k != 'strategy' else v for k, v in planner_values(world).items()}
+    values = {k: v if isinstance(v, (str, bool)) else float(v)
+              for k, v in planner_values(world).items()}
     # (PlannerParams takes whole-number floats for its integer fields)
     for item in extra:
         name, _, text = item.partition(':=')

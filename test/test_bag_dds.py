@@ -22,9 +22,9 @@ import rosutil
 def _params(bag) -> list[str]:
     with open_bag(bag) as b:
         values = json.loads(b.custom_data[PARAMS_KEY])
-    return [f'{k}:={v}' if isinstance(v, str) else
-            f'{k}:={int(v)}' if k in INTEGER_FIELDS else f'{k}:={float(v)!r}'
-            for k, v in values.items()]
+    return [f'{k}:={v}' if isinstance(v, str) else f'{k}:={str(v).lower()}'
+            if isinstance(v, bool) else f'{k}:={int(v)}' if k in INTEGER_FIELDS
+            else f'{k}:={float(v)!r}' for k, v in values.items()]
 
 
 def _best_alignment(got, want, max_shift=5):

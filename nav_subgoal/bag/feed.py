@@ -141,7 +141,7 @@ class PlannerFeed:
         tic = time.perf_counter()
         try:
             if fields is not None and fields.opf is not None:
-                out = nav.step_fields(fields.opf, fields.obf, pose, dt)
+                out = nav.step_fields(fields.opf, fields.obf, pose, dt, scan=scan)
             else:
                 out = nav.step(scan, pose, dt)
         except ValueError as error:           # the core refuses this scan's geometry

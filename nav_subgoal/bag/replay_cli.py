@@ -75,6 +75,11 @@ def parse_params(items: list[str]) -> dict:
         if isinstance(known[name], str):
             out[name] = value
             continue
+        if isinstance(known[name], bool):
+            if value.strip().lower() not in ('true', 'false'):
+                raise ValueError(f'-p {item}: {name} must be true or false')
+            out[name] = value.strip().lower() == 'true'
+            continue
         try:
             out[name] = float(value)
         except ValueError:

@@ -23,11 +23,18 @@ Readings (../shared/paper-notes.md) and our rules (README, "Readings"):
 - A scanner of less than 360 degrees, or a run of NaN beams: the robot drives only toward a
   direction it sees; otherwise it turns in place (always safe for a disc) to look first.
 - A return closer than r to C: stop planning and move away from the returns, never across one.
+- Memory mode (``memory``, issue 12): the same modes and outputs, but the subgoal is the first
+  node of the shortest safe chain over everything seen (obstacle_memory.ObstacleMemory,
+  subgoal_graph.SubgoalGraph). No chain with the real u_i but one with u = 0: the way is looked
+  at from closer (rule 4). No chain even with u = 0: unreachable only if the points seen wall
+  the goal off (separation.separated); otherwise the memoryless Alg. 3 drives until a chain
+  appears.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
 import math
+from typing import Callable
 
 import numpy as np
 
@@ -35,6 +42,7 @@ from nav_subgoal.planner.boundaries import BoundaryField, build_boundary_field
 from nav_subgoal.planner.controller import limit, STOP, stopping_distance_m, track_segment
 from nav_subgoal.planner.episode import FollowingEpisode, ProgressWatch
 from nav_subgoal.planner.exits import LEFT, RIGHT
+from nav_subgoal.planner.obstacle_memory import MemoryUpdate, ObstacleMemory
 from nav_subgoal.planner.obstacle_points import build_obstacle_point_field, ObstaclePointField
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import (
@@ -46,6 +54,8 @@ from nav_subgoal.planner.safety import (
     segment_is_safe,
 )
 from nav_subgoal.planner.scan_memory import ScanMemory
+from nav_subgoal.planner.separation import separated
+from nav_subgoal.planner.subgoal_graph import ChainPlan, SubgoalGraph
 from nav_subgoal.planner.subgoals import ExitCache, SubgoalPair, subgoal_pair
 from nav_subgoal.planner.types import (
     LaserScan,
@@ -64,6 +74,12 @@ RECOVERY_TURN_GAIN = 2.5            # 1/s, yaw rate per radian while turning awa
 # BACK_AND_FORTH_RADII r apart, is the A, B, A of a pocket seen from alternate sides.
 BACK_AND_FORTH_RADII = 2.0
 APPROACH_BISECTIONS = 20    # resolution of the farthest safe point on an approach segment
+# The separation proof gathers the points into cells of this many r (its discs shrink by half
+# a cell's diagonal: 0.82 r at 1/4).
+SEPARATION_CELL_RADII = 0.25
+# Parameters whose change invalidates the remembered field (its cells and circles).
+MEMORY_SHAPE = ('memory', 'memory_spacing_factor', 'body_radius_m', 'safety_clearance_m',
+                'memory_corner_step_rad')
 BLIND_REASON = ('the way to the subgoal lies in a run of NaN beams (not seen): '
                 'not driving until it is seen')
 
@@ -99,6 +115,8 @@ class Navigator:
         self._params = params
         self._goal: np.ndarray | None = None
         self._memory = ScanMemory()
+        self._remembered = ObstacleMemory(params)
+        self._graph = SubgoalGraph(self._remembered, params)
         self._clock_s = 0.0
         self._command = STOP
         self._reset_run(Mode.IDLE, 'no goal')
@@ -120,7 +138,14 @@ class Navigator:
         return None if self._goal is None else self._goal.copy()
 
     def set_params(self, params: PlannerParams) -> None:
-        """Use new parameters from the next scan on; the current segment is re-planned."""
+        """Use new parameters from the next scan on; the current segment is re-planned.
+
+        A change of the remembered field's shape (its cells, r, memory on or off) forgets it.
+        """
+        if any(getattr(params, name) != getattr(self._params, name) for name in MEMORY_SHAPE):
+            self._remembered = ObstacleMemory(params)
+            self._graph = SubgoalGraph(self._remembered, params)
+            self._chain = None
         self._params = params
         self._watch.margin_m, self._watch.stall_s = (params.progress_margin_m,
                                                      params.stall_timeout_s)
@@ -132,6 +157,18 @@ class Navigator:
             raise ValueError(f'goal must be finite, got ({x_m}, {y_m})')
         self._goal = np.array([float(x_m), float(y_m)])
         self._reset_run(Mode.MOVING_TO_GOAL, 'new goal')
+
+    def clear_memory(self) -> None:
+        """Forget every remembered point and subgoal node (memory mode); re-plan the chain."""
+        self._remembered.clear()
+        self._graph.clear()
+        self._chain = None
+        self._replan_needed = True
+
+    @property
+    def remembered_points(self) -> int:
+        """Return how many points the remembered obstacle field holds."""
+        return self._remembered.size
 
     def cancel_goal(self) -> None:
         """Drop the goal; the robot stops."""
@@ -156,6 +193,10 @@ class Navigator:
         self._looked_at_ways: list[tuple[np.ndarray, float]] = []
         self._recent_subgoals: list[np.ndarray] = []
         self._watch = ProgressWatch(p.progress_margin_m, p.stall_timeout_s)
+        self._chain: np.ndarray | None = None          # memory mode: S_1 .. G
+        self._chain_cells = np.zeros(0, dtype=np.int64)
+        self._chain_time_s = -math.inf
+        self._fallback_until_s = -math.inf
 
     @property
     def _d_min(self) -> float:
@@ -168,38 +209,46 @@ class Navigator:
     # -- one cycle -----------------------------------------------------------------------
     def step(self, scan: LaserScan, pose: Pose2D, dt_s: float) -> NavigatorOutput:
         """Process one scan taken at ``pose`` (base_link in odom) and return the decision."""
-        if not self._active(pose, dt_s):
+        _check_pose(pose, dt_s)
+        if not (self._params.memory or self._has_work):
             return self.stop_output(self._reason)
-        return self._decide(build_obstacle_point_field(scan, pose, self._params), None, pose,
-                            dt_s)
+        return self.step_fields(build_obstacle_point_field(scan, pose, self._params), None,
+                                pose, dt_s, scan=scan)
 
     def step_fields(self, opf: ObstaclePointField, obf: BoundaryField | None, pose: Pose2D,
-                    dt_s: float) -> NavigatorOutput:
+                    dt_s: float, scan: LaserScan | None = None) -> NavigatorOutput:
         """Like :meth:`step`, for a scan whose OPF (and OBF) are already built.
 
         ``opf`` and ``obf`` must be what build_obstacle_point_field(scan, pose, params) and
         build_boundary_field give with this navigator's parameters; offline replay builds them
-        for many scans at once (obstacle_point_fields_flat). ``obf`` may be None.
+        for many scans at once (obstacle_point_fields_flat). ``obf`` may be None. Memory mode
+        also needs the ``scan`` itself (its beams clear what they saw through); it remembers
+        every scan, with or without a goal.
         """
-        if not self._active(pose, dt_s):
+        _check_pose(pose, dt_s)
+        update = None
+        if self._params.memory:
+            if scan is None:
+                raise ValueError('memory mode needs the scan with its fields')
+            update = self._remembered.update(scan, opf, self._params)
+            obf = obf if obf is not None else build_boundary_field(opf, self._params)
+            self._graph.add_scan(opf, obf, self._params, update)
+        if not self._has_work:
             return self.stop_output(self._reason)
-        return self._decide(opf, obf, pose, dt_s)
-
-    def _active(self, pose: Pose2D, dt_s: float) -> bool:
-        """Refuse a non-finite pose or period; return False when there is nothing to drive."""
-        if not (math.isfinite(pose.x_m) and math.isfinite(pose.y_m)
-                and math.isfinite(pose.yaw_rad) and math.isfinite(dt_s)):
-            raise ValueError(f'pose and dt_s must be finite, got {pose}, dt_s={dt_s}')
-        if self._goal is None or self._mode.is_final:
-            return False
         self._clock_s += max(dt_s, 0.0)
-        return True
+        return self._decide(opf, obf, pose, dt_s, update)
+
+    @property
+    def _has_work(self) -> bool:
+        """Return True while a goal is set and not yet reached or found unreachable."""
+        return self._goal is not None and not self._mode.is_final
 
     def _decide(self, scan_opf: ObstaclePointField, scan_obf: BoundaryField | None,
-                pose: Pose2D, dt_s: float) -> NavigatorOutput:
+                pose: Pose2D, dt_s: float, update: MemoryUpdate | None) -> NavigatorOutput:
         """Alg. 3 on one scan's fields (the scan memory fills a partial scan's blind sector)."""
         p = self._params
-        opf = self._memory.merge(scan_opf, self._clock_s, p)
+        # The short scan memory fills a partial scan's blind sector; memory mode remembers all.
+        opf = scan_opf if p.memory else self._memory.merge(scan_opf, self._clock_s, p)
         obf = scan_obf if scan_obf is not None and opf is scan_opf else \
             build_boundary_field(opf, p)
         c, g = opf.center_xy, self._goal          # C is base_link's position, as pose.xy
@@ -215,6 +264,10 @@ class Navigator:
             return self._finish(Mode.UNREACHABLE, "the goal lies inside an obstacle's "
                                 'expanded circle', opf, obf, d)
         self._watch.update(c, d, self._clock_s, pose.yaw_rad)
+        if p.memory and self._clock_s >= self._fallback_until_s:
+            out = self._over_memory(opf, obf, c, d, pose, dt_s, update)
+            if out is not None:
+                return out
         if self._following:
             self._episode.advance(c)
             if self._leave_following(opf, obf, c, d):                  # Step 4(b), Fig. 7
@@ -257,6 +310,111 @@ class Navigator:
                                     opf, p, c, plan.subgoal_xy),
                                 brake_at_target=self._brake_at(opf, c, plan.subgoal_xy))
         return self._output(command, opf, obf, d, replanned)
+
+    # -- memory mode (issue 12) -----------------------------------------------------------
+    def _over_memory(self, opf: ObstaclePointField, obf: BoundaryField, c: np.ndarray,
+                     d: float, pose: Pose2D, dt_s: float,
+                     update: MemoryUpdate) -> NavigatorOutput | None:
+        """Drive along the shortest safe chain over everything seen; None: use Alg. 3 now.
+
+        The chain is re-planned when there is none, when its first segment [C S_1] is no
+        longer safe for the memory and the scan, when new or cleared points near it spoil it,
+        after a stall, and every ``memory_replan_s`` (a shorter chain may have appeared).
+        """
+        p, g, graph = self._params, self._goal, self._graph
+        stall = self._watch.stalled(self._clock_s)
+        if stall is not None:
+            self._say(f'stalled ({stall}): re-planning the chain')
+            self._chain = None
+            self._watch.restart(c, d, self._clock_s, pose.yaw_rad)
+        chain = self._chain
+        while chain is not None and len(chain) > 1 and \
+                math.hypot(*(chain[0] - c)) <= p.subgoal_tolerance_m:
+            chain = chain[1:]                                   # S_1 reached
+        if chain is not None and not np.array_equal(chain[-1], g) and \
+                math.hypot(*(chain[0] - c)) <= p.subgoal_tolerance_m:
+            chain = None                                        # a closer look ended there
+        replanned = chain is None or self._replan_needed or \
+            self._clock_s - self._chain_time_s >= p.memory_replan_s or \
+            not graph.segment_is_safe(c, chain[0], p, c, opf) or \
+            (bool(np.isin(update.changed_coarse, self._chain_cells).any())
+             and not graph.chain_is_safe(c, chain, p, opf))
+        if replanned:
+            self._replan_needed = False
+            self._chain_time_s = self._clock_s
+            plan = graph.plan(c, g, p, opf)
+            if plan.goal_inside:
+                return self._finish(Mode.UNREACHABLE, "the goal lies inside a remembered "
+                                    "obstacle point's expanded circle", opf, obf, d)
+            chain = plan.waypoints_xy if plan.found else self._no_chain(plan, opf, c)
+            if chain is None:
+                if self._mode is Mode.UNREACHABLE:
+                    return self._finish(Mode.UNREACHABLE, self._reason, opf, obf, d)
+                self._chain = None                              # Alg. 3 until a chain appears
+                self._fallback_until_s = self._clock_s + p.memory_replan_s
+                return None
+            self._chain_cells = graph.chain_cells(c, chain, p)
+            if plan.found and self._reason_time_s != self._clock_s:
+                self._reason = (f'planning over memory: a chain of {len(chain)} subgoals, '
+                                f'{plan.length_m:.2f} m to the goal')
+        self._chain = chain
+        s = chain[0]
+        if self._plan is None or not np.array_equal(self._plan.subgoal_xy, s):
+            self._plan = _Plan(s.copy(), None, 0.0, c.copy())
+        if self._mode is not Mode.MOVING_TO_GOAL:
+            self._mode, self._episode = Mode.MOVING_TO_GOAL, None
+        heading = math.atan2(s[1] - c[1], s[0] - c[0])
+        seen = opf.in_view(heading, VIEW_MARGIN_RAD)
+        near = self._remembered.field(c, p, within_m=math.hypot(*(s - c)) + 2.0 * p.rho_m)
+        slack = min(lane_slack_m(opf, p, c, s), lane_slack_m(near, p, c, s))
+        length = math.hypot(*(s - c))
+        brake = np.array_equal(s, g) or length < 1e-9 or not graph.segment_is_safe(
+            c, s + (s - c) * (stopping_distance_m(p) / max(length, 1e-9)), p, c, opf)
+        command = track_segment(pose, self._plan.start_xy, s, p, self._command, dt_s,
+                                may_drive=seen, lateral_slack_m=slack, brake_at_target=brake)
+        return self._output(command, opf, obf, d, replanned)
+
+    def _no_chain(self, plan: ChainPlan, opf: ObstaclePointField,
+                  c: np.ndarray) -> np.ndarray | None:
+        """Rule 4 over memory: look closer, or a proven verdict; None without a chain.
+
+        No chain with the real u_i but one with u = 0: drive along the u = 0 chain as far as
+        the lanes with the real u_i are safe, and look again (while each look is nearer). No
+        chain even with u = 0: unreachable if the points seen wall the goal off (a closed chain
+        of overlapping r-discs between C and G); else the subgoal nodes may be missing a way,
+        and Alg. 3 drives for a while (None, mode unchanged).
+        """
+        p, g, graph = self._params, self._goal, self._graph
+        if plan.chain_without_uncertainty:
+            relaxed = plan.relaxed_waypoints_xy
+            gap = plan.gap
+            key = relaxed[0] if gap is None else np.nanmean(gap.points_xy, axis=0)
+            reach = _farthest_along(lambda a, b: graph.segment_is_safe(a, b, p, c, opf), c,
+                                    relaxed, back_off_m=p.effective_radius_m)
+            moved = math.hypot(*(reach - c)) > p.subgoal_tolerance_m
+            if moved and self._closer_look(key, float(np.hypot(*(c - key))),
+                                           float(np.hypot(*(reach - key)))):
+                self._say(f'no safe chain over memory, but one with u = 0: approaching to look '
+                          f'again at the gap near ({key[0]:.2f}, {key[1]:.2f})')
+                return reach[None, :]
+            width = f'{gap.width_m:.2f} m wide ' if gap is not None else ''
+            self._mode = Mode.UNREACHABLE
+            self._say(f'no safe chain to the goal over everything seen: the gap {width}near '
+                      f'({key[0]:.2f}, {key[1]:.2f}) is closed by the uncertainty of its '
+                      f'returns even seen from {float(np.hypot(*(key - c))):.2f} m, as close as '
+                      'is safe')
+            return None
+        points = np.vstack((self._remembered.points_xy, opf.points_xy))
+        r = p.effective_radius_m
+        if separated(points, r, c, g, SEPARATION_CELL_RADII * r):
+            self._mode = Mode.UNREACHABLE
+            self._say('no chain to the goal over everything seen, even with every u_i = 0: '
+                      'the obstacles seen wall it off (a closed chain of overlapping r-discs '
+                      'separates the robot from the goal)')
+            return None
+        self._say("no chain over memory, and no wall proven: following the paper's Alg. 3 "
+                  'for a while')
+        return None
 
     def _brake_at(self, opf: ObstaclePointField, c: np.ndarray, s: np.ndarray) -> bool:
         """Return True unless S is a subgoal past which the lane is safe to stop in (rule 7).
@@ -563,30 +721,31 @@ class Navigator:
         if float(np.hypot(*(s - self._goal))) >= bound_m:
             return None
         key = np.array(s if anchor is None else anchor, dtype=float)
-        reach = _farthest_safe(opf, p, c, s, back_off_m=p.effective_radius_m)
+        reach = _farthest_safe(lambda a, b: segment_is_safe(opf, p, a, b), c, s,
+                               back_off_m=p.effective_radius_m)
         if float(np.hypot(*(reach - c))) <= p.subgoal_tolerance_m:
             reach = c                          # no closer look is possible from here
-        nearest = float(np.hypot(*(reach - key)))
-        if not self._closer_look(key, nearest) or reach is c:
+        if not self._closer_look(key, float(np.hypot(*(c - key))),
+                                 float(np.hypot(*(reach - key)))) or reach is c:
             return None
         return _Plan(reach, anchor, 0.0, c.copy())
 
-    def _closer_look(self, key: np.ndarray, distance_m: float) -> bool:
-        """Record how near a way (its obstacle point, within rho) is looked at from.
+    def _closer_look(self, key: np.ndarray, seen_m: float, target_m: float) -> bool:
+        """Record how near a way (its obstacle point or gap, within rho) was seen from.
 
-        Return True only if this look is nearer than every earlier look at the same way by
-        progress_margin_m: each way is approached while that makes progress, so looking closer
-        cannot go on for ever (each run keeps its own record).
+        ``seen_m`` is the distance it is seen from now, ``target_m`` the distance an approach
+        would see it from. Return True only if that is nearer, by progress_margin_m, than every
+        look at the same way so far: each way is approached while that makes progress, so
+        looking closer cannot go on for ever (each run keeps its own record).
         """
         p = self._params
         for k, (xy, best) in enumerate(self._looked_at_ways):
             if float(np.hypot(*(key - xy))) < p.rho_m:
-                if distance_m >= best - p.progress_margin_m:
-                    return False
-                self._looked_at_ways[k] = (xy, distance_m)
-                return True
-        self._looked_at_ways.append((key, distance_m))
-        return True
+                best = min(best, seen_m)
+                self._looked_at_ways[k] = (xy, best)
+                return target_m < best - p.progress_margin_m
+        self._looked_at_ways.append((key, seen_m))
+        return target_m < seen_m - p.progress_margin_m
 
     def _set_plan(self, opf: ObstaclePointField, obf: BoundaryField, c: np.ndarray, pairs,
                   chosen: SubgoalPair) -> _Plan:
@@ -658,22 +817,57 @@ class Navigator:
             blocking_set=() if chosen is None else chosen.blocking_set,
             left_exit_xy=left, right_exit_xy=right,
             segment=None if plan is None else np.array((opf.center_xy, plan.subgoal_xy)),
-            replanned=replanned)
+            replanned=replanned,
+            chain_xy=None if self._chain is None or self._mode is not Mode.MOVING_TO_GOAL
+            else np.vstack((opf.center_xy, self._chain)),
+            memory_xy=self._remembered.points_xy if self._params.memory else None)
 
 
-def _farthest_safe(opf: ObstaclePointField, params: PlannerParams, c: np.ndarray,
+def _farthest_along(is_safe: Callable[[np.ndarray, np.ndarray], bool], c: np.ndarray,
+                    waypoints_xy: np.ndarray, back_off_m: float = 0.0) -> np.ndarray:
+    """Return the point Q of the polyline C, W_1, W_2, .. farthest along it with [CQ] safe.
+
+    The polyline is a chain planned with u = 0; Q is where the straight lane from C with the
+    real u_i ends, ``back_off_m`` short of it (see :func:`_farthest_safe`).
+    """
+    start = c
+    for w in waypoints_xy:
+        if not is_safe(c, w):
+            low, high = 0.0, 1.0            # along [start, w], with the lane from C
+            for _ in range(APPROACH_BISECTIONS):
+                mid = 0.5 * (low + high)
+                if is_safe(c, start + mid * (w - start)):
+                    low = mid
+                else:
+                    high = mid
+            q = start + low * (w - start)
+            length = float(np.hypot(*(q - c)))
+            return c + max(1.0 - back_off_m / max(length, 1e-9), 0.0) * (q - c)
+        start = w
+    return np.array(start, dtype=float)
+
+
+def _check_pose(pose: Pose2D, dt_s: float) -> None:
+    """Refuse a non-finite pose or period with a clear error (the wrappers stop the robot)."""
+    if not (math.isfinite(pose.x_m) and math.isfinite(pose.y_m)
+            and math.isfinite(pose.yaw_rad) and math.isfinite(dt_s)):
+        raise ValueError(f'pose and dt_s must be finite, got {pose}, dt_s={dt_s}')
+
+
+def _farthest_safe(is_safe: Callable[[np.ndarray, np.ndarray], bool], c: np.ndarray,
                    s: np.ndarray, back_off_m: float = 0.0) -> np.ndarray:
     """Return the point of [CS] farthest from C whose lane from C is safe (Sec. 3).
 
-    Where the lane to S itself is unsafe, the point is ``back_off_m`` short of the first unsafe
-    one, so that the next scan's sampling does not make the lane unsafe at once.
+    ``is_safe(a, b)`` checks a lane. Where the lane to S itself is unsafe, the point is
+    ``back_off_m`` short of the first unsafe one, so that the next scan's sampling does not
+    make the lane unsafe at once.
     """
-    if segment_is_safe(opf, params, c, s):
+    if is_safe(c, s):
         return np.array(s, dtype=float)
     low, high = 0.0, 1.0
     for _ in range(APPROACH_BISECTIONS):
         mid = 0.5 * (low + high)
-        if segment_is_safe(opf, params, c, c + mid * (s - c)):
+        if is_safe(c, c + mid * (s - c)):
             low = mid
         else:
             high = mid

@@ -48,6 +48,11 @@ class PlannerParams:
     stall_timeout_s: float = 15.0
     side_hysteresis_m: float = 0.2
     max_reversals: int = 2
+    # memory True: plan over everything seen (issue 12), a remembered obstacle field and a
+    # safe subgoal graph; False: the paper's memoryless Alg. 3. The chain is re-planned when its
+    # first segment becomes unsafe, when new points spoil it, and every memory_replan_s.
+    memory: bool = False
+    memory_replan_s: float = 2.0
     # The remembered obstacle field and the safe subgoal graph (planner/obstacle_memory.py,
     # planner/subgoal_graph.py). Thinning cell = memory_spacing_factor * r: 1/8 keeps every
     # seen return within sqrt(2) r / 8 = 0.18 r of its cell's remembered point, far below
@@ -86,6 +91,10 @@ class PlannerParams:
         """Raise ParameterError naming the first invalid parameter."""
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == 'memory':
+                if not isinstance(value, bool):
+                    raise ParameterError(f.name, f'must be true or false, got {value!r}')
+                continue
             if f.name == 'strategy':
                 if value not in STRATEGIES:
                     raise ParameterError(f.name, f'must be one of {", ".join(STRATEGIES)}, '
@@ -99,8 +108,8 @@ class PlannerParams:
                     'subgoal_tolerance_m', 'max_linear_speed_mps', 'max_angular_speed_radps',
                     'max_linear_accel_mps2', 'max_angular_accel_radps2',
                     'heading_tolerance_rad', 'progress_margin_m', 'progress_timeout_s',
-                    'stall_timeout_s', 'memory_spacing_factor', 'memory_radius_m',
-                    'memory_corner_step_rad', 'memory_edge_max_m')
+                    'stall_timeout_s', 'memory_replan_s', 'memory_spacing_factor',
+                    'memory_radius_m', 'memory_corner_step_rad', 'memory_edge_max_m')
         for name in positive:
             if getattr(self, name) <= 0.0:
                 raise ParameterError(name, f'must be > 0, got {getattr(self, name)!r}')

@@ -102,6 +102,10 @@ class NavigatorOutput:
     right_exit_xy: np.ndarray | None = None
     segment: np.ndarray | None = None          # (2, 2): C and S of the checked lane
     replanned: bool = False
+    # Memory mode (issue 12): the planned chain C, S_1 .. G, and the remembered points (a
+    # read-only view of the memory, valid until the next step).
+    chain_xy: np.ndarray | None = None
+    memory_xy: np.ndarray | None = None
     extra: dict = field(default_factory=dict)
 
 

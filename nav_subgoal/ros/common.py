@@ -59,6 +59,9 @@ FIELD_DOCS: dict[str, tuple[str, tuple[float, float] | None]] = {
                           'closer to the goal, m.', (0.0, 100.0)),
     'max_reversals': ('Reversals of the boundary-following direction allowed per run.',
                       (0, 100)),
+    'memory': ("Plan over everything seen (a remembered obstacle field and a safe subgoal "
+               "graph); false: the paper's memoryless Alg. 3.", None),
+    'memory_replan_s': ('Memory mode: re-plan the chain at least this often, s.', (0.05, 3600.0)),
     'memory_spacing_factor': ('Remembered obstacle field: thinning cell = factor * r (one point '
                               'per cell; <= rho_factor / 2).', (0.01, 10.0)),
     'memory_radius_m': ('Remembered points farther than this from the robot are forgotten, m.',

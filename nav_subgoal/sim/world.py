@@ -500,7 +500,10 @@ def _settings(path: Path, key: str, value, allowed: set[str]) -> dict:
         if name not in allowed:
             raise WorldError(path, f'{key}.{name}', f'unknown setting (known: '
                                                     f'{", ".join(sorted(allowed))})')
-        if name != 'strategy':
+        if name == 'memory':
+            if not isinstance(item, bool):
+                raise WorldError(path, f'{key}.{name}', f'must be true or false, got {item!r}')
+        elif name != 'strategy':
             _number(path, f'{key}.{name}', item)
     return dict(value)
 
