@@ -25,7 +25,7 @@ import time
 
 from nav_subgoal.bench.suite import case_params, ProgressBar
 from nav_subgoal.bench.worlds import BenchCase, FAMILIES, generate_case
-from nav_subgoal.sim.laser import LaserSettings
+from nav_subgoal.sim.laser_settings import LaserSettings
 from nav_subgoal.sim.runner import run_closed_loop
 
 STRATEGIES = ('left', 'right', 'closer')

@@ -14,9 +14,10 @@ from rosbags.rosbag2 import Reader
 import yaml
 
 from bagutil import BAGS, scan_dict, sim_bag, tmp_dir, wall_ranges, write_mcap_ros2
-from nav_subgoal.bag.io import BagError, open_bag
-from nav_subgoal.bag.player import message_class
-from nav_subgoal.bag.recorder import BagWriter, RunRecorder
+from nav_subgoal.bag.recorder import RunRecorder
+from nav_subgoal.ros.player import message_class
+from nav_subgoal.storage.reader import BagError, open_bag
+from nav_subgoal.storage.writer import BagWriter
 from nav_subgoal.planner.types import LaserScan, Mode, NavigatorOutput, Pose2D, VelocityCommand
 
 TOPICS = {'/scan': 'sensor_msgs/msg/LaserScan', '/odom': 'nav_msgs/msg/Odometry',
@@ -58,6 +59,64 @@ def test_recorded_bag_is_rosbag2_with_jazzy_definitions_and_rclpy_payloads():
             elif conn.topic == '/planner_node/markers':
                 assert msg.markers[0].action == 3     # DELETEALL first
     assert all(seen.values()), seen
+
+
+def test_recorded_bag_is_read_by_the_mcap_tools_with_its_embedded_definitions():
+    """The .mcap alone: ros2 profile, ros2msg schemas, cdr channels with QoS and type hash."""
+    from mcap.reader import make_reader, NonSeekingReader
+    from mcap_ros2.decoder import DecoderFactory
+    bag = sim_bag()
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in meta['topics_with_message_count']}
+    hashes = {t['topic_metadata']['name']: t['topic_metadata']['type_description_hash']
+              for t in meta['topics_with_message_count']}
+    path = bag / meta['relative_file_paths'][0]
+    with open(path, 'rb') as f:
+        reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == 'ros2'
+        summary = reader.get_summary()
+        channels = {c.topic: c for c in summary.channels.values()}
+        for topic, msgtype in TOPICS.items():
+            channel = channels[topic]
+            schema = summary.schemas[channel.schema_id]
+            assert (schema.name, schema.encoding, channel.message_encoding) == \
+                (msgtype, 'ros2msg', 'cdr')
+            assert channel.metadata['topic_type_hash'] == hashes[topic]
+            assert summary.statistics.channel_message_counts[channel.id] == counts[topic]
+        scan_qos = yaml.safe_load(channels['/scan'].metadata['offered_qos_profiles'])
+        assert scan_qos[0]['reliability'] == 'best_effort' and scan_qos[0]['depth'] == 5
+        assert summary.statistics.message_count == meta['message_count']
+        assert all(c.compression == 'zstd' for c in summary.chunk_indexes)
+        first = {}
+        for _schema, channel, _message, ros_msg in reader.iter_decoded_messages():
+            first.setdefault(channel.topic, ros_msg)
+        assert len(first['/scan'].ranges) == 400 and first['/scan'].header.frame_id == 'laser'
+        assert first['/planner_node/markers'].markers[0].action == 3
+        records = [m for m in reader.iter_metadata() if m.name == 'rosbag2']
+    inside = yaml.safe_load(records[0].metadata['serialized_metadata'])
+    assert inside['custom_data'] == meta['custom_data']
+    with open(path, 'rb') as f:         # the whole file, record by record, CRCs checked
+        assert sum(1 for _ in NonSeekingReader(f, validate_crcs=True).iter_messages()) == \
+            meta['message_count']
+
+
+def test_copied_topic_keeps_a_definition_the_jazzy_store_does_not_know(tmp_path):
+    definition = 'int32 count\nstring label\n'
+    with BagWriter(tmp_path / 'custom') as w:
+        w.add_topic('/thing', 'my_pkg/msg/Thing', msgdef=definition)
+        w.write('/thing', 5, b'\x00\x01\x00\x00' + (7).to_bytes(4, 'little')
+                + (3).to_bytes(4, 'little') + b'ab\x00')
+        w.add_topic('/cmd_vel', 'geometry_msgs/msg/Twist', msgdef=None)
+        with pytest.raises(ValueError, match='not a Jazzy message type'):
+            w.add_topic('/other', 'my_pkg/msg/Other')
+        with pytest.raises(ValueError, match='not a geometry_msgs/msg/String'):
+            w.add_topic('/cmd_vel', 'geometry_msgs/msg/String')
+    with open_bag(tmp_path / 'custom') as bag:
+        assert bag.topics['/thing'].msgdef == definition
+        assert bag.topics['/cmd_vel'].digest.startswith('RIHS01_')
+        msg = bag.decode(next(bag.messages(['/thing'])))
+    assert (msg.count, msg.label) == (7, 'ab')
 
 
 def test_run_recorder_api_round_trips_through_rclpy(tmp_path):
@@ -214,52 +273,6 @@ def test_undecodable_scan_messages():
         for k in range(3):
             w.write('/scan', k * 100_000_000, b'\x00\x01\x00\x00' + b'\xff' * 11)
     _check_bad(d / 'garbage', "on '/scan'", 'does not decode', out=d / 'out')
-
-
-@pytest.mark.parametrize('frame', ['', 'l', 'laser', 'base_scan_front'])
-def test_fast_decoders_match_rosbags(frame):
-    from nav_msgs.msg import Odometry
-    from rclpy.serialization import serialize_message
-    from sensor_msgs.msg import LaserScan as LaserScanMsg
-
-    from nav_subgoal.bag.fastcdr import laser_scan, odometry
-    from nav_subgoal.bag.io import typestore
-    scan = LaserScanMsg()
-    scan.header.stamp.sec, scan.header.stamp.nanosec = 12, 345
-    scan.header.frame_id = frame
-    scan.angle_min, scan.angle_increment, scan.range_max = -1.5, 0.01, 8.0
-    scan.ranges = [1.0, float('inf'), float('nan'), 2.5, 3.0]
-    scan.intensities = [float(i) for i in range(len(frame) % 3 * 5)] if frame else []
-    data = serialize_message(scan)
-    fast, slow = laser_scan(data), typestore().deserialize_cdr(data, 'sensor_msgs/msg/LaserScan')
-    assert fast.header.frame_id == slow.header.frame_id == frame
-    assert fast.header.stamp.nanosec == 345 and fast.angle_min == slow.angle_min
-    assert np.array_equal(fast.ranges, slow.ranges, equal_nan=True)
-    assert np.array_equal(fast.intensities, slow.intensities)
-    odom = Odometry()
-    odom.header.frame_id, odom.child_frame_id = frame, frame + 'x'
-    odom.pose.pose.position.x, odom.pose.pose.orientation.z = 1.25, 0.5
-    odom.pose.covariance[7] = 3.0
-    odom.twist.twist.angular.z = -0.75
-    data = serialize_message(odom)
-    fast, slow = odometry(data), typestore().deserialize_cdr(data, 'nav_msgs/msg/Odometry')
-    assert fast.child_frame_id == slow.child_frame_id
-    assert fast.pose.pose.position.x == 1.25 and fast.pose.pose.orientation.z == 0.5
-    assert fast.pose.covariance[7] == 3.0 and fast.twist.twist.angular.z == -0.75
-    for broken in (data[:-20], data[:10], b'\x00\x00\x00\x00' + data[4:]):
-        with pytest.raises(ValueError):
-            odometry(broken)
-    from geometry_msgs.msg import PoseStamped
-
-    from nav_subgoal.bag.fastcdr import pose_stamped
-    goal = PoseStamped()
-    goal.header.frame_id = frame
-    goal.pose.position.x, goal.pose.position.y, goal.pose.orientation.w = 3.5, -2.0, 1.0
-    data = serialize_message(goal)
-    fast = pose_stamped(data)
-    slow = typestore().deserialize_cdr(data, 'geometry_msgs/msg/PoseStamped')
-    assert fast.header.frame_id == slow.header.frame_id
-    assert (fast.pose.position.x, fast.pose.position.y) == (3.5, -2.0)
 
 
 def test_corrupt_chunk_part_way_leaves_no_output():

@@ -1,0 +1,619 @@
+"""A safe subgoal graph over the remembered obstacle field: the paper's vocabulary made global.
+
+Nodes are subgoal candidates placed as the paper places exits (Sec. 5, with epsilon), but taken
+from every scan's boundaries (eq. 4-6) and kept:
+
+- **End arcs.** The two end points of each scan-ordered boundary get point exits (Fig. 5) all
+  round them: nodes on the circle (O_end, r + u + epsilon) from the boundary's outward normal
+  round the end to its back, every arc step (Sec. 5's left / right exits seen from every side;
+  what lies beyond an end is unseen), and one more node ``EXTENSION_FACTOR`` r further along
+  the unseen back face, the way round a thin wall into what lies behind it (unknown space is
+  free; a maze needs it to turn back behind a wall's end). An end that the memory continues
+  (a remembered point within 0.45 rho just beyond it) is a break of this scan's view, not an
+  end: no arc.
+- **Corner nodes.** A boundary that turns convexly (clockwise while its points run
+  counter-clockwise) gets a node every ``memory_corner_step_rad`` of turning, at
+  O_i + (r + u_i + epsilon) n, with n the outward normal at the crossing: the expanded circle of
+  a corner is sampled round its turn, and a round obstacle gets nodes all round it. Headings are
+  taken over chords of at least ``CHORD_FACTOR`` r, so that range noise on a straight wall does
+  not look like turning. Memoryless exits from C are not enough in a maze, where every wall is
+  one boundary: corners are what a chain through a maze needs.
+- A node is kept only if it lies outside every remembered point's circle (O_i, r + u_i); a node
+  nearer than r + u_i + epsilon to one is pushed out along its normal (``PUSH_OUT`` passes), and
+  dropped if it is still unsafe. There is one node per anchor cell (``ANCHOR_CELL_FACTOR`` r)
+  and normal direction (directions are whole multiples of the arc step), so that seeing a
+  corner again adds nothing and every arc stays whole: the chord between two neighbouring nodes
+  of an arc clears the corner, which a merge by position would break. A node is dropped when
+  the point it was built on is cleared from the memory, or when new points leave it without its
+  epsilon (the scans that see its corner again build it anew, pushed clear).
+
+Edges are segments whose lane is safe (Sec. 3) against the remembered points with r + u_i, u_i
+of eq. 2 seen from the current C (ObstacleMemory.uncertainty_from); edges from C are also
+checked against the current scan's own OPF at full resolution. Unknown space is free. An edge
+touches only the points of the coarse cells within r + max u_i of it (the memory's sorted
+keys); results are cached and re-checked only where points were inserted or removed since.
+
+Search is lazy A* (edges are checked when a node is taken off the open list, which is where
+A* needs them): the shortest safe chain C -> S_1 -> ... -> G with Euclidean costs. Node-to-node
+edges are first tried up to ``memory_edge_max_m``; only if that finds no chain are all pairs
+tried, so a verdict never rests on the length limit. When no chain exists, the same search
+with every u_i = 0 (pure r) tells whether only the uncertainty closes the way (issue 10: such
+a gap must be looked at from closer), and the first edge of that relaxed chain that u closes
+names the gap: the nearest blocking point on each side of it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import heapq
+import math
+
+import numpy as np
+
+from nav_subgoal.planner.boundaries import BoundaryField
+from nav_subgoal.planner.exits import LEFT, RIGHT, unwrap
+from nav_subgoal.planner.obstacle_memory import (
+    angular_term,
+    cell_indices,
+    cell_keys,
+    dilate_coarse,
+    MemoryUpdate,
+    ObstacleMemory,
+)
+from nav_subgoal.planner.obstacle_points import ObstaclePointField
+from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.safety import LANE_TOLERANCE_M, lane_distances, unsafe_mask
+
+CHORD_FACTOR = 0.5       # corner headings over chords of at least 0.5 r
+EXTENSION_FACTOR = 4.0   # an end's last arc node is extended 4 r along the unseen back face
+ANCHOR_CELL_FACTOR = 0.5  # one node per direction for the anchors within a cell of 0.5 r
+PUSH_OUT = 3             # passes that push a too-close node out along its normal
+_START, _GOAL = -1, -2   # edge-cache ids of C and G
+
+
+@dataclass(frozen=True)
+class Gap:
+    """The nearest pair of points that closes a chain only through their uncertainty."""
+
+    segment_xy: np.ndarray      # (2, 2): the edge of the u = 0 chain that u closes
+    points_xy: np.ndarray       # (2, 2): the blocking point left of the edge, then right
+    uncertainty_m: np.ndarray   # (2,): their u_i (NaN where a side has no point)
+    width_m: float              # |O_left O_right| (inf when one side is open)
+    distance_m: float           # from C to the nearer of the pair
+
+
+@dataclass(frozen=True)
+class ChainPlan:
+    """The shortest safe chain C -> S_1 -> ... -> G, or the verdict that there is none."""
+
+    found: bool
+    waypoints_xy: np.ndarray             # (K, 2) S_1 .. S_K = G (C not included)
+    length_m: float                      # |C S_1| + ... + |S_K-1 G|; inf when not found
+    goal_inside: bool = False            # G lies in some circle (O_i, r + u_i)
+    start_inside: bool = False           # C lies in some circle (O_i, r) (contact)
+    # Only when no chain is found (None otherwise):
+    chain_without_uncertainty: bool | None = None   # a chain exists with every u_i = 0
+    relaxed_waypoints_xy: np.ndarray | None = None  # that chain
+    gap: Gap | None = None               # where u closes it (the first such edge from C)
+    expansions: int = 0                  # nodes taken off the open list (all searches)
+    edge_checks: int = 0                 # lanes evaluated (not answered by the cache)
+
+    @property
+    def subgoal_xy(self) -> np.ndarray | None:
+        """Return S_1, the subgoal the controller tracks next (None when not found)."""
+        return self.waypoints_xy[0] if self.found and len(self.waypoints_xy) else None
+
+
+class SubgoalGraph:
+    """Subgoal nodes over an ObstacleMemory, with cached lazy edges and A* (module docstring)."""
+
+    def __init__(self, memory: ObstacleMemory, params: PlannerParams):
+        self.memory = memory
+        self._xy = np.zeros((0, 2))
+        self._anchor = np.zeros(0, dtype=np.int64)      # memory cell key of the anchor point
+        self._alive = np.zeros(0, dtype=bool)
+        # (anchor cell of ANCHOR_CELL_FACTOR r, normal direction bin) -> node id
+        self._cells: dict[tuple[int, int, int], int] = {}
+        self._node_keys: list[tuple[int, int, int]] = []
+        self._cache: dict[tuple, tuple[bool, int, np.ndarray]] = {}
+        self._goal_key: tuple[float, float] | None = None
+        self.edge_checks = 0
+
+    # ----------------------------------------------------------------- nodes
+    @property
+    def nodes_xy(self) -> np.ndarray:
+        """Return the positions of the live nodes (V, 2)."""
+        return self._xy[self._alive]
+
+    @property
+    def node_count(self) -> int:
+        """Return the number of live nodes."""
+        return int(self._alive.sum())
+
+    def clear(self) -> None:
+        """Forget every node and cached edge."""
+        self._xy = np.zeros((0, 2))
+        self._anchor = np.zeros(0, dtype=np.int64)
+        self._alive = np.zeros(0, dtype=bool)
+        self._cells.clear()
+        self._node_keys.clear()
+        self._cache.clear()
+
+    def add_scan(self, opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
+                 update: MemoryUpdate) -> int:
+        """Update the nodes after ``memory.update`` with this scan; return the nodes added.
+
+        Drops nodes whose anchor was cleared and nodes that new points make unsafe, then adds
+        the end exits and corner nodes of the scan's boundaries.
+        """
+        self._drop_stale(update, params)
+        xy, normals, anchors, anchor_xy = self._candidates(opf, obf, params)
+        if xy.shape[0] == 0:
+            return 0
+        bins = np.round(np.arctan2(normals[:, 1], normals[:, 0])
+                        / _arc_step(params.memory_corner_step_rad)).astype(np.int64)
+        near = np.floor(anchor_xy / (ANCHOR_CELL_FACTOR * params.effective_radius_m))
+        near = near.astype(np.int64)
+        keys, fresh = [], []
+        seen = set()
+        for k in range(xy.shape[0]):        # one pass per candidate node, not per point
+            key = (int(near[k, 0]), int(near[k, 1]), int(bins[k]))
+            if key not in self._cells and key not in seen:
+                seen.add(key)
+                keys.append(key)
+                fresh.append(k)
+        if not fresh:
+            return 0
+        fresh = np.asarray(fresh)
+        xy, keep = self._push_out(xy[fresh], normals[fresh], params)
+        anchors = anchors[fresh]
+        new = np.flatnonzero(keep)
+        base = self._xy.shape[0]
+        for j, k in enumerate(new.tolist()):
+            self._cells[keys[k]] = base + j
+            self._node_keys.append(keys[k])
+        added = int(new.size)
+        new_xy, new_anchor = xy[new], anchors[new]
+        if added:
+            self._xy = np.vstack((self._xy, new_xy))
+            self._anchor = np.concatenate((self._anchor, new_anchor.astype(np.int64)))
+            self._alive = np.concatenate((self._alive, np.ones(added, dtype=bool)))
+        return added
+
+    def _drop_stale(self, update: MemoryUpdate, params: PlannerParams) -> None:
+        alive = np.flatnonzero(self._alive)
+        if alive.size == 0:
+            return
+        dead = alive[np.isin(self._anchor[alive], update.removed_keys)]
+        if update.changed_coarse.size:
+            # nodes in or next to a coarse cell with new points: check them again. A node that
+            # new points leave without its epsilon goes (its chords would no longer clear
+            # them); the scans that see its corner again build it anew, pushed clear.
+            near = alive[np.isin(self.memory.coarse_cells_of(self._xy[alive]),
+                                 dilate_coarse(update.changed_coarse))]
+            if near.size:
+                crowded = self._intrusion(self._xy[near], params, params.exit_clearance_m) \
+                    > LANE_TOLERANCE_M
+                dead = np.union1d(dead, near[crowded])
+        for i in dead.tolist():
+            self._alive[i] = False
+            if self._cells.get(self._node_keys[i]) == i:
+                del self._cells[self._node_keys[i]]
+
+    def _candidates(self, opf: ObstaclePointField, obf: BoundaryField,
+                    params: PlannerParams) -> tuple[np.ndarray, ...]:
+        """Return candidate node positions, outward normals, anchor cell keys and anchors."""
+        r, eps = params.effective_radius_m, params.exit_clearance_m
+        own = opf.size - opf.remembered_count
+        if own == 0 or obf.count == 0:
+            return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=np.int64), \
+                np.zeros((0, 2))
+        p = opf.points_xy
+        # the observation's angular term (>= the memory's smallest), as the nodes' u
+        angular = angular_term(opf.range_m, opf.angular_resolution_rad, params)
+        out_xy, out_n, out_i = [], [], []
+        chord = CHORD_FACTOR * r
+        for k in range(obf.count):          # one pass per boundary, vectorised inside
+            idx = obf.members(k)
+            idx = idx[idx < own]
+            if idx.size == 0:
+                continue
+            if not obf.closed:              # a closed ring round C has no ends
+                for side in (RIGHT, LEFT):
+                    xy, n, i = _end_arc(p, angular, idx, side, opf.sensor_pose.xy, r, eps,
+                                        chord, params.memory_corner_step_rad)
+                    if xy.shape[0] and self._continued(p[i[0]], xy[xy.shape[0] // 2] - p[i[0]],
+                                                       params):
+                        continue            # the memory has the outline beyond this end
+                    out_xy.append(xy)
+                    out_n.append(n)
+                    out_i.append(i)
+            xy, n, i = _corner_nodes(p[idx], angular[idx], idx, r, eps, chord,
+                                     params.memory_corner_step_rad)
+            out_xy.append(xy)
+            out_n.append(n)
+            out_i.append(i)
+        xy = np.concatenate(out_xy) if out_xy else np.zeros((0, 2))
+        n = np.concatenate(out_n) if out_n else np.zeros((0, 2))
+        i = np.concatenate(out_i).astype(np.int64) if out_i else np.zeros(0, dtype=np.int64)
+        from_opf = p[i]
+        anchors = self.memory.cell_keys_of(from_opf)
+        return xy, n, anchors, from_opf
+
+    def _continued(self, end_xy: np.ndarray, ahead: np.ndarray, params: PlannerParams) -> bool:
+        """Return True if remembered points continue the outline just beyond a boundary end.
+
+        Beyond the end (``ahead``: the middle of its arc) lies a disc of radius
+        0.45 rho centred 0.5 rho ahead: a remembered point in it joins the end (eq. 4 with
+        u = 0), so the end is a break of this scan's view (a grazing angle, an occluder),
+        not the end of the outline, and needs no arc.
+        """
+        rho = params.rho_m
+        norm = math.hypot(*ahead)
+        if norm < 1e-12:
+            return False
+        centre = end_xy + (0.5 * rho / norm) * ahead
+        idx = self.memory.indices_in_coarse(self.memory.coarse_cells_in_box(centre - rho,
+                                                                            centre + rho))
+        if idx.size == 0:
+            return False
+        o = self.memory.points_xy[idx]
+        return bool((np.hypot(o[:, 0] - centre[0], o[:, 1] - centre[1]) < 0.45 * rho).any())
+
+    def _intrusion(self, xy: np.ndarray, params: PlannerParams,
+                   extra_m: float = 0.0) -> np.ndarray:
+        """Return, per point, max(r + u_i + extra - |P O_i|) over the remembered points."""
+        r = params.effective_radius_m
+        reach = r + float(self._max_angular()) + extra_m
+        out = np.full(xy.shape[0], -np.inf)
+        query, pts = self.memory.pairs_near(xy, reach)
+        if pts.size == 0:
+            return out
+        o = self.memory.points_xy[pts]
+        d = np.hypot(xy[query, 0] - o[:, 0], xy[query, 1] - o[:, 1])
+        value = r + self.memory.angular_m[pts] + extra_m - d
+        starts = np.flatnonzero(np.diff(query, prepend=-1))      # query is non-decreasing
+        out[query[starts]] = np.maximum.reduceat(value, starts)
+        return out
+
+    def _nodes_safe(self, xy: np.ndarray, params: PlannerParams) -> np.ndarray:
+        """Return, per position, whether it lies outside every circle (O_i, r + u_i)."""
+        return self._intrusion(xy, params) <= LANE_TOLERANCE_M
+
+    def _push_out(self, xy: np.ndarray, normals: np.ndarray,
+                  params: PlannerParams) -> tuple[np.ndarray, np.ndarray]:
+        """Move nodes that are too close out along their normal (once); flag the safe ones."""
+        eps = params.exit_clearance_m
+        xy = xy.copy()
+        for _ in range(PUSH_OUT):
+            intrusion = self._intrusion(xy, params, eps)
+            bad = intrusion > LANE_TOLERANCE_M
+            if not bad.any():
+                break
+            xy[bad] += normals[bad] * intrusion[bad, None]
+        return xy, self._nodes_safe(xy, params)
+
+    def _max_angular(self) -> float:
+        a = self.memory.angular_m
+        return float(a.max()) if a.size else 0.0
+
+    # ----------------------------------------------------------------- edges
+    def segment_is_safe(self, a_xy: np.ndarray, b_xy: np.ndarray, params: PlannerParams,
+                        center_xy: np.ndarray, opf: ObstaclePointField | None = None,
+                        with_uncertainty: bool = True) -> bool:
+        """Return True if [AB] is safe for every remembered point (and ``opf``'s), Sec. 3.
+
+        u_i is eq. 2's seen from ``center_xy``; ``with_uncertainty`` False uses u_i = 0.
+        """
+        self.edge_checks += 1
+        a = np.asarray(a_xy, dtype=float)
+        b = np.asarray(b_xy, dtype=float)
+        if opf is not None and opf.size:
+            if with_uncertainty:
+                if unsafe_mask(opf, params, a, b).any():
+                    return False
+            elif (lane_distances(opf.points_xy, a, b) <
+                  params.effective_radius_m - LANE_TOLERANCE_M).any():
+                return False
+        return self._memory_safe(a, b, params, center_xy, with_uncertainty)[0]
+
+    def _memory_safe(self, a, b, params, center_xy, with_uncertainty,
+                     cells: np.ndarray | None = None) -> tuple[bool, np.ndarray]:
+        r = params.effective_radius_m
+        if cells is None:
+            reach = r + (self._max_angular() if with_uncertainty else 0.0)
+            cells = self._cells_near(a, b, reach)
+        if self._occupied_on(a, b, r):
+            return False, cells
+        idx = self.memory.indices_in_coarse(cells)
+        if idx.size == 0:
+            return True, cells
+        d = lane_distances(self.memory.points_xy[idx], a, b)
+        limit = r + (self.memory.uncertainty_from(center_xy, idx, params) if with_uncertainty
+                     else 0.0)
+        return not bool((d < limit - LANE_TOLERANCE_M).any()), cells
+
+    def _occupied_on(self, a: np.ndarray, b: np.ndarray, r: float) -> bool:
+        """Return True if [AB] runs through a thinning cell that holds a point (cheap reject).
+
+        Such a point is within s sqrt(2) < r of the segment: the lane is unsafe for any u_i.
+        Samples every s / 2 may step past a cell (a miss only costs the exact test).
+        """
+        s = self.memory.spacing_m
+        if self.memory.size == 0 or s * math.sqrt(2.0) >= r:
+            return False
+        length = math.hypot(b[0] - a[0], b[1] - a[1])
+        steps = max(1, int(math.ceil(2.0 * length / s)))
+        t = np.arange(steps + 1) * (1.0 / steps)
+        keys = cell_keys(*cell_indices(np.column_stack((a[0] + t * (b[0] - a[0]),
+                                                        a[1] + t * (b[1] - a[1]))), s))
+        stored = self.memory.keys
+        pos = np.minimum(np.searchsorted(stored, keys), stored.size - 1)
+        return bool((stored[pos] == keys).any())
+
+    def _cells_near(self, a: np.ndarray, b: np.ndarray, reach: float) -> np.ndarray:
+        """Coarse cells whose square comes within ``reach`` of [AB] (exactly, by centre)."""
+        size = self.memory.coarse_cell_m
+        lo = np.minimum(a, b) - reach
+        hi = np.maximum(a, b) + reach
+        cells = self.memory.coarse_cells_in_box(lo, hi)
+        if cells.size <= 4:
+            return cells
+        centres = self.memory.coarse_centres(cells)
+        d = lane_distances(centres, a, b)
+        return cells[d <= reach + size * math.sqrt(0.5)]
+
+    def _edge_ok(self, i: int, j: int, a, b, params, center_xy, opf, with_u: bool) -> bool:
+        """Edge (i, j) between nodes (or C / G) from the cache, or checked now."""
+        if i == _START:
+            return self.segment_is_safe(a, b, params, center_xy, opf, with_u)
+        key = (i, j, with_u) if i < j else (j, i, with_u)
+        cached = self._cache.get(key)
+        # a safe lane can only be spoilt by new points, an unsafe one only freed by clearing
+        if cached is not None and not self.memory.changed_since(
+                cached[2], cached[1], inserted=cached[0], removed=not cached[0]):
+            return cached[0]
+        self.edge_checks += 1
+        ok, cells = self._memory_safe(a, b, params, center_xy, with_u)
+        self._cache[key] = (ok, self.memory.update_index, cells)
+        return ok
+
+    # ----------------------------------------------------------------- search
+    def plan(self, center_xy: np.ndarray, goal_xy: np.ndarray, params: PlannerParams,
+             opf: ObstaclePointField | None = None) -> ChainPlan:
+        """Return the shortest safe chain from C to G over the nodes (see the module docstring).
+
+        ``opf`` is the current scan's field: the first segment [C S_1] is also checked
+        against it at full resolution.
+        """
+        c = np.asarray(center_xy, dtype=float)
+        g = np.asarray(goal_xy, dtype=float)
+        goal_key = (float(g[0]), float(g[1]))
+        if goal_key != self._goal_key:         # edges to G were cached for another goal
+            self._cache = {k: v for k, v in self._cache.items() if _GOAL not in k[:2]}
+            self._goal_key = goal_key
+        checks0 = self.edge_checks
+        start_inside = self._inside(c, params, c, with_u=False, opf=opf)
+        goal_inside = self._inside(g, params, c, with_u=True, opf=None)
+        expansions = 0
+        for limit in (params.memory_edge_max_m, math.inf):
+            chain, n = self._astar(c, g, params, opf, True, limit)
+            expansions += n
+            if chain is not None or params.memory_edge_max_m == math.inf:
+                break
+        if chain is not None:
+            length = float(np.hypot(*np.diff(np.vstack((c, chain)), axis=0).T).sum())
+            return ChainPlan(True, chain, length, goal_inside, start_inside,
+                             expansions=expansions, edge_checks=self.edge_checks - checks0)
+        relaxed, n = self._astar(c, g, params, opf, False, math.inf)
+        expansions += n
+        gap = self._gap(c, relaxed, params, opf) if relaxed is not None else None
+        return ChainPlan(False, np.zeros((0, 2)), math.inf, goal_inside, start_inside,
+                         chain_without_uncertainty=relaxed is not None,
+                         relaxed_waypoints_xy=relaxed, gap=gap, expansions=expansions,
+                         edge_checks=self.edge_checks - checks0)
+
+    def _inside(self, xy, params, center_xy, with_u: bool, opf) -> bool:
+        """Return True if a position lies inside some circle (O_i, r + u_i) (or r)."""
+        xy = np.asarray(xy, dtype=float)
+        return not self.segment_is_safe(xy, xy, params, center_xy, opf, with_u) \
+            if self.memory.size or opf is not None else False
+
+    def _astar(self, c, g, params, opf, with_u: bool, edge_max: float):
+        """Lazy A*: an edge is checked when its far node is taken off the open list.
+
+        Each open node holds its best tentative parent among the closed nodes; when that edge
+        turns out unsafe, the next best closed parent is found (vectorised) and the node goes
+        back on the list, so the result is the shortest chain of safe edges.
+        """
+        ids = np.flatnonzero(self._alive)
+        # a node the robot stands on is not a subgoal (it is reached)
+        ids = ids[np.hypot(self._xy[ids, 0] - c[0], self._xy[ids, 1] - c[1])
+                  > params.subgoal_tolerance_m]
+        xy = np.vstack((self._xy[ids], c, g))
+        m = ids.size
+        start, goal = m, m + 1
+        h = np.hypot(xy[:, 0] - g[0], xy[:, 1] - g[1])
+        closed = np.zeros(m + 2, dtype=bool)
+        best = np.full(m + 2, np.inf)
+        parent = np.full(m + 2, -1, dtype=np.int64)
+        best[start] = 0.0
+        heap = [(float(h[start]), start)]
+        bad: dict[int, set[int]] = {}
+        cache_id = np.concatenate((ids, [_START, _GOAL]))
+        expansions = 0
+        while heap:
+            f, n = heapq.heappop(heap)
+            if closed[n] or not abs(f - (best[n] + h[n])) <= 1e-9 * (1.0 + f):
+                continue                       # closed already, or a stale entry
+            par = int(parent[n])
+            if par >= 0 and not self._edge_ok(int(cache_id[par]), int(cache_id[n]), xy[par],
+                                              xy[n], params, c, opf, with_u):
+                bad.setdefault(n, set()).add(par)
+                cl = np.flatnonzero(closed)    # the next best closed parent of n
+                d = np.hypot(xy[cl, 0] - xy[n, 0], xy[cl, 1] - xy[n, 1])
+                ok = (d <= edge_max) | (cl == start) | (n == goal)
+                allowed = np.ones(m + 2, dtype=bool)
+                allowed[list(bad[n])] = False
+                ok &= allowed[cl]
+                best[n], parent[n] = np.inf, -1
+                if ok.any():
+                    cost = np.where(ok, best[cl] + d, np.inf)
+                    j = int(np.argmin(cost))
+                    best[n], parent[n] = cost[j], cl[j]
+                    heapq.heappush(heap, (float(cost[j] + h[n]), n))
+                continue
+            closed[n] = True
+            if n == goal:
+                break
+            expansions += 1
+            d = np.hypot(xy[:, 0] - xy[n, 0], xy[:, 1] - xy[n, 1])
+            gk = best[n] + d
+            better = ~closed & (gk < best)
+            if n != start:
+                better[:m] &= d[:m] <= edge_max
+            better[start] = False
+            improved = np.flatnonzero(better)
+            best[improved] = gk[improved]
+            parent[improved] = n
+            for k in improved.tolist():        # one push per improved node
+                heapq.heappush(heap, (float(gk[k] + h[k]), k))
+        if not closed[goal]:
+            return None, expansions
+        path = []
+        n = goal
+        while n != start:
+            path.append(xy[n])
+            n = int(parent[n])
+        return np.array(path[::-1]), expansions
+
+    def _gap(self, c, relaxed: np.ndarray, params, opf) -> Gap | None:
+        """Name the gap: the first edge of the relaxed chain that u closes, and its jaws."""
+        r = params.effective_radius_m
+        pts = np.vstack((c, relaxed))
+        for a, b in zip(pts[:-1], pts[1:]):
+            idx = self.memory.indices_near_segment(a, b, r + self._max_angular())
+            o = self.memory.points_xy[idx]
+            u = self.memory.uncertainty_from(c, idx, params)
+            if opf is not None and opf.size and a is pts[0]:
+                o = np.vstack((o, opf.points_xy))
+                u = np.concatenate((u, opf.uncertainty_m))
+            if o.shape[0] == 0:
+                continue
+            d = lane_distances(o, a, b)
+            intrusion = r + u - d
+            if not (intrusion > LANE_TOLERANCE_M).any():
+                continue
+            ab = b - a
+            side = np.sign(ab[0] * (o[:, 1] - a[1]) - ab[1] * (o[:, 0] - a[0]))
+            jaws, us = np.full((2, 2), np.nan), np.full(2, np.nan)
+            for row, s in enumerate((1.0, -1.0)):
+                on = side == s
+                if not on.any():
+                    continue
+                # the point of this side that intrudes most (or comes nearest the lane)
+                k = int(np.flatnonzero(on)[np.argmax(intrusion[on])])
+                jaws[row], us[row] = o[k], u[k]
+            width = float(np.hypot(*(jaws[0] - jaws[1]))) if np.isfinite(jaws).all() \
+                else math.inf
+            near = np.nanmin(np.hypot(jaws[:, 0] - c[0], jaws[:, 1] - c[1]))
+            return Gap(np.array([a, b]), jaws, us, width, float(near))
+        return None
+
+    def chain_cells(self, center_xy: np.ndarray, waypoints_xy: np.ndarray,
+                    params: PlannerParams) -> np.ndarray:
+        """Return the coarse cells whose points the lanes of C -> waypoints could meet.
+
+        Re-plan when a MemoryUpdate's ``changed_coarse`` meets them (``np.isin``): new or
+        cleared points near the chain can spoil it or open a shorter one.
+        """
+        pts = np.vstack((np.asarray(center_xy, dtype=float), waypoints_xy))
+        reach = params.effective_radius_m + self._max_angular()
+        cells = [self._cells_near(a, b, reach) for a, b in zip(pts[:-1], pts[1:])]
+        return np.unique(np.concatenate(cells)) if cells else np.zeros(0, dtype=np.int64)
+
+    def chain_is_safe(self, center_xy: np.ndarray, waypoints_xy: np.ndarray,
+                      params: PlannerParams, opf: ObstaclePointField | None = None) -> bool:
+        """Return True if every segment of C -> waypoints is still safe (for re-planning)."""
+        pts = np.vstack((np.asarray(center_xy, dtype=float), waypoints_xy))
+        return all(self.segment_is_safe(a, b, params, center_xy, opf if k == 0 else None)
+                   for k, (a, b) in enumerate(zip(pts[:-1], pts[1:])))
+
+
+def _arc_step(step_rad: float) -> float:
+    """Return the angular step of the arcs: pi divided into whole steps of at most step_rad."""
+    return math.pi / math.ceil(math.pi / step_rad)
+
+
+def _end_arc(p: np.ndarray, angular: np.ndarray, idx: np.ndarray, side: int,
+             sensor_xy: np.ndarray, r: float, eps: float, chord_m: float, step_rad: float):
+    """Nodes round the expanded circle of a boundary's end, from its normal to its far side.
+
+    The outline beyond an end is unseen: the end is treated as a convex corner that turns half
+    a circle (Sec. 5's exits, all round the end point's circle r + u + epsilon).
+    """
+    end = idx[-1] if side == LEFT else idx[0]
+    pts = p[idx]
+    if side == RIGHT:
+        pts = pts[::-1]
+    arc = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))))
+    back = int(np.searchsorted(arc, arc[-1] - chord_m, side='right')) - 1
+    back = min(max(back, 0), pts.shape[0] - 1)
+    d = pts[-1] - pts[back]
+    if math.hypot(*d) < 1e-9:              # a single point: the outline runs across the ray
+        ray = p[end] - sensor_xy
+        d = np.array([-ray[1], ray[0]]) * (1.0 if side == LEFT else -1.0)
+    heading = math.atan2(d[1], d[0])       # the outline's direction of travel at the end
+    step = _arc_step(step_rad)
+    # ccw end: from the left normal clockwise round the front; cw end: the mirror image. The
+    # directions are whole multiples of the step, so that the same end seen again gives the
+    # same nodes (one per anchor cell and direction).
+    first = math.floor((heading + side * 0.5 * math.pi) / step) if side == LEFT else \
+        math.ceil((heading + side * 0.5 * math.pi) / step)
+    turns = int(round(math.pi / step))
+    angles = (first - side * np.arange(turns + 1)) * step
+    normal = np.column_stack((np.cos(angles), np.sin(angles)))
+    radius = r + angular[end] + eps
+    xy = p[end] + radius * normal
+    # and one step along the unseen back face (the way round a thin wall's end into what
+    # lies behind it): EXTENSION_FACTOR r back from the last node, against the heading
+    back_dir = -np.array([math.cos(heading), math.sin(heading)])
+    ext = xy[-1] + EXTENSION_FACTOR * r * back_dir
+    ext_dir = (ext - p[end]) / max(float(np.hypot(*(ext - p[end]))), 1e-12)
+    return (np.vstack((xy, ext)), np.vstack((normal, ext_dir)),
+            np.full(angles.size + 1, end, dtype=np.int64))
+
+
+def _corner_nodes(p: np.ndarray, angular: np.ndarray, idx: np.ndarray, r: float, eps: float,
+                  chord_m: float, step_rad: float):
+    """Corner nodes of one counter-clockwise boundary (see the module docstring)."""
+    empty = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=np.int64))
+    if p.shape[0] < 3:
+        return empty
+    # resample by arc length so that each chord is at least chord_m long
+    step = np.hypot(*np.diff(p, axis=0).T)
+    arc = np.concatenate(([0.0], np.cumsum(step)))
+    bins = np.floor(arc / chord_m).astype(np.int64)
+    pick = np.flatnonzero(np.diff(bins, prepend=-1))
+    if pick.size < 3:
+        return empty
+    q = p[pick]
+    heading = unwrap(np.arctan2(*(np.diff(q, axis=0).T[::-1])))
+    # vertex k (1 .. m-2) of the resampled chain turns from heading[k-1] to heading[k];
+    # a clockwise turn (convex for a boundary seen from its counter-clockwise side) crosses
+    # the levels j * step strictly below heading[k-1], down to heading[k]
+    before, after = heading[:-1], heading[1:]
+    step_rad = _arc_step(step_rad)               # the same directions as the end arcs
+    hi = np.floor(before / step_rad)
+    lo = np.floor(after / step_rad)
+    count = np.maximum(hi - lo, 0).astype(np.int64)
+    if count.sum() == 0:
+        return empty
+    vertex = np.repeat(np.arange(1, q.shape[0] - 1), count)
+    first = np.repeat(hi, count)
+    offset = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    level = (first - offset) * step_rad          # the heading at each crossing
+    normal = np.column_stack((np.cos(level + 0.5 * math.pi), np.sin(level + 0.5 * math.pi)))
+    at = pick[vertex]
+    xy = p[at] + (r + angular[at] + eps)[:, None] * normal
+    return xy, normal, idx[at]
+
