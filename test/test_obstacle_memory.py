@@ -3,11 +3,12 @@ from dataclasses import replace
 import math
 
 import numpy as np
+import pytest
 from scenes import box, cast, polyline
 
 from nav_subgoal.planner import obstacle_memory
 from nav_subgoal.planner.obstacle_memory import ObstacleMemory
-from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
+from nav_subgoal.planner.obstacle_points import build_obstacle_point_field, ScanError
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import segment_is_safe
 from nav_subgoal.planner.types import Pose2D
@@ -70,7 +71,7 @@ def test_the_smallest_angular_term_is_kept_and_u_follows_eq2_from_the_current_ce
 
 
 def test_the_range_terms_of_the_parameters_are_in_the_kept_term():
-    extra = P.with_changes(extra_range_uncertainty_m=0.02)
+    extra = P.with_changes(range_noise_sigma_m=0.007)       # 3 sigma = 0.021 m
     memory = ObstacleMemory(extra)
     see(memory, Pose2D(1.0, 0.0), WALL, params=extra)
     assert memory.angular_m.min() >= 0.02
@@ -103,6 +104,11 @@ def test_invalid_beams_clear_nothing_and_no_return_clears_up_to_range_max():
                               (np.full(n, np.inf), 1.5)):   # no return, but only to 1.5 m
         memory = ObstacleMemory(P)
         see(memory, pose, WALL)
+        if not np.isinf(ranges).any():             # every reading invalid: refused (issue 11)
+            with pytest.raises(ScanError, match='invalid'):
+                build_obstacle_point_field(replace(scan, ranges_m=ranges), pose, P)
+            ranges = ranges.copy()
+            ranges[0] = np.inf                     # one usable beam: the scan is used
         blank = replace(scan, ranges_m=ranges, range_max_m=range_max)
         result = memory.update(blank, build_obstacle_point_field(blank, pose, P), P)
         assert result.cleared == 0 and memory.size == before

@@ -37,7 +37,8 @@ import math
 
 import numpy as np
 
-from nav_subgoal.planner.obstacle_points import _returns, ObstaclePointField, uncertainty
+from nav_subgoal.planner.obstacle_points import (_returns, ObstaclePointField, uncertainty,
+                                                 uncertainty_from_term)
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.types import LaserScan, Pose2D
 
@@ -58,8 +59,7 @@ def angular_term(range_m: np.ndarray, delta_rad: float, params: PlannerParams) -
     robot is now; :func:`obstacle_points.uncertainty` is the one model of it.
     """
     range_m = np.asarray(range_m, dtype=float)
-    return uncertainty(range_m, np.full(range_m.shape, np.inf), delta_rad,
-                       params.effective_radius_m, params.extra_range_uncertainty_m)
+    return uncertainty(range_m, np.full(range_m.shape, np.inf), delta_rad, params)
 
 
 def cell_indices(points_xy: np.ndarray, spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -280,8 +280,9 @@ class ObstacleMemory:
         p = self._xy if indices is None else self._xy[indices]
         a = self._angular if indices is None else self._angular[indices]
         d = np.hypot(p[:, 0] - center_xy[0], p[:, 1] - center_xy[1])
-        # eq. 2 with the stored angular term in place of r_i * delta (delta = 1, no extra)
-        return uncertainty(a, d, 1.0, r)
+        # eq. 2 with the stored angular term in place of r_i * delta + k sigma
+        floor = 0.0 if params is None else params.contact_radius_m - params.effective_radius_m
+        return uncertainty_from_term(a, d, r, floor)
 
     def field(self, center_xy: np.ndarray, params: PlannerParams,
               within_m: float | None = None) -> ObstaclePointField:
@@ -299,7 +300,8 @@ class ObstacleMemory:
             idx = self.indices_in_coarse(self.coarse_cells_in_box(c - within_m, c + within_m))
         p = self._xy[idx]
         d = np.hypot(p[:, 0] - c[0], p[:, 1] - c[1])
-        u = uncertainty(self._angular[idx], d, 1.0, params.effective_radius_m)
+        u = uncertainty_from_term(self._angular[idx], d, params.effective_radius_m,
+                                  params.contact_radius_m - params.effective_radius_m)
         return ObstaclePointField(
             points_xy=p, beam_index=np.full(idx.size, -1), range_m=d, distance_m=d,
             uncertainty_m=u, center_xy=c, sensor_pose=Pose2D(float(c[0]), float(c[1]), 0.0),

@@ -147,8 +147,18 @@ def uncertainty(range_m: np.ndarray, distance_m: np.ndarray, delta_rad: float,
     clearance does not stop the robot from moving away.
     """
     r = params.effective_radius_m
-    return np.maximum(np.minimum(range_m * delta_rad + params.range_noise_margin_m,
-                                 distance_m - r), params.contact_radius_m - r)
+    return uncertainty_from_term(range_m * delta_rad + params.range_noise_margin_m, distance_m,
+                                 r, params.contact_radius_m - r)
+
+
+def uncertainty_from_term(first_term_m: np.ndarray, distance_m: np.ndarray, radius_m: float,
+                          floor_m: float = 0.0) -> np.ndarray:
+    """Eq. 2 from its first term: u_i = min(first term, |C O_i| - r), at least floor_m (<= 0).
+
+    :func:`uncertainty` gives the first term r_i * delta + k sigma and the floor c - r; a memory
+    of returns keeps each return's first term and applies this from wherever C is now.
+    """
+    return np.maximum(np.minimum(first_term_m, distance_m - radius_m), floor_m)
 
 
 def contact_points(opf: ObstaclePointField, params: PlannerParams) -> np.ndarray | None:
