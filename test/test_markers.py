@@ -122,7 +122,9 @@ def test_planner_markers_have_the_documented_namespaces():
                           right_exit_xy=np.array([1.2, -0.2]),
                           subgoal_xy=np.array([1.3, 0.4]),
                           subgoal_obstacle_xy=np.array([1.0, 0.2]),
-                          segment=np.array([[0.0, 0.0], [1.3, 0.4]]))
+                          segment=np.array([[0.0, 0.0], [1.3, 0.4]]),
+                          chain_xy=np.array([[0.0, 0.0], [1.3, 0.4], [3.0, 0.0]]),
+                          memory_xy=np.array([[1.0, 0.0], [2.0, 0.5], [2.0, 0.6]]))
     arr = markers_from_output(out, pose=Pose2D(), radius_m=0.13, goal_xy=(3.0, 0.0),
                               stamp=_stamp(1_000_000_000))
     assert arr.markers[0].action == Marker.DELETEALL
@@ -132,6 +134,8 @@ def test_planner_markers_have_the_documented_namespaces():
         by_ns.setdefault(m.ns, []).append(m)
     assert set(by_ns) == set(MARKER_NAMESPACES)
     assert len(by_ns['obstacle_points'][0].points) == 5
+    assert [(p.x, p.y) for p in by_ns['chain'][0].points] == [(0.0, 0.0), (1.3, 0.4), (3.0, 0.0)]
+    assert len(by_ns['memory'][0].points) == 3
     ends = np.array([(p.x, p.y) for p in by_ns['uncertainty'][0].points])
     assert len(ends) == 10
     assert np.allclose(np.linalg.norm(ends[1::2] - ends[0::2], axis=1), 0.02)   # 2 u_i

@@ -274,3 +274,42 @@ def test_fake_laser_replay_mode_drives_the_planner_then_exits():
     finally:
         planner.stop()
         laser.stop()
+
+
+def test_memory_mode_reaches_the_goal_over_dds_and_publishes_the_chain():
+    from std_srvs.srv import Trigger
+    domain = rosutil.new_domain_id()
+    world_file = rosutil.WORLDS / 'rooms.yaml'
+    world = load_world(world_file)
+    laser = rosutil.NodeProcess.module(
+        'nav_subgoal.ros.fake_laser_node', domain,
+        ['--params-file', str(rosutil.CONFIG), '-p', f'world_file:={world_file}',
+         '-p', 'publish_goal:=true', '-p', 'scan_rate_hz:=10.0'])
+    planner = rosutil.NodeProcess.module(
+        'nav_subgoal.ros.planner_node', domain,
+        rosutil.planner_args(*planner_overrides(world), 'memory:=true', 'scan_timeout_s:=0.5'))
+    try:
+        with rosutil.probe(domain) as probe:
+            status = probe.collect(String, 'planner_node/status', 100)
+            markers = probe.collect(MarkerArray, 'planner_node/markers', 10)
+
+            def outcome():
+                return json.loads(status[-1][1].data)['outcome'] if status else None
+            assert probe.spin_until(lambda: outcome() in ('reached', 'unreachable'), 150.0), \
+                planner.output()[-3000:]
+            assert outcome() == 'reached', status[-1][1].data
+            reasons = {json.loads(m.data)['reason'] for _, m in status}
+            assert any(r.startswith('planning over memory') for r in reasons)
+            namespaces = {m.ns for _, array in markers for m in array.markers}
+            assert {'memory', 'chain', 'obstacle_points'} <= namespaces
+            chain = next(m for _, array in markers for m in array.markers if m.ns == 'chain')
+            assert len(chain.points) >= 2
+            client = probe.node.create_client(Trigger, 'planner_node/clear_memory')
+            assert client.wait_for_service(timeout_sec=5.0)
+            future = client.call_async(Trigger.Request())
+            assert probe.spin_until(future.done, 5.0)
+            assert future.result().success and 'forgot' in future.result().message
+            assert 'forgot 0 ' not in future.result().message      # it had remembered points
+    finally:
+        planner.stop()
+        laser.stop()

@@ -33,6 +33,7 @@ NAV_VARIANTS: dict[str, dict] = {
     'nav_subgoal-left': {'strategy': 'left'},
     'nav_subgoal-right': {'strategy': 'right'},
     'nav_subgoal-closer': {'strategy': 'closer'},
+    'nav_subgoal-memory': {'memory': True},
 }
 
 

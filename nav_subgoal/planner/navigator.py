@@ -355,8 +355,8 @@ class Navigator:
                 return None
             self._chain_cells = graph.chain_cells(c, chain, p)
             if plan.found and self._reason_time_s != self._clock_s:
-                self._reason = (f'planning over memory: a chain of {len(chain)} subgoals, '
-                                f'{plan.length_m:.2f} m to the goal')
+                self._say(f'planning over memory: a chain of {len(chain)} subgoals, '
+                          f'{plan.length_m:.2f} m to the goal')
         self._chain = chain
         s = chain[0]
         if self._plan is None or not np.array_equal(self._plan.subgoal_xy, s):
@@ -379,10 +379,11 @@ class Navigator:
         """Rule 4 over memory: look closer, or a proven verdict; None without a chain.
 
         No chain with the real u_i but one with u = 0: drive along the u = 0 chain as far as
-        the lanes with the real u_i are safe, and look again (while each look is nearer). No
-        chain even with u = 0: unreachable if the points seen wall the goal off (a closed chain
-        of overlapping r-discs between C and G); else the subgoal nodes may be missing a way,
-        and Alg. 3 drives for a while (None, mode unchanged).
+        the lanes with the real u_i are safe, and look again (while each look is nearer).
+        Otherwise the goal is unreachable only if the points seen wall it off (a closed chain
+        of overlapping r-discs between C and G); if they do not, the subgoal nodes miss a way
+        (or it is one only a closer look at a tight spot can tell), and Alg. 3 drives for a
+        while (None, mode unchanged).
         """
         p, g, graph = self._params, self._goal, self._graph
         if plan.chain_without_uncertainty:
@@ -397,13 +398,6 @@ class Navigator:
                 self._say(f'no safe chain over memory, but one with u = 0: approaching to look '
                           f'again at the gap near ({key[0]:.2f}, {key[1]:.2f})')
                 return reach[None, :]
-            width = f'{gap.width_m:.2f} m wide ' if gap is not None else ''
-            self._mode = Mode.UNREACHABLE
-            self._say(f'no safe chain to the goal over everything seen: the gap {width}near '
-                      f'({key[0]:.2f}, {key[1]:.2f}) is closed by the uncertainty of its '
-                      f'returns even seen from {float(np.hypot(*(key - c))):.2f} m, as close as '
-                      'is safe')
-            return None
         points = np.vstack((self._remembered.points_xy, opf.points_xy))
         r = p.effective_radius_m
         if separated(points, r, c, g, SEPARATION_CELL_RADII * r):

@@ -28,7 +28,9 @@ from nav_subgoal.planner.types import NavigatorOutput, Pose2D
 
 #: Marker namespaces of planner_markers (planner_node's ``~/markers``), in drawing order.
 MARKER_NAMESPACES = ('robot', 'goal', 'obstacle_points', 'uncertainty', 'boundaries',
-                     'blocking_set', 'exits', 'subgoal', 'lane')
+                     'blocking_set', 'exits', 'subgoal', 'lane', 'memory', 'chain')
+#: At most this many remembered points are drawn (every k-th beyond it: RViz's cost).
+MAX_MEMORY_POINTS = 20_000
 #: Namespaces of the world markers published by fake_laser_node on ``~/world``.
 WORLD_MARKER_NAMESPACES = ('bounds', 'obstacles', 'circles', 'grid', 'start', 'goal')
 MAX_GRID_CELLS = 50_000  # larger grids are drawn with every other cell (and so on)
@@ -109,8 +111,10 @@ def planner_markers(output: NavigatorOutput, *, pose: Pose2D | None, radius_m: f
     ``boundaries`` (one LINE_STRIP per boundary, id = boundary index, colour
     boundary_colour(id); POINTS for a one-point boundary), ``blocking_set`` (the same, red and
     thick), ``exits`` (SPHERE: id 0 the left exit, green; id 1 the right exit, blue),
-    ``subgoal`` (id 0 a SPHERE at S, id 1 a LINE_LIST to its obstacle point) and ``lane``
-    (LINE_STRIP: the outline of the 2 r wide lane C-S being checked).
+    ``subgoal`` (id 0 a SPHERE at S, id 1 a LINE_LIST to its obstacle point), ``lane``
+    (LINE_STRIP: the outline of the 2 r wide lane C-S being checked) and, in memory mode,
+    ``memory`` (POINTS, dark blue: the remembered obstacle field, at most MAX_MEMORY_POINTS)
+    and ``chain`` (LINE_STRIP, magenta: the planned chain C, S_1 .. G).
     """
     specs = [MarkerSpec('', 0, ARROW, (0.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
                         action=DELETEALL)]
@@ -170,6 +174,14 @@ def planner_markers(output: NavigatorOutput, *, pose: Pose2D | None, radius_m: f
         specs.append(MarkerSpec('lane', 0, LINE_STRIP, (0.0, 1.0, 1.0, 0.8),
                                 (0.01, 0.0, 0.0),
                                 points=_xyz(lane_outline(output.segment, radius_m))))
+    memory = output.memory_xy
+    if memory is not None and len(memory):
+        stride = max(1, math.ceil(len(memory) / MAX_MEMORY_POINTS))
+        specs.append(MarkerSpec('memory', 0, POINTS, (0.2, 0.3, 0.8, 0.8), (0.02, 0.02, 0.0),
+                                points=_xyz(np.asarray(memory)[::stride], -0.005)))
+    if output.chain_xy is not None and len(output.chain_xy) > 1:
+        specs.append(MarkerSpec('chain', 0, LINE_STRIP, (0.9, 0.1, 0.9, 0.9), (0.02, 0.0, 0.0),
+                                points=_xyz(output.chain_xy, 0.02)))
     return specs
 
 

@@ -24,7 +24,9 @@ Topics (relative, so ``__ns`` and remappings work):
   "distance_to_goal_m": 3.2, "goal": [4.0, 0.0], ...}``; ``outcome`` is one of idle, active,
   reached, unreachable, cancelled, stopped. Sent on every change of mode, outcome or reason,
   and at ``status_rate_hz``. ``ros2 topic echo /planner_node/status`` shows it as one line;
-- service ``~/cancel`` (std_srvs/Trigger): cancels the goal and stops the robot.
+- service ``~/cancel`` (std_srvs/Trigger): cancels the goal and stops the robot;
+- service ``~/clear_memory`` (std_srvs/Trigger): forgets the remembered obstacle field (memory
+  mode); the chain is re-planned from the next scan.
 
 Stops: a zero command is sent when the scan or odom is older than ``scan_timeout_s`` /
 ``odom_timeout_s`` (checked by a ``watchdog_rate_hz`` timer; age = time since receipt on the
@@ -143,6 +145,7 @@ class PlannerNode(Node):
         self.create_subscription(Odometry, 'odom', self.odom_callback, reliable)
         self.create_subscription(PoseStamped, 'goal_pose', self.goal_callback, reliable)
         self.create_service(Trigger, '~/cancel', self.cancel_callback)
+        self.create_service(Trigger, '~/clear_memory', self.clear_memory_callback)
         self.create_timer(1.0 / self._settings.watchdog_rate_hz, self.watchdog_callback)
         self.get_logger().info(
             f'planner_node ready: scan, odom, goal_pose in; cmd_vel '
@@ -327,6 +330,16 @@ class PlannerNode(Node):
                                f'{self._settings.odom_frame} (given in '
                                f"'{msg.header.frame_id}')")
         self._publish_status(force=True)
+
+    def clear_memory_callback(self, request: Trigger.Request, response: Trigger.Response):
+        """Forget the remembered obstacle field (std_srvs/Trigger on ~/clear_memory)."""
+        points = self._navigator.remembered_points
+        self._navigator.clear_memory()
+        response.success = True
+        response.message = f'forgot {points} remembered points' + (
+            '' if self._navigator.params.memory else ' (memory mode is off)')
+        self.get_logger().info(response.message)
+        return response
 
     def cancel_callback(self, request: Trigger.Request, response: Trigger.Response):
         """Cancel the goal (std_srvs/Trigger on ~/cancel) and stop the robot."""
