@@ -29,10 +29,10 @@ def dial_dijkstra(free: np.ndarray, sources_rc: np.ndarray, *, stop_rc=None,
     """Return the 8-connected path distance (in cells) from the sources to every free cell.
 
     ``sources_rc`` is (K, 2) of (row, column); sources on blocked cells are ignored. Unreached
-    cells are +inf. With ``stop_rc`` the search stops as soon as that cell is settled (the
-    distances of cells settled later stay tentative). Without ``corner_cutting`` a diagonal
-    move needs both orthogonal neighbours free, so the straight move between two cell centres
-    never crosses a blocked cell.
+    cells are +inf. With ``stop_rc`` (one cell, or several as (K, 2)) the search stops as soon
+    as one of them is settled (the distances of cells settled later stay tentative). Without
+    ``corner_cutting`` a diagonal move needs both orthogonal neighbours free, so the straight
+    move between two cell centres never crosses a blocked cell.
     """
     free = np.asarray(free, dtype=bool)
     h, w = free.shape
@@ -40,6 +40,7 @@ def dial_dijkstra(free: np.ndarray, sources_rc: np.ndarray, *, stop_rc=None,
     fp = np.pad(free, 1).ravel()
     dist = np.full(fp.size, np.inf)
     done = np.zeros(fp.size, dtype=bool)
+    slot = np.zeros(fp.size, dtype=np.int64)
     src = np.asarray(sources_rc, dtype=np.int64).reshape(-1, 2)
     inside = (src[:, 0] >= 0) & (src[:, 0] < h) & (src[:, 1] >= 0) & (src[:, 1] < w)
     src = (src[inside, 0] + 1) * wp + src[inside, 1] + 1
@@ -49,19 +50,23 @@ def dial_dijkstra(free: np.ndarray, sources_rc: np.ndarray, *, stop_rc=None,
     costs = np.array([c for _, _, c in MOVES])
     side_a = np.array([dr * wp for dr, _dc, _ in MOVES[4:]], dtype=np.int64)
     side_b = np.array([dc for _dr, dc, _ in MOVES[4:]], dtype=np.int64)
-    stop = -1
+    stop = np.zeros(0, dtype=np.int64)
     if stop_rc is not None:
-        stop = (int(stop_rc[0]) + 1) * wp + int(stop_rc[1]) + 1
+        st = np.asarray(stop_rc, dtype=np.int64).reshape(-1, 2)
+        stop = (st[:, 0] + 1) * wp + st[:, 1] + 1
     open_i, open_d = src, np.zeros(len(src))
     while open_i.size:
         bucket = open_d < open_d.min() + 1.0
         cur = open_i[bucket]
         open_i, open_d = open_i[~bucket], open_d[~bucket]
-        cur = np.unique(cur[~done[cur]])
+        cur = cur[~done[cur]]
         if not cur.size:
             continue
+        # Drop repeats without sorting: the last write of each cell's slot wins.
+        slot[cur] = np.arange(len(cur))
+        cur = cur[slot[cur] == np.arange(len(cur))]
         done[cur] = True
-        if stop >= 0 and done[stop]:
+        if stop.size and done[stop].any():
             break
         nb = cur[:, None] + offsets[None, :]
         cand = dist[cur][:, None] + costs[None, :]

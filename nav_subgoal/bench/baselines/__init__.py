@@ -5,4 +5,8 @@ clearance, speed and acceleration limits, goal tolerance) and the world's bounds
 """
 from __future__ import annotations
 
-BASELINES: dict = {}
+from nav_subgoal.bench.baselines.bug2 import Bug2
+from nav_subgoal.bench.baselines.grid_replanner import GridReplanner
+from nav_subgoal.bench.baselines.tangent_bug import TangentBug
+
+BASELINES: dict = {'bug2': Bug2, 'tangent_bug': TangentBug, 'grid_replanner': GridReplanner}
