@@ -155,15 +155,14 @@ def test_every_family_states_its_robot_and_the_suite_is_big_enough():
     assert FAMILIES['maze'].laser['beams'] == 1080 and FAMILIES['maze'].max_time_s == 600.0
     noisy = FAMILIES['stress_noisy'].laser_settings()
     assert (noisy.noise_sigma_m, noisy.dropout_prob, noisy.beams) == (0.02, 0.02, 400)
-    assert FAMILIES['stress'].quick == len(STRESS_KINDS)
+    assert FAMILIES['stress'].full == len(STRESS_KINDS)
 
 
 def test_every_quick_world_has_a_path_exactly_when_it_is_reachable():
     # stress_noisy draws the very worlds of stress (only the laser differs): not twice.
     stress = {}
-    for family, index in suite_plan(quick=True):
-        if family == 'stress_noisy':
-            continue
+    plan = [p for p in suite_plan(quick=True) if p[0] not in ('stress', 'stress_noisy')]
+    for family, index in plan + [('stress', i) for i in range(len(STRESS_KINDS))]:
         case = generate_case(family, index, 0)
         fam = FAMILIES[family]
         w = case.world

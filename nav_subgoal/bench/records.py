@@ -27,6 +27,7 @@ class RunRecord:
     cycles: int
     planner_ms: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
     failure_plot: str = ''
+    cpu_s: float = 0.0          # CPU of the whole run (laser, planner, robot)
 
     @property
     def success(self) -> bool:

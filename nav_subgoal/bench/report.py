@@ -92,15 +92,16 @@ def markdown_table(table: list[dict]) -> str:
 
 def families_table(result: SuiteResult) -> str:
     """Return a markdown table of the families run: worlds, verdicts, robot and laser."""
-    lines = ['| family | worlds | reachable | unreachable | robot, laser, limits |',
-             '|---|---|---|---|---|']
+    lines = ['| family | worlds | reachable | unreachable | CPU s (all runs) | robot, laser, '
+             'limits |', '|---|---|---|---|---|---|']
     for name, fam in result.families.items():
         cases = [c for c in result.cases if c.family == name]
         if not cases:
             continue
         n_reach = sum(c.expected == 'reached' for c in cases)
+        cpu = sum(r.cpu_s for r in result.records if r.family == name)
         lines.append(f'| {name} | {len(cases)} | {n_reach} | {len(cases) - n_reach} | '
-                     f'{fam.describe()} |')
+                     f'{cpu:.0f} | {fam.describe()} |')
     return '\n'.join(lines)
 
 

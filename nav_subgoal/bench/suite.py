@@ -69,7 +69,7 @@ def run_case(case: BenchCase, fam: Family, planner: str, *,
                        path_length_m=result.path_length_m, time_s=result.time_s,
                        optimum_m=case.optimum_m, max_speed_mps=params.max_linear_speed_mps,
                        contacts=result.contacts, cycles=result.cycles,
-                       planner_ms=result.planner_ms)
+                       planner_ms=result.planner_ms, cpu_s=result.cpu_s)
     return record, (result if keep_result else None)
 
 

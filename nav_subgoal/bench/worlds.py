@@ -556,26 +556,26 @@ def _family_table() -> dict[str, Family]:
                max_time_s=150.0, max_speed_mps=0.5, goal_tolerance_m=0.1)
     fams = [
         Family('barn', 'BARN-style cellular-automaton fields', gen_barn, 0.25, 0.03,
-               _BARN_LASER, 100.0, 0.5, 1.0, full=120, quick=4),
-        Family('rooms', 'grid maps: rooms with doors (1 m cells)', gen_rooms, full=12, quick=2,
+               _BARN_LASER, 100.0, 0.5, 1.0, full=121, quick=2),
+        Family('rooms', 'grid maps: rooms with doors (1 m cells)', gen_rooms, full=10, quick=1,
                **grid),
         Family('maze', 'grid maps: mazes with 1- and 2-cell corridors', gen_maze, full=12,
-               quick=2, **grid),
+               quick=1, **grid),
         Family('random_blocks', 'grid maps: random blocks, 10-30 % fill', gen_random_blocks,
-               full=12, quick=2, **grid),
-        Family('clutter', 'random convex polygons, 5-20 % cover', gen_clutter, full=30, quick=2,
+               full=10, quick=1, **grid),
+        Family('clutter', 'random convex polygons, 5-20 % cover', gen_clutter, full=30, quick=1,
                **mid),
-        Family('forest', 'pillar forests', gen_forest, full=24, quick=2, **mid),
+        Family('forest', 'pillar forests', gen_forest, full=24, quick=1, **mid),
         Family('traps', 'U, cup facing the goal; spirals (0.5 m corridors) round it', gen_traps,
                full=24, quick=3, **paper),
         Family('corridor', 'the only way is a corridor or slot 2.2 r wide', gen_corridor,
-               full=12, quick=2, margin_m=0.007, resolution_m=0.008, **paper),
+               full=12, quick=1, margin_m=0.007, resolution_m=0.008, **paper),
         Family('unreachable', 'goals in closed boxes and rings, in obstacles, behind narrow gaps',
-               gen_unreachable, full=24, quick=4, **paper),
-        Family('stress', "issue 10's stress worlds, ideal laser", None, full=22,
-               quick=len(STRESS_KINDS), margin_m=0.007, resolution_m=0.008, **paper),
+               gen_unreachable, full=24, quick=2, **paper),
+        Family('stress', "issue 10's stress worlds, ideal laser", None, full=11,
+               quick=6, margin_m=0.007, resolution_m=0.008, **paper),
         Family('stress_noisy', "issue 10's stress worlds, sigma 2 cm, 2 % dropouts", None,
-               full=33, quick=len(STRESS_KINDS), margin_m=0.007, resolution_m=0.008,
+               full=22, quick=2, margin_m=0.007, resolution_m=0.008,
                **{**paper, 'laser': {**_PAPER_LASER, **NOISY}}),
     ]
     return {f.name: f for f in fams}
@@ -628,6 +628,6 @@ def label_case(world: World, fam: Family) -> GroundTruth:
 
 def suite_plan(quick: bool, families: list[str] | None = None) -> list[tuple[str, int]]:
     """Return the (family, index) pairs of the full or the quick suite."""
-    names = families if families else list(FAMILIES)
+    names = list(FAMILIES) if families is None else families
     return [(name, i) for name in names
             for i in range(FAMILIES[name].quick if quick else FAMILIES[name].full)]

@@ -1,0 +1,127 @@
+"""``nav-subgoal bench``: the quick suite end to end (table, JSON, PNG, failures), --worlds."""
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+import pytest
+import yaml
+
+from nav_subgoal.bench.records import RunRecord
+from nav_subgoal.bench.report import COLUMNS, json_report, quantile, summarise
+from nav_subgoal.bench.suite import NAV_VARIANTS, planner_names, run_suite, SuiteConfig
+from nav_subgoal.bench.userworlds import load_user_cases
+from nav_subgoal.bench.worlds import FAMILIES
+from nav_subgoal.cli import main
+
+WORLDS = Path(__file__).resolve().parents[1] / 'config' / 'worlds'
+
+
+@pytest.fixture(scope='module')
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp('bench')
+    import subprocess
+    import sys
+    proc = subprocess.run([sys.executable, '-m', 'nav_subgoal.cli', 'bench', '--quick',
+                           '--jobs', '2', '--json', str(out / 'r.json'), '--png',
+                           str(out / 'r.png'), '--failures', str(out / 'fail')],
+                          capture_output=True, text=True, timeout=600)
+    return out, proc
+
+
+def test_quick_bench_table_has_every_column_family_and_planner(quick):
+    out, proc = quick
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    lines = proc.stdout.splitlines()
+    header = [c.strip() for c in lines[0].strip('|').split('|')]
+    assert header == list(COLUMNS)
+    rows = [[c.strip() for c in line.strip('|').split('|')] for line in lines[2:]
+            if line.startswith('| ') and not line.startswith('| family')]
+    table = [r for r in rows if len(r) == len(COLUMNS)]
+    assert {r[0] for r in table} == set(planner_names())
+    assert {r[1] for r in table} == set(FAMILIES)
+    assert len(table) == len(planner_names()) * len(FAMILIES)
+    assert 'worlds in' in proc.stdout and 'runs   [' in proc.stderr    # wall time, progress
+
+
+def test_quick_bench_json_png_and_failure_plots(quick):
+    out, _ = quick
+    data = json.loads((out / 'r.json').read_text())
+    assert list(data) == ['results']
+    assert all(list(row) == list(COLUMNS) for row in data['results'])
+    assert {(r['planner'], r['family']) for r in data['results']} == \
+        {(p, f) for p in planner_names() for f in FAMILIES}
+    for row in data['results']:
+        assert row['runs'] == FAMILIES[row['family']].quick
+        assert 0.0 <= row['success_rate'] <= 1.0
+    with Image.open(out / 'r.png') as img:
+        assert img.size[0] > 600 and img.size[1] > 300
+    failures = sorted((out / 'fail').glob('*.png'))
+    failed = sum(round(r['runs'] * (1.0 - r['success_rate'])) for r in data['results'])
+    assert len(failures) == failed > 0
+    outcomes = ('timeout', 'unreachable', 'collision', 'reached')
+    for path in failures:
+        world, planner, outcome = path.stem.split('__')
+        assert planner in planner_names() and outcome in outcomes
+        assert any(world.startswith(f + '_') for f in FAMILIES)
+
+
+def test_nav_subgoal_variants_are_parameter_overrides():
+    assert NAV_VARIANTS == {'nav_subgoal-left': {'strategy': 'left'},
+                            'nav_subgoal-right': {'strategy': 'right'},
+                            'nav_subgoal-closer': {'strategy': 'closer'}}
+    assert planner_names()[:3] == list(NAV_VARIANTS)
+
+
+def record(expected, outcome, path=10.0, optimum=5.0, contacts=0, ms=(1.0,)):
+    return RunRecord(planner='p', family='f', case_id='c', expected=expected, outcome=outcome,
+                     reason='', path_length_m=path, time_s=2.0 * path, optimum_m=optimum,
+                     max_speed_mps=0.5, contacts=contacts, cycles=len(ms),
+                     planner_ms=np.asarray(ms, dtype=np.float32))
+
+
+def test_the_report_counts_and_ratios_on_known_records():
+    runs = [record('reached', 'reached', 6.0), record('reached', 'reached', 7.0),
+            record('reached', 'timeout'), record('reached', 'unreachable'),
+            record('unreachable', 'unreachable', ms=(1.0, 3.0)),
+            record('reached', 'collision', contacts=1)]
+    row = summarise(runs, 'p', 'f')
+    assert row['runs'] == 6 and row['success_rate'] == pytest.approx(3 / 6)
+    assert (row['collisions'], row['unreachable_correct'], row['false_unreachable'],
+            row['timeouts']) == (1, 1, 1, 1)
+    # Reachable runs: ratios 1.2, 1.4, inf, inf, inf -> median inf; the successes' ratios lead.
+    assert math.isinf(row['path_ratio_median']) and math.isinf(row['path_ratio_p90'])
+    row = summarise(runs[:3], 'p', 'f')
+    assert row['path_ratio_median'] == pytest.approx(1.4)
+    assert row['time_ratio_median'] == pytest.approx(7.0 * 2.0 * 0.5 / 5.0)
+    assert json_report([summarise(runs, 'p', 'f')])['results'][0]['path_ratio_median'] is None
+    assert quantile([1.0, 2.0, 3.0], 0.5) == 2.0 and quantile([1.0, math.inf], 0.5) == math.inf
+
+
+def test_worlds_dir_adds_user_worlds_labelled_like_generated_ones(tmp_path):
+    for name in ('passage_wide', 'enclosed_goal', 'maze'):
+        data = yaml.safe_load((WORLDS / f'{name}.yaml').read_text())
+        if 'image' in data:
+            data['image'] = str(WORLDS / data['image'])
+        (tmp_path / f'{name}.yaml').write_text(yaml.safe_dump(data))
+    (tmp_path / 'broken.yaml').write_text('bounds: [0, 0]\n')
+    cases, families, skipped = load_user_cases(tmp_path)
+    by = {c.kind: c for c in cases}
+    assert by['passage_wide'].expected == 'reached' and math.isfinite(by['passage_wide']
+                                                                      .optimum_m)
+    assert by['enclosed_goal'].expected == 'unreachable'
+    assert by['maze'].world.grid is not None
+    assert any(line.startswith('broken.yaml') for line in skipped)
+    result = run_suite(SuiteConfig(families=[], planners=['grid_replanner'], jobs=1,
+                                   extra_cases=[by['enclosed_goal']], extra_families=families,
+                                   progress=False))
+    assert [r.family for r in result.records] == ['worlds']
+    assert result.records[0].outcome == 'unreachable'
+
+
+def test_bad_bench_options_exit_2(capsys):
+    assert main(['bench', '--jobs', '-1']) == 2
+    assert 'error' in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(['bench', '--planners', 'nonsense'])
