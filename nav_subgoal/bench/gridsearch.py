@@ -151,6 +151,27 @@ def smooth(cells: np.ndarray, free: np.ndarray, *, window: int = 256) -> np.ndar
     return cells[kept]
 
 
+def shortest_cells(free: np.ndarray, sources_rc: np.ndarray, targets_rc: np.ndarray, *,
+                   corner_cutting: bool = False, stop_early: bool = False,
+                   window: int = 256) -> np.ndarray | None:
+    """Return the smoothed shortest path (K, 2 cells) from the sources to the nearest target.
+
+    None when a side is empty or no target is reached. ``stop_early`` ends the search at the
+    first target settled (the path is the same; the other distances are not needed).
+    """
+    if not len(sources_rc) or not len(targets_rc):
+        return None
+    dist = dial_dijkstra(free, sources_rc, corner_cutting=corner_cutting,
+                         stop_rc=targets_rc if stop_early else None)
+    d = dist[targets_rc[:, 0], targets_rc[:, 1]]
+    if not np.isfinite(d).any():
+        return None
+    cells = descend(dist, free, targets_rc[int(np.argmin(d))], corner_cutting=corner_cutting)
+    if cells is None:
+        return None
+    return smooth(cells[::-1], free, window=window)
+
+
 def path_length(points: np.ndarray) -> float:
     """Return the length of a polyline (K, 2)."""
     points = np.asarray(points, dtype=float).reshape(-1, 2)

@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from nav_subgoal.bench.gridsearch import descend, dial_dijkstra, path_length, smooth
+from nav_subgoal.bench.gridsearch import dial_dijkstra, path_length, shortest_cells
 from nav_subgoal.sim.world import World
 
 REACHABLE, UNREACHABLE, AMBIGUOUS = 'reachable', 'unreachable', 'ambiguous'
@@ -98,18 +98,8 @@ def _grid_path(grid: FineGrid, free: np.ndarray, start_xy, targets: np.ndarray, 
                corner_cutting: bool = False) -> np.ndarray | None:
     """Return the shortest smoothed path (K, 2) from start_xy to the nearest target cell."""
     sources = grid.near_cells(start_xy, grid.resolution_m, free)
-    if not len(sources) or not len(targets):
-        return None
-    dist = dial_dijkstra(free, sources, corner_cutting=corner_cutting)
-    d = dist[targets[:, 0], targets[:, 1]]
-    if not np.isfinite(d).any():
-        return None
-    best = targets[int(np.argmin(d))]
-    cells = descend(dist, free, best, corner_cutting=corner_cutting)
-    if cells is None:
-        return None
-    cells = smooth(cells[::-1], free)
-    return grid.centres(cells)
+    cells = shortest_cells(free, sources, targets, corner_cutting=corner_cutting)
+    return None if cells is None else grid.centres(cells)
 
 
 def shortest_path(world: World, start_xy, goal_xy, *, radius_m: float, tolerance_m: float,

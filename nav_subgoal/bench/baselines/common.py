@@ -14,14 +14,8 @@ import numpy as np
 
 from nav_subgoal.planner.controller import limit, STOP
 from nav_subgoal.planner.params import PlannerParams
-from nav_subgoal.planner.types import (
-    LaserScan,
-    Mode,
-    NavigatorOutput,
-    Pose2D,
-    VelocityCommand,
-    wrap_angle,
-)
+from nav_subgoal.planner.types import LaserScan, Mode, NavigatorOutput, Pose2D
+from nav_subgoal.planner.types import VelocityCommand, wrap_angle
 
 TURN_GAIN = 2.5              # 1/s, yaw rate per radian of heading error
 DRIVE_CONE_RAD = math.pi / 3  # beyond this heading error the robot turns in place

@@ -32,7 +32,7 @@ from nav_subgoal.bench.baselines.common import (
     heading_command,
     ScanPoints,
 )
-from nav_subgoal.bench.gridsearch import descend, dial_dijkstra, segments_visible, smooth
+from nav_subgoal.bench.gridsearch import segments_visible, shortest_cells
 from nav_subgoal.planner.controller import limit
 from nav_subgoal.planner.types import Mode, NavigatorOutput, Pose2D, VelocityCommand, wrap_angle
 
@@ -159,16 +159,10 @@ class GridReplanner(Baseline):
         goal = self._cells(self._goal)[0]
         sources = self._near_free(start, free, 3)
         targets = self._near_free(goal, free, max(1, int(self.params.goal_tolerance_m / CELL_M)))
-        if not len(sources) or not len(targets):
-            return None
-        dist = dial_dijkstra(free, sources, stop_rc=targets)
-        d = dist[targets[:, 0], targets[:, 1]]
-        if not np.isfinite(d).any():
-            return None
-        cells = descend(dist, free, targets[int(np.argmin(d))])
+        cells = shortest_cells(free, sources, targets, stop_early=True,
+                               window=SMOOTH_WINDOW_CELLS)
         if cells is None:
             return None
-        cells = smooth(cells[::-1], free, window=SMOOTH_WINDOW_CELLS)
         path = self._centres(cells)
         return np.concatenate([c[None, :], path])
 
