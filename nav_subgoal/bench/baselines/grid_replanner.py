@@ -16,7 +16,8 @@
   inflated grid, then any-angle smoothing. It re-plans when a cell on the remaining path
   becomes blocked, when there is no path yet, and every REPLAN_PERIOD_S.
 - **Track.** Pure pursuit on the path at the same speed and acceleration limits, turning in
-  place when the path point lies more than 60 deg off the heading.
+  place when the path point lies more than 60 deg off the heading, and braking so as to stop
+  before a return straight ahead (the collision check of a regulated pure pursuit).
 - **Verdict.** No path for NO_PATH_PATIENCE_S in a row (turning in place meanwhile, to look
   round): the goal is unreachable on what was seen.
 """
@@ -29,8 +30,10 @@ import numpy as np
 from nav_subgoal.bench.baselines.common import (
     Baseline,
     DRIVE_CONE_RAD,
+    free_distance,
     heading_command,
     ScanPoints,
+    TURN_GAIN,
 )
 from nav_subgoal.bench.gridsearch import segments_visible, shortest_cells
 from nav_subgoal.planner.controller import limit
@@ -210,14 +213,21 @@ class GridReplanner(Baseline):
         else:
             # Pure pursuit: curvature 2 sin(alpha) / L at the look-ahead point.
             look = max(float(np.hypot(*(target - c))), 1e-3)
+            # The collision check of a regulated pure pursuit: stop before the body (plus half
+            # the clearance) would touch a return straight ahead.
+            ahead = np.array([math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)])
+            room = free_distance(sp.points_xy, c, ahead,
+                                 p.body_radius_m + 0.5 * p.safety_clearance_m, 2.0)
             v = min(p.max_linear_speed_mps,
-                    math.sqrt(2.0 * p.max_linear_accel_mps2 * max(remaining, 0.0)))
+                    math.sqrt(2.0 * p.max_linear_accel_mps2 * max(min(remaining, room), 0.0)))
             if dt_s > 0:
                 v = min(v, d_goal / dt_s)
             w = v * 2.0 * math.sin(alpha) / look
             if abs(w) > p.max_angular_speed_radps:
                 v *= p.max_angular_speed_radps / abs(w)
                 w = math.copysign(p.max_angular_speed_radps, w)
+            if room <= 0.0:       # blocked straight ahead: turn toward the path in place
+                v, w = 0.0, TURN_GAIN * alpha
             command = limit(VelocityCommand(v, w), self._command, p, dt_s)
         return self.output(command, target, self._draw)
 
