@@ -24,6 +24,14 @@ planner_node:
     stall_timeout_s: 15.0     # no motion and no change of d(C, G) for this long: a stall
     side_hysteresis_m: 0.2    # 'closer': the held side wins unless the other is this much closer
     max_reversals: 2          # reversals of the following direction per run (an integer)
+    # Remembered obstacle field and safe subgoal graph (planning over everything seen).
+    memory: false             # true: plan over everything seen (README: memory mode)
+    memory_replan_s: 2.0      # memory mode: re-plan the chain at least this often, s
+    memory_spacing_factor: 0.125  # thinning cell = factor * r
+    memory_radius_m: 50.0
+    memory_max_points: 200000     # an integer
+    memory_corner_step_rad: 0.35
+    memory_edge_max_m: 8.0
     # Laser mount: pose of the scan's frame in base_link.
     laser_x_m: 0.0
     laser_y_m: 0.0

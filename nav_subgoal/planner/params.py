@@ -48,6 +48,22 @@ class PlannerParams:
     stall_timeout_s: float = 15.0
     side_hysteresis_m: float = 0.2
     max_reversals: int = 2
+    # memory True: plan over everything seen (issue 12), a remembered obstacle field and a
+    # safe subgoal graph; False: the paper's memoryless Alg. 3. The chain is re-planned when its
+    # first segment becomes unsafe, when new points spoil it, and every memory_replan_s.
+    memory: bool = False
+    memory_replan_s: float = 2.0
+    # The remembered obstacle field and the safe subgoal graph (planner/obstacle_memory.py,
+    # planner/subgoal_graph.py). Thinning cell = memory_spacing_factor * r: 1/8 keeps every
+    # seen return within sqrt(2) r / 8 = 0.18 r of its cell's remembered point, far below
+    # rho = 2 r (eq. 4 joins the remembered points as it joins a scan's).
+    memory_spacing_factor: float = 0.125
+    memory_radius_m: float = 50.0          # points farther from C than this are forgotten
+    memory_max_points: int = 200_000       # at most this many remembered points (the farthest go)
+    # A boundary that turns convexly gets a subgoal node every this much turning (Sec. 5 exits
+    # around corners and round obstacles).
+    memory_corner_step_rad: float = 0.35
+    memory_edge_max_m: float = 8.0         # longest node-to-node edge tried first by the search
     # Mounting pose of the laser on the robot (base_link), as in Sec. 8 (off-centre sensor).
     laser_x_m: float = 0.0
     laser_y_m: float = 0.0
@@ -66,10 +82,19 @@ class PlannerParams:
         """Return the partition constant rho (eq. 5)."""
         return self.rho_factor * self.effective_radius_m
 
+    @property
+    def memory_spacing_m(self) -> float:
+        """Return the thinning cell of the remembered obstacle field (one point per cell)."""
+        return self.memory_spacing_factor * self.effective_radius_m
+
     def validate(self) -> None:
         """Raise ParameterError naming the first invalid parameter."""
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == 'memory':
+                if not isinstance(value, bool):
+                    raise ParameterError(f.name, f'must be true or false, got {value!r}')
+                continue
             if f.name == 'strategy':
                 if value not in STRATEGIES:
                     raise ParameterError(f.name, f'must be one of {", ".join(STRATEGIES)}, '
@@ -83,7 +108,8 @@ class PlannerParams:
                     'subgoal_tolerance_m', 'max_linear_speed_mps', 'max_angular_speed_radps',
                     'max_linear_accel_mps2', 'max_angular_accel_radps2',
                     'heading_tolerance_rad', 'progress_margin_m', 'progress_timeout_s',
-                    'stall_timeout_s')
+                    'stall_timeout_s', 'memory_replan_s', 'memory_spacing_factor',
+                    'memory_radius_m', 'memory_corner_step_rad', 'memory_edge_max_m')
         for name in positive:
             if getattr(self, name) <= 0.0:
                 raise ParameterError(name, f'must be > 0, got {getattr(self, name)!r}')
@@ -94,6 +120,15 @@ class PlannerParams:
         if int(self.max_reversals) != self.max_reversals:
             raise ParameterError('max_reversals', f'must be a whole number, got '
                                                   f'{self.max_reversals!r}')
+        if not isinstance(self.memory_max_points, int) or self.memory_max_points < 1:
+            raise ParameterError('memory_max_points',
+                                 f'must be an integer >= 1, got {self.memory_max_points!r}')
+        if self.memory_spacing_factor > 0.5 * self.rho_factor:
+            raise ParameterError('memory_spacing_factor',
+                                 f'must be <= rho_factor / 2 ({0.5 * self.rho_factor:g}): the '
+                                 f'thinning cell must stay well below rho')
+        if self.memory_corner_step_rad > math.pi / 2:
+            raise ParameterError('memory_corner_step_rad', 'must be <= pi/2')
         if self.heading_tolerance_rad >= math.pi / 2:
             raise ParameterError('heading_tolerance_rad', 'must be < pi/2')
         if self.exit_clearance_m >= self.effective_radius_m:

@@ -59,6 +59,19 @@ FIELD_DOCS: dict[str, tuple[str, tuple[float, float] | None]] = {
                           'closer to the goal, m.', (0.0, 100.0)),
     'max_reversals': ('Reversals of the boundary-following direction allowed per run.',
                       (0, 100)),
+    'memory': ("Plan over everything seen (a remembered obstacle field and a safe subgoal "
+               "graph); false: the paper's memoryless Alg. 3.", None),
+    'memory_replan_s': ('Memory mode: re-plan the chain at least this often, s.', (0.05, 3600.0)),
+    'memory_spacing_factor': ('Remembered obstacle field: thinning cell = factor * r (one point '
+                              'per cell; <= rho_factor / 2).', (0.01, 10.0)),
+    'memory_radius_m': ('Remembered points farther than this from the robot are forgotten, m.',
+                        (0.1, 1.0e6)),
+    'memory_max_points': ('At most this many remembered points (the farthest are forgotten).',
+                          (1, 100_000_000)),
+    'memory_corner_step_rad': ('Subgoal graph: a node every this much convex turning of a '
+                               'boundary, rad.', (0.01, math.pi / 2)),
+    'memory_edge_max_m': ('Subgoal graph: longest node-to-node edge tried first (all are tried '
+                          'before a goal is called unreachable), m.', (0.1, 1.0e6)),
     'laser_x_m': ('Laser mount: x of the laser frame in base_link, m.', (-10.0, 10.0)),
     'laser_y_m': ('Laser mount: y of the laser frame in base_link, m.', (-10.0, 10.0)),
     'laser_yaw_rad': ('Laser mount: yaw of the laser frame in base_link, rad.',
