@@ -11,7 +11,8 @@ from nav_subgoal.bench.baselines.tangent_bug import TangentBug
 from nav_subgoal.bench.worlds import rectangle, thick_segment
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.types import LaserScan, Mode, Pose2D
-from nav_subgoal.sim.laser import LaserModel, LaserSettings
+from nav_subgoal.sim.laser import LaserModel
+from nav_subgoal.sim.laser_settings import LaserSettings
 from nav_subgoal.sim.runner import run_closed_loop
 from nav_subgoal.sim.world import World
 

@@ -25,7 +25,7 @@ from nav_subgoal.bench.records import RunRecord, SuiteResult
 from nav_subgoal.bench.report import plot_failure
 from nav_subgoal.bench.worlds import BenchCase, Family, FAMILIES, generate_case, suite_plan
 from nav_subgoal.planner.params import PlannerParams
-from nav_subgoal.sim.laser import LaserSettings
+from nav_subgoal.sim.laser_settings import LaserSettings
 from nav_subgoal.sim.runner import RunResult, run_closed_loop
 
 # The nav_subgoal variants: PlannerParams overrides, one line each.

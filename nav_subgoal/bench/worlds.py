@@ -37,7 +37,7 @@ import numpy as np
 
 from nav_subgoal.bench.optimum import ground_truth, GroundTruth, REACHABLE, UNREACHABLE
 from nav_subgoal.planner.types import Pose2D
-from nav_subgoal.sim.laser import LaserSettings
+from nav_subgoal.sim.laser_settings import LaserSettings
 from nav_subgoal.sim.world import OccupancyGrid, World
 
 MAX_ATTEMPTS = 40          # draws per world before the generator gives up
