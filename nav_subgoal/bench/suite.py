@@ -25,7 +25,7 @@ from nav_subgoal.bench.records import RunRecord, SuiteResult
 from nav_subgoal.bench.report import plot_failure
 from nav_subgoal.bench.worlds import BenchCase, Family, FAMILIES, generate_case, suite_plan
 from nav_subgoal.planner.params import PlannerParams
-from nav_subgoal.sim.laser import LaserSettings
+from nav_subgoal.sim.laser_settings import LaserSettings
 from nav_subgoal.sim.runner import RunResult, run_closed_loop
 
 # The nav_subgoal variants: PlannerParams overrides, one line each.
@@ -33,6 +33,7 @@ NAV_VARIANTS: dict[str, dict] = {
     'nav_subgoal-left': {'strategy': 'left'},
     'nav_subgoal-right': {'strategy': 'right'},
     'nav_subgoal-closer': {'strategy': 'closer'},
+    'nav_subgoal-memory': {'memory': True},
 }
 
 
@@ -69,7 +70,7 @@ def run_case(case: BenchCase, fam: Family, planner: str, *,
                        path_length_m=result.path_length_m, time_s=result.time_s,
                        optimum_m=case.optimum_m, max_speed_mps=params.max_linear_speed_mps,
                        contacts=result.contacts, cycles=result.cycles,
-                       planner_ms=result.planner_ms)
+                       planner_ms=result.planner_ms, cpu_s=result.cpu_s)
     return record, (result if keep_result else None)
 
 
