@@ -14,6 +14,7 @@ from nav_subgoal.bench.suite import NAV_VARIANTS, planner_names, run_suite, Suit
 from nav_subgoal.bench.userworlds import load_user_cases
 from nav_subgoal.bench.worlds import FAMILIES
 from nav_subgoal.cli import main
+from nav_subgoal.planner.params import PlannerParams
 
 WORLDS = Path(__file__).resolve().parents[1] / 'config' / 'worlds'
 
@@ -70,8 +71,11 @@ def test_quick_bench_json_png_and_failure_plots(quick):
 def test_nav_subgoal_variants_are_parameter_overrides():
     assert NAV_VARIANTS == {'nav_subgoal-left': {'strategy': 'left'},
                             'nav_subgoal-right': {'strategy': 'right'},
-                            'nav_subgoal-closer': {'strategy': 'closer'}}
-    assert planner_names()[:3] == list(NAV_VARIANTS)
+                            'nav_subgoal-closer': {'strategy': 'closer'},
+                            'nav_subgoal-memory': {'memory': True}}
+    assert planner_names()[:4] == list(NAV_VARIANTS)
+    for overrides in NAV_VARIANTS.values():                 # each one is valid PlannerParams
+        PlannerParams().with_changes(**overrides)
 
 
 def record(expected, outcome, path=10.0, optimum=5.0, contacts=0, ms=(1.0,)):
