@@ -7,7 +7,9 @@ Every world is one of the bench's seeded families (nav_subgoal.bench.worlds, lab
 optimum planner), run closed loop with the family's robot, laser, speed and time limit, but
 with a noisy laser: Gaussian range noise sigma, dropouts (NaN) and spurious short returns (a
 reading uniform between min_range and the true range, as dust or a mixed pixel gives). The
-planner is told the noise (``range_noise_sigma_m`` = sigma); the strategy cycles through
+planner is told the noise (``range_noise_sigma_m`` = sigma) and, when there are spurious
+returns, filters lone returns (``speckle_filter``), as a user of such a scanner would set it; the
+strategy cycles through
 left, right and closer with the seed. The defaults make 10 families x 6 worlds x 3 sigmas x 3
 seeds = 540 runs. Printed: per family and per sigma, the runs, the contacts (the body touching
 an obstacle: must be 0), the reached rate on reachable worlds, the correct-unreachable rate on
@@ -76,7 +78,8 @@ def run_noisy(run: NoisyRun, suite_seed: int = 0) -> Outcome:
     fam = FAMILIES[run.family]
     strategy = STRATEGIES[run.seed % len(STRATEGIES)]
     params = case_params(case, fam).with_changes(strategy=strategy,
-                                                 range_noise_sigma_m=run.sigma_m)
+                                                 range_noise_sigma_m=run.sigma_m,
+                                                 speckle_filter=run.spurious > 0.0)
     laser = LaserSettings(**{**fam.laser, **case.world.laser, 'noise_sigma_m': run.sigma_m,
                              'dropout_prob': run.dropout, 'spurious_prob': run.spurious})
     seed = (case.noise_seed + 7919 * run.seed + int(run.sigma_m * 1e4)) % 2 ** 31

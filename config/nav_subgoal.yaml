@@ -25,6 +25,7 @@ planner_node:
     side_hysteresis_m: 0.2    # 'closer': the held side wins unless the other is this much closer
     max_reversals: 2          # reversals of the following direction per run (an integer)
     # Remembered obstacle field and safe subgoal graph (planning over everything seen).
+    speckle_filter: false     # true: lone returns (dust, reflections) are no obstacle points
     memory: false             # true: plan over everything seen (README: memory mode)
     memory_replan_s: 2.0      # memory mode: re-plan the chain at least this often, s
     memory_spacing_factor: 0.125  # thinning cell = factor * r

@@ -268,3 +268,36 @@ def test_boundary_exit_is_well_defined_across_the_minus_pi_bearing():
     left = boundary_exits(opf, obf, P, np.zeros(2), 0)[0]
     assert left.exit_xy[1] < -0.1   # counter-clockwise of the points behind C is -y
     assert segment_is_safe(opf, P, np.zeros(2), left.exit_xy)
+
+
+def test_the_speckle_filter_drops_lone_returns_and_keeps_what_two_beams_see():
+    from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
+    beams = 360
+    ranges = np.full(beams, 3.0)                       # a ring of wall 3 m round the robot
+    ranges[100] = 0.5                                  # a lone spurious return
+    ranges[200:202] = 0.11                             # something real, close: two beams
+    scan = LaserScan(-math.pi, 2 * math.pi / beams, 0.05, 8.0, ranges)
+    plain = build_obstacle_point_field(scan, Pose2D(), P)
+    filtered = build_obstacle_point_field(scan, Pose2D(), P.with_changes(speckle_filter=True))
+    assert plain.size == beams and filtered.size == beams - 1
+    assert 100 not in filtered.beam_index and {200, 201} <= set(filtered.beam_index)
+    far_pole = ranges.copy()
+    far_pole[:] = np.inf
+    far_pole[50] = 4.0                                 # one beam on a pole far away
+    lone = build_obstacle_point_field(LaserScan(-math.pi, 2 * math.pi / beams, 0.05, 8.0,
+                                                far_pole), Pose2D(),
+                                      P.with_changes(speckle_filter=True))
+    assert lone.size == 0                              # dropped: nearer beams will resolve it
+
+
+def test_a_lone_return_inside_r_is_no_contact_two_are():
+    from nav_subgoal.planner.obstacle_points import build_obstacle_point_field, contact_points
+    beams = 360
+    ranges = np.full(beams, 3.0)
+    ranges[100] = 0.08                                 # inside r = 0.13, one beam
+    scan = LaserScan(-math.pi, 2 * math.pi / beams, 0.05, 8.0, ranges)
+    assert contact_points(build_obstacle_point_field(scan, Pose2D(), P), P) is None
+    ranges[101] = 0.081
+    both = contact_points(build_obstacle_point_field(LaserScan(
+        -math.pi, 2 * math.pi / beams, 0.05, 8.0, ranges), Pose2D(), P), P)
+    assert both is not None and both.sum() == 2

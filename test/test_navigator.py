@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scenes import box, cast, clearance, drive, integrate, polyline
 
-from nav_subgoal.planner.navigator import BLIND_REASON, Navigator
+from nav_subgoal.planner.navigator import BLIND_REASON, Navigator, VERDICT_SCANS
 from nav_subgoal.planner.obstacle_points import ScanError
 from nav_subgoal.planner.params import ParameterError, PlannerParams
 from nav_subgoal.planner.types import LaserScan, Mode, Pose2D, VelocityCommand
@@ -84,13 +84,15 @@ def test_enclosed_goal_is_reported_unreachable(strategy):
     assert lap_m > 8.0               # at least the 2 m x 2 m box's perimeter: a whole lap
 
 
-def test_goal_inside_an_obstacles_expanded_circle_is_unreachable_at_once():
+def test_goal_inside_an_obstacles_expanded_circle_is_unreachable_once_the_scans_agree():
     wall = polyline((2.0, -1.0), (2.0, 1.0))
     nav = Navigator(PlannerParams())
     nav.set_goal(2.05, 0.0)
-    out = nav.step(cast(Pose2D(), wall), Pose2D(), 0.1)
-    assert out.mode is Mode.UNREACHABLE and 'inside' in out.reason
-    assert out.command.is_zero
+    outs = [nav.step(cast(Pose2D(), wall), Pose2D(), 0.1) for _ in range(VERDICT_SCANS)]
+    assert all(o.mode is not Mode.UNREACHABLE and 'looking again' in o.reason
+               and o.command.is_zero for o in outs[:-1])
+    assert outs[-1].mode is Mode.UNREACHABLE and 'inside' in outs[-1].reason
+    assert outs[-1].command.is_zero
 
 
 def test_closed_blocking_set_is_unreachable():
@@ -99,7 +101,8 @@ def test_closed_blocking_set_is_unreachable():
                                      np.linspace(0, 2 * math.pi, 60)[1:])]) * 0.5
     nav = Navigator(PlannerParams())
     nav.set_goal(3.0, 0.0)
-    out = nav.step(cast(Pose2D(), ring), Pose2D(), 0.1)
+    for _ in range(VERDICT_SCANS):
+        out = nav.step(cast(Pose2D(), ring), Pose2D(), 0.1)
     assert out.mode is Mode.UNREACHABLE and 'closed' in out.reason
 
 

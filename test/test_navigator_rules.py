@@ -12,7 +12,7 @@ from scenes import cast, drive, polyline
 
 from nav_subgoal.planner.episode import FollowingEpisode, FULL_TURN_RAD, ProgressWatch
 from nav_subgoal.planner.exits import LEFT
-from nav_subgoal.planner.navigator import Navigator
+from nav_subgoal.planner.navigator import Navigator, VERDICT_SCANS
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.types import Mode, Pose2D
 from nav_subgoal.sim.runner import laser_for_world, params_for_world, run_closed_loop
@@ -203,7 +203,8 @@ def test_a_gap_too_narrow_even_with_u_zero_is_a_proven_verdict():
     nav.set_goal(6.0, 0.0)
     room = ring_with_gap(3.0, 2)                       # 2 R sin(2 delta) = 1.45 r
     assert 2 * 3.0 * math.sin(2 * DELTA) < 1.5 * r
-    out = nav.step(cast(Pose2D(), room, beams=BEAMS), Pose2D(), 0.1)
+    for _ in range(VERDICT_SCANS):
+        out = nav.step(cast(Pose2D(), room, beams=BEAMS), Pose2D(), 0.1)
     assert out.mode is Mode.UNREACHABLE and 'even with every u_i = 0' in out.reason
 
 
@@ -227,3 +228,17 @@ def test_stress_worlds_end_right(name, expected, strategy):
     assert result.outcome == expected and result.contacts == 0, result.summary_line()
     if expected == 'unreachable':
         assert 'went round the goal' in result.reason
+
+
+def test_a_verdict_needs_scans_that_agree_a_phantom_return_is_no_proof():
+    # a ring of returns round the robot on one scan (phantoms), open space on the next
+    a = np.linspace(0.0, 2 * math.pi, 200)
+    ring = polyline(*zip(0.6 * np.cos(a), 0.6 * np.sin(a)))
+    nav = Navigator(PlannerParams())
+    nav.set_goal(3.0, 0.0)
+    for k in range(3 * VERDICT_SCANS):
+        phantom = k % 2 == 0
+        out = nav.step(cast(Pose2D(), ring if phantom else np.zeros((0, 2, 2))), Pose2D(), 0.1)
+        assert out.mode is not Mode.UNREACHABLE
+        if phantom:
+            assert 'looking again (1 of' in out.reason and out.command.is_zero

@@ -79,6 +79,10 @@ RECOVERY_TURN_GAIN = 2.5            # 1/s, yaw rate per radian while turning awa
 # BACK_AND_FORTH_RADII r apart, is the A, B, A of a pocket seen from alternate sides.
 BACK_AND_FORTH_RADII = 2.0
 APPROACH_BISECTIONS = 20    # resolution of the farthest safe point on an approach segment
+# An unreachable verdict drawn from what the scans show (a closed set, the goal inside a
+# circle, a wall of remembered points) must hold on this many scans in a row, the robot
+# standing still meanwhile: a phantom return of one scan is no proof.
+VERDICT_SCANS = 5
 # The separation proof gathers the points into cells of this many r (its discs shrink by half
 # a cell's diagonal: 0.82 r at 1/4).
 SEPARATION_CELL_RADII = 0.25
@@ -123,6 +127,7 @@ class Navigator:
         self._remembered = ObstacleMemory(params)
         self._graph = SubgoalGraph(self._remembered, params)
         self._clock_s = 0.0
+        self._cycle = 0                                  # scans processed with a goal
         self._command = STOP
         self._reset_run(Mode.IDLE, 'no goal')
 
@@ -202,6 +207,8 @@ class Navigator:
         self._chain_cells = np.zeros(0, dtype=np.int64)
         self._chain_time_s = -math.inf
         self._fallback_until_s = -math.inf
+        self._walled_off = False
+        self._verdict_scans, self._verdict_cycle = 0, -2
 
     @property
     def _d_min(self) -> float:
@@ -241,6 +248,7 @@ class Navigator:
         if not self._has_work:
             return self.stop_output(self._reason)
         self._clock_s += max(dt_s, 0.0)
+        self._cycle += 1
         return self._decide(opf, obf, pose, dt_s, update)
 
     @property
@@ -266,8 +274,8 @@ class Navigator:
         if self._mode is Mode.CONTACT:
             self._mode = self._resume_mode   # re-plan, from the last plan's OPAS (Step 5)
         if self._goal_inside(opf, d):
-            return self._finish(Mode.UNREACHABLE, "the goal lies inside an obstacle's "
-                                'expanded circle', opf, obf, d)
+            return self._verdict("the goal lies inside an obstacle's expanded circle", opf,
+                                 obf, d)
         self._watch.update(c, d, self._clock_s, pose.yaw_rad)
         if p.memory and self._clock_s >= self._fallback_until_s:
             out = self._over_memory(opf, obf, c, d, pose, dt_s, update)
@@ -297,13 +305,13 @@ class Navigator:
             plan = self._replan(opf, obf, c, d, pose.yaw_rad)
             replanned = True
             if plan is None:
-                return self._finish(Mode.UNREACHABLE, self._reason, opf, obf, d)
+                return self._verdict(self._reason, opf, obf, d)
         elif self._mode is Mode.MOVING_TO_GOAL and self._no_progress():
             # Rule 1: the subgoals seemed closer, but d(C, G) did not really decrease.
             plan = self._replan(opf, obf, c, d, pose.yaw_rad, force_follow=True)
             replanned = True
             if plan is None:
-                return self._finish(Mode.UNREACHABLE, self._reason, opf, obf, d)
+                return self._verdict(self._reason, opf, obf, d)
         heading = math.atan2(plan.subgoal_xy[1] - c[1], plan.subgoal_xy[0] - c[0])
         seen = opf.in_view(heading, VIEW_MARGIN_RAD)
         if not seen and opf.blind_toward(heading, VIEW_MARGIN_RAD):
@@ -351,12 +359,15 @@ class Navigator:
             self._chain_time_s = self._clock_s
             plan = graph.plan(c, g, p, opf)
             if plan.goal_inside:
-                return self._finish(Mode.UNREACHABLE, "the goal lies inside a remembered "
-                                    "obstacle point's expanded circle", opf, obf, d)
+                self._chain = None
+                return self._verdict("the goal lies inside a remembered obstacle point's "
+                                     'expanded circle', opf, obf, d)
+            self._walled_off = False
             chain = plan.waypoints_xy if plan.found else self._no_chain(plan, opf, c)
             if chain is None:
-                if self._mode is Mode.UNREACHABLE:
-                    return self._finish(Mode.UNREACHABLE, self._reason, opf, obf, d)
+                if self._walled_off:
+                    self._chain = None
+                    return self._verdict(self._reason, opf, obf, d)
                 self._chain = None                              # Alg. 3 until a chain appears
                 self._fallback_until_s = self._clock_s + p.memory_replan_s
                 return None
@@ -410,7 +421,7 @@ class Navigator:
         points = np.vstack((self._remembered.points_xy, opf.points_xy))
         r = p.effective_radius_m
         if separated(points, r, c, g, SEPARATION_CELL_RADII * r):
-            self._mode = Mode.UNREACHABLE
+            self._walled_off = True
             self._say('no chain to the goal over everything seen, even with every u_i = 0: '
                       'the obstacles seen wall it off (a closed chain of overlapping r-discs '
                       'separates the robot from the goal)')
@@ -788,6 +799,19 @@ class Navigator:
         self._reason = 'a return lies closer than r: moving away'
         command = limit(command, self._command, p, dt_s)
         return self._output(command, opf, obf, d, False)
+
+    def _verdict(self, reason: str, opf, obf, d: float) -> NavigatorOutput:
+        """Rule 4: end the run as unreachable once VERDICT_SCANS scans in a row agree.
+
+        Until then the robot stands still and looks again, and the status says so.
+        """
+        agreed = self._verdict_scans + 1 if self._verdict_cycle == self._cycle - 1 else 1
+        self._verdict_scans, self._verdict_cycle = agreed, self._cycle
+        if agreed >= VERDICT_SCANS:
+            return self._finish(Mode.UNREACHABLE, reason, opf, obf, d)
+        self._plan = None
+        self._say(f'{reason}: looking again ({agreed} of {VERDICT_SCANS} scans agree)')
+        return self._output(limit(STOP, self._command, self._params, 0.0), opf, obf, d, False)
 
     def _say(self, reason: str) -> None:
         """Set the status reason for an event of this cycle (shown until the next re-plan)."""

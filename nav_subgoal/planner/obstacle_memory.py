@@ -37,7 +37,7 @@ import math
 
 import numpy as np
 
-from nav_subgoal.planner.obstacle_points import (_returns, ObstaclePointField, uncertainty,
+from nav_subgoal.planner.obstacle_points import (ObstaclePointField, scan_returns, uncertainty,
                                                  uncertainty_from_term)
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.types import LaserScan, Pose2D
@@ -340,7 +340,7 @@ class ObstacleMemory:
         """Ray clearing: remove the points both neighbouring beams passed beyond (see above)."""
         if self._keys.size == 0 or opf.beam_count < 2:
             return 0
-        ret = _returns(ranges, scan)
+        ret = scan_returns(ranges, scan)
         n, delta = ret.beam.size, ret.delta_rad
         # How far each counter-clockwise beam saw free space (REP 117).
         free = np.zeros(n)

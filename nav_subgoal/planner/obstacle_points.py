@@ -165,15 +165,35 @@ def contact_points(opf: ObstaclePointField, params: PlannerParams) -> np.ndarray
     """Return the mask of the returns in contact (closer to C than the contact radius), or None.
 
     Contact is |C O_i| < ``params.contact_radius_m``: r as the paper reads it, r - k sigma
-    with range noise (never less than the body radius). The navigator then stops planning and
-    moves away from these returns (recovery).
+    with range noise (never less than the body radius), for a return that a neighbouring beam
+    corroborates. The navigator then stops planning and moves away from these returns
+    (recovery).
     """
     if opf.size == 0:
         return None
     c = params.contact_radius_m
     if opf.distance_m.min() >= c:
         return None
-    return opf.distance_m < c
+    close = opf.distance_m < c
+    # A return this near is corroborated by a neighbouring beam's (eq. 4 joins them): at
+    # range r the beams are r delta apart (2 mm at r = 0.13 m, 400 beams), so anything real
+    # is hit by two; a lone one is a spurious return (dust, a reflection), not a contact.
+    # Remembered points (no beam of this scan) count as seen.
+    own = opf.beam_index >= 0
+    p, u, beam = opf.points_xy, opf.uncertainty_m, opf.beam_index
+    step = np.hypot(*(p[1:] - p[:-1]).T)
+    joined = (np.abs(np.diff(beam)) == 1) & (step < params.rho_m + u[1:] + u[:-1])
+    if opf.full_circle and opf.size > 1:
+        wrap = abs(int(beam[-1]) - int(beam[0])) == opf.beam_count - 1 and \
+            float(np.hypot(*(p[0] - p[-1]))) < params.rho_m + u[0] + u[-1]
+    else:
+        wrap = False
+    neighbour = np.zeros(opf.size, dtype=bool)
+    neighbour[1:] |= joined
+    neighbour[:-1] |= joined
+    neighbour[[0, -1]] |= wrap
+    close &= neighbour | ~own
+    return close if close.any() else None
 
 
 BLIND_RUN_BEAMS = 3   # invalid beams in a row that make a blind sector (single dropouts do not)
@@ -301,7 +321,7 @@ def _to_odom(r_i, cos_a, sin_a, cos_yaw, sin_yaw, offset_x, offset_y, center_x, 
 
 
 @dataclass(frozen=True)
-class _Returns:
+class ScanReturns:
     """A scan's (or a batch's) readings in ccw order, filtered by REP 117 (last axis)."""
 
     ranges: np.ndarray          # -inf replaced by range_min
@@ -313,12 +333,15 @@ class _Returns:
     unknown: np.ndarray | None  # invalid readings: NaN, finite below range_min (None: none)
 
 
-def _returns(ranges: np.ndarray, geometry: LaserScan) -> _Returns:
+def scan_returns(ranges: np.ndarray, geometry: LaserScan,
+             params: PlannerParams | None = None) -> ScanReturns:
     """Eq. 1's input: ccw order (a negative increment reversed) and the valid returns.
 
     REP 117: +inf is no return, -inf "too close", i.e. a point at range_min; a reading at or
     above range_max is the scanner's "no echo"; NaN and finite readings below range_min (0.0,
-    negative) are invalid. One scan or a batch (last axis).
+    negative) are invalid. With ``params.speckle_filter`` a return that neither neighbouring
+    beam's return joins (eq. 4) is a speckle and no obstacle point. One scan or a batch (last
+    axis).
     """
     n = ranges.shape[-1]
     inc = float(geometry.angle_increment_rad)
@@ -341,14 +364,42 @@ def _returns(ranges: np.ndarray, geometry: LaserScan) -> _Returns:
     if below.any():
         unknown = below if unknown is None else unknown | below
     valid = finite & (ranges >= geometry.range_min_m) & (ranges < geometry.range_max_m)
-    return _Returns(ranges, beam, angle_min, inc, full, valid, unknown)
+    if params is not None and params.speckle_filter:
+        valid &= ~speckles(ranges, valid, inc, full, params)
+    return ScanReturns(ranges, beam, angle_min, inc, full, valid, unknown)
+
+
+def speckles(ranges: np.ndarray, valid: np.ndarray, delta_rad: float, full_circle: bool,
+             params: PlannerParams) -> np.ndarray:
+    """Mark the valid returns that neither neighbouring beam's return joins (last axis, ccw).
+
+    Two returns of adjacent beams join when |O_i O_i+1| < rho + u_i + u_i+1 (eq. 4, with the
+    angular and noise terms of eq. 2; the distance by the law of cosines). A return that joins
+    neither neighbour is a lone point: dust, a reflection, a spurious echo, or an object
+    narrower than the beams are apart at its range (r_i delta), which nearer beams resolve.
+    """
+    r = np.where(valid, ranges, np.nan)
+    noise = params.range_noise_margin_m
+    cos_d = math.cos(delta_rad)
+    isolated = valid.copy()
+    for shift in (1, -1):
+        other = np.roll(r, shift, axis=-1)
+        if not full_circle:
+            edge = np.zeros(r.shape[-1], dtype=bool)
+            edge[0 if shift == 1 else -1] = True
+            other = np.where(edge, np.nan, other)
+        gap = np.sqrt(np.maximum(r * r + other * other - 2.0 * r * other * cos_d, 0.0))
+        limit = params.rho_m + (r + other) * delta_rad + 2.0 * noise
+        with np.errstate(invalid='ignore'):
+            isolated &= ~(gap < limit)
+    return isolated
 
 
 def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
                                params: PlannerParams) -> ObstaclePointField:
     """Build Omega (eq. 1-3) from a scan taken with the robot at ``pose`` (base_link in odom)."""
     check_scan(scan)
-    ret = _returns(np.asarray(scan.ranges_m, dtype=float), scan)
+    ret = scan_returns(np.asarray(scan.ranges_m, dtype=float), scan, params)
     n, angle_min, delta, full = ret.beam.size, ret.angle_min_rad, ret.delta_rad, ret.full_circle
     unknown_count = 0 if ret.unknown is None else int(ret.unknown.sum())
     blind = blind_beams(ret.unknown, full) if unknown_count >= BLIND_RUN_BEAMS else None
@@ -401,7 +452,7 @@ def obstacle_point_fields_flat(ranges_m: np.ndarray, geometry: LaserScan,
     if n != len(geometry.ranges_m):
         raise ScanError('shape', f'{n} beams per scan, but the geometry has '
                                  f'{len(geometry.ranges_m)}')
-    ret = _returns(ranges, geometry)
+    ret = scan_returns(ranges, geometry, params)
     ranges, beam, valid = ret.ranges, ret.beam, ret.valid
     angle_min, delta, full = ret.angle_min_rad, ret.delta_rad, ret.full_circle
     unknown_counts = np.zeros(m, dtype=int) if ret.unknown is None else \

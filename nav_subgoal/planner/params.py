@@ -5,6 +5,7 @@ from dataclasses import asdict, dataclass, fields, replace
 import math
 
 STRATEGIES = ('left', 'right', 'closer')  # Fig. 12 (a)-(c)
+BOOLEAN_FIELDS = ('memory', 'speckle_filter')
 # k of the noise margin k * sigma: a Gaussian range reading lies within 3 sigma of the truth
 # 99.73 % of the time, so that a surface the path keeps r + u_i from is read inside r by noise
 # alone in about one beam in 10^4 cycles near it (see PlannerParams.range_noise_margin_m).
@@ -62,6 +63,9 @@ class PlannerParams:
     # safe subgoal graph; False: the paper's memoryless Alg. 3. The chain is re-planned when its
     # first segment becomes unsafe, when new points spoil it, and every memory_replan_s.
     memory: bool = False
+    # True: a return that neither neighbouring beam's return joins (eq. 4) is a speckle (dust,
+    # a reflection) and no obstacle point; False: every valid return is one (the paper).
+    speckle_filter: bool = False
     memory_replan_s: float = 2.0
     # The remembered obstacle field and the safe subgoal graph (planner/obstacle_memory.py,
     # planner/subgoal_graph.py). Thinning cell = memory_spacing_factor * r: 1/8 keeps every
@@ -136,7 +140,7 @@ class PlannerParams:
         """Raise ParameterError naming the first invalid parameter."""
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name == 'memory':
+            if f.name in BOOLEAN_FIELDS:
                 if not isinstance(value, bool):
                     raise ParameterError(f.name, f'must be true or false, got {value!r}')
                 continue

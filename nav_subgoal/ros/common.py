@@ -62,6 +62,9 @@ FIELD_DOCS: dict[str, tuple[str, tuple[float, float] | None]] = {
                       (0, 100)),
     'memory': ("Plan over everything seen (a remembered obstacle field and a safe subgoal "
                "graph); false: the paper's memoryless Alg. 3.", None),
+    'speckle_filter': ("Drop a return that neither neighbouring beam's return joins (eq. 4): "
+                       'dust, reflections, spurious echoes; false: every return (the paper).',
+                       None),
     'memory_replan_s': ('Memory mode: re-plan the chain at least this often, s.', (0.05, 3600.0)),
     'memory_spacing_factor': ('Remembered obstacle field: thinning cell = factor * r (one point '
                               'per cell; <= rho_factor / 2).', (0.01, 10.0)),

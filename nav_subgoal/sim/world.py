@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.params import BOOLEAN_FIELDS, PlannerParams
 from nav_subgoal.planner.types import Pose2D
 from nav_subgoal.sim.laser_settings import LaserSettings
 
@@ -500,7 +500,7 @@ def _settings(path: Path, key: str, value, allowed: set[str]) -> dict:
         if name not in allowed:
             raise WorldError(path, f'{key}.{name}', f'unknown setting (known: '
                                                     f'{", ".join(sorted(allowed))})')
-        if name == 'memory':
+        if name in BOOLEAN_FIELDS:
             if not isinstance(item, bool):
                 raise WorldError(path, f'{key}.{name}', f'must be true or false, got {item!r}')
         elif name != 'strategy':
