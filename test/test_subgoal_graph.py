@@ -6,11 +6,11 @@ import pytest
 from scenes import box, cast, clearance, polyline
 
 from nav_subgoal.planner.boundaries import build_boundary_field
-from nav_subgoal.planner.obstacle_memory import ObstacleMemory
+from nav_subgoal.planner.obstacle_memory import lane_sq_distances, ObstacleMemory
 from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
 from nav_subgoal.planner.params import PlannerParams
-from nav_subgoal.planner.safety import segment_is_safe
-from nav_subgoal.planner.subgoal_graph import SubgoalGraph
+from nav_subgoal.planner.safety import lane_distances, segment_is_safe
+from nav_subgoal.planner.subgoal_graph import _Lanes, _Witnesses, SubgoalGraph, WITNESS_SLOTS
 from nav_subgoal.planner.types import Pose2D
 
 P = PlannerParams()                 # r = 0.13, epsilon = 0.02
@@ -186,24 +186,7 @@ def test_cached_lanes_follow_new_points():
 @pytest.mark.parametrize('seed', range(12))
 def test_every_edge_of_a_chain_is_safe_for_every_remembered_point(seed):
     """Property over random worlds: the chain is lane-safe against the whole memory."""
-    rng = np.random.default_rng(seed)
-    segs = []
-    for _ in range(6):
-        a = rng.uniform(-4.0, 4.0, 2)
-        b = a + rng.uniform(-2.0, 2.0, 2)
-        segs.append([a, b])
-    for _ in range(3):
-        c = rng.uniform(-3.0, 3.0, 2)
-        segs.extend(circle(c, rng.uniform(0.2, 0.6), sides=24))
-    segments = np.array(segs, dtype=float).reshape(-1, 2, 2)
-    free = []
-    while len(free) < 4:
-        p = rng.uniform(-5.0, 5.0, 2)
-        if clearance(p, segments) > R + 0.1:
-            free.append(p)
-    start, goal = free[0], free[1]
-    poses = [Pose2D(*free[2]), Pose2D(*free[3]), Pose2D(*start)]
-    memory, graph, opf = explore(segments, poses)
+    memory, graph, opf, start, goal, _ = random_world(seed)
     plan = graph.plan(start, goal, P, opf)
     if plan.found:
         assert_chain_safe(memory, start, plan, opf)
@@ -217,3 +200,169 @@ def test_every_edge_of_a_chain_is_safe_for_every_remembered_point(seed):
         d = np.hypot(nodes[:, None, 0] - memory.points_xy[None, :, 0],
                      nodes[:, None, 1] - memory.points_xy[None, :, 1])
         assert np.all(d >= R + memory.angular_m[None, :] - 1e-9)
+
+
+def random_scene(rng, walls, discs, span_m, disc_m, sides, free_span_m, free_count):
+    """Random walls (up to 2 m) and discs; free points at least r + 0.1 m from them."""
+    segs = []
+    for _ in range(walls):
+        a = rng.uniform(-span_m, span_m, 2)
+        segs.append([a, a + rng.uniform(-2.0, 2.0, 2)])
+    for _ in range(discs):
+        segs.extend(circle(rng.uniform(-3.0, 3.0, 2), rng.uniform(*disc_m), sides=sides))
+    segments = np.array(segs, dtype=float).reshape(-1, 2, 2)
+    free = []
+    while len(free) < free_count:
+        p = rng.uniform(-free_span_m, free_span_m, 2)
+        if clearance(p, segments) > R + 0.1:
+            free.append(p)
+    return segments, free
+
+
+def random_world(seed):
+    """Six random walls and three discs, a memory of three scans of them, C and G free."""
+    rng = np.random.default_rng(seed)
+    segments, free = random_scene(rng, 6, 3, 4.0, (0.2, 0.6), 24, 5.0, 4)
+    memory, graph, opf = explore(segments, [Pose2D(*free[2]), Pose2D(*free[3]),
+                                            Pose2D(*free[0])])
+    return memory, graph, opf, free[0], free[1], rng
+
+
+def reference_length(memory, graph, c, g, params, opf):
+    """Plain Dijkstra over every edge, each lane tested against every point (Sec. 3).
+
+    Node-to-node edges up to memory_edge_max_m first, then of any length (as plan()); lanes
+    from C also against C's scan; u_i of eq. 2 seen from C; nodes within the subgoal
+    tolerance of C left out.
+    """
+    r = params.effective_radius_m
+    field = memory.field(c, params)
+    o = field.points_xy
+    lim2 = np.maximum(r + field.uncertainty_m - 1e-9, 0.0) ** 2
+    scan_lim2 = np.maximum(r + opf.uncertainty_m - 1e-9, 0.0) ** 2
+    nodes = graph.nodes_xy
+    nodes = nodes[np.hypot(*(nodes - c).T) > params.subgoal_tolerance_m]
+    pts = np.vstack((nodes, c, g))
+    m = len(nodes)
+    start, goal = m, m + 1
+
+    def safe_from(i):
+        """Whether the lane from pts[i] to every pts[k] is safe (brute force)."""
+        a = pts[i]
+        ab = pts - a                                       # (K, 2)
+        ok = np.ones(len(pts), dtype=bool)
+        for q, l2 in ((o, lim2), (opf.points_xy, scan_lim2) if i == start else (o[:0], [])):
+            if len(q) == 0:
+                continue
+            ap = q - a                                     # (P, 2)
+            len2 = np.maximum((ab ** 2).sum(axis=1), 1e-300)
+            t = np.clip(ap @ ab.T / len2, 0.0, 1.0)        # (P, K)
+            d2 = (ap[:, None, 0] - t * ab[None, :, 0]) ** 2 + \
+                (ap[:, None, 1] - t * ab[None, :, 1]) ** 2
+            ok &= ~(d2 < np.asarray(l2)[:, None]).any(axis=0)
+        return ok
+
+    for limit in (params.memory_edge_max_m, math.inf):
+        dist = np.full(m + 2, np.inf)
+        dist[start] = 0.0
+        done = np.zeros(m + 2, dtype=bool)
+        while True:
+            n = int(np.argmin(np.where(done, np.inf, dist)))
+            if done[n] or not np.isfinite(dist[n]):
+                break
+            done[n] = True
+            if n == goal:
+                return dist[goal]
+            d = np.hypot(*(pts - pts[n]).T)
+            allowed = ~done & safe_from(n)
+            if n != start:
+                allowed[:m] &= d[:m] <= limit
+            dist = np.where(allowed, np.minimum(dist, dist[n] + d), dist)
+    return math.inf
+
+
+def cluttered_world(seed):
+    """Ten walls and three discs in an 8 m square, seen from three poses, then from C."""
+    segments, free = random_scene(np.random.default_rng(seed), 10, 3, 3.5, (0.2, 0.4), 16,
+                                  4.0, 4)
+    memory, graph, opf = explore(segments, [Pose2D(*f) for f in free[1:] + free[:1]],
+                                 beams=360)
+    return memory, graph, opf, free[0]
+
+
+@pytest.mark.parametrize('seed', [6, 7, 8])
+def test_the_chain_is_the_shortest_of_a_brute_force_search(seed):
+    """plan() against Dijkstra with every lane tested against every point, three goals.
+
+    Edges of at most 2 m first, so that both passes of plan() are used.
+    """
+    params = P.with_changes(memory_edge_max_m=2.0)
+    memory, graph, opf, start = cluttered_world(seed)
+    checked = 0
+    for g in (-start, start * [1.0, -1.0], start * [-1.0, 1.0]):
+        if not np.all(np.hypot(*(memory.points_xy - g).T) > R + 0.1):
+            continue
+        plan = graph.plan(start, g, params, opf)
+        expected = reference_length(memory, graph, start, g, params, opf)
+        assert plan.found == math.isfinite(expected)
+        if plan.found:
+            assert plan.length_m == pytest.approx(expected, abs=1e-9)
+            checked += len(plan.waypoints_xy) > 1
+        again = graph.plan(start, g, params, opf)   # with the witnesses kept from the first
+        assert again.found == plan.found and again.length_m == plan.length_m
+    assert checked >= 2
+
+
+@pytest.mark.parametrize('seed', range(3))
+def test_a_witness_never_contradicts_the_full_lane_test(seed):
+    """Random lanes: the blocker is in the lane and the verdict is safety.py's.
+
+    A witness found on one lane blocks another lane only if the full test says it is unsafe.
+    """
+    memory, graph, opf, c, _, rng = random_world(seed)
+    lanes = _Lanes(memory, c, P, opf, True)
+    field = memory.field(c, P)
+    seg = rng.uniform(-5.0, 5.0, (300, 2, 2))
+    seg[:20, 1] = seg[:20, 0]                               # points, as lanes of length 0
+    seg[20:40, 0] = c                                       # lanes from C
+    witnesses = []
+    for a, b in seg:
+        from_c = bool(np.array_equal(a, c))
+        w = lanes.blocker(a, b, with_opf=from_c)
+        safe = segment_is_safe(field, P, a, b) and (not from_c or segment_is_safe(opf, P, a, b))
+        assert (w is None) == safe
+        if w is not None:
+            assert lane_sq_distances(w[0], w[1], a[0], a[1], b[0], b[1]) < w[2]
+            if w[3] >= 0:
+                witnesses.append(w)
+    assert witnesses
+    px = np.concatenate((seg[:, 0, 0], seg[:, 1, 0]))
+    py = np.concatenate((seg[:, 0, 1], seg[:, 1, 1]))
+    search = _Witnesses(lanes, px, py, np.full(px.size, -1, dtype=np.int64), start=-1)
+    hub = 300                                               # one node gets every witness
+    for w in witnesses[-(WITNESS_SLOTS - 1):]:
+        search.add(hub, w)
+    cand = np.arange(300)
+    blocked = search.prefilter(cand, hub)
+    b = np.array([px[hub], py[hub]])
+    for k in cand:
+        a = np.array([px[k], py[k]])
+        if blocked[k]:
+            assert not segment_is_safe(field, P, a, b)
+    assert blocked.any() and not blocked.all()
+
+
+def test_the_lane_cells_hold_every_point_near_the_lane():
+    memory, graph, opf, c, _, rng = random_world(5)
+    pts = memory.points_xy
+    for _ in range(200):
+        a, b = rng.uniform(-6.0, 6.0, (2, 2))
+        if rng.random() < 0.1:
+            b = a.copy()
+        reach = rng.uniform(0.0, 1.5)
+        idx = memory.lane_indices(a, b, reach)
+        near = np.flatnonzero(lane_distances(pts, a, b) <= reach)
+        assert np.isin(near, idx).all()
+        assert np.unique(idx).size == idx.size
+        np.testing.assert_allclose(lane_sq_distances(pts[:, 0], pts[:, 1], *a, *b),
+                                   lane_distances(pts, a, b) ** 2, atol=1e-12)

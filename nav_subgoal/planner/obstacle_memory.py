@@ -49,6 +49,7 @@ _FINE_MASK = COARSE_CELLS - 1
 RADIUS_TRIM_EVERY = 16            # updates between two passes of the radius bound
 BUDGET_SLACK = 0.05               # over budget, forget down to (1 - slack) of it at once
 SQRT2 = math.sqrt(2.0)
+_TINY = 1e-300                    # stands in for a zero segment length (no division by 0)
 
 
 def angular_term(range_m: np.ndarray, delta_rad: float, params: PlannerParams) -> np.ndarray:
@@ -85,6 +86,26 @@ def coarse_of(keys: np.ndarray) -> np.ndarray:
     return keys >> (2 * COARSE_BITS)
 
 
+def lane_sq_distances(px, py, ax, ay, bx, by) -> np.ndarray:
+    """Return the squared distance of points (px, py) to segments [A B], broadcast (Sec. 3).
+
+    Any argument may be an array: one segment against many points, many segments against
+    one point, or (K, 1) segments against (1, W) points. A segment of length 0 is its point.
+    """
+    abx, aby = bx - ax, by - ay
+    apx, apy = px - ax, py - ay
+    length2 = abx * abx + aby * aby
+    dot = apx * abx + apy * aby
+    if np.ndim(length2) == 0:
+        t = dot / length2 if length2 > 0.0 else dot * 0.0
+    else:                          # where length2 is 0, dot is 0 too
+        t = dot / np.maximum(length2, _TINY)
+    t = np.minimum(np.maximum(t, 0.0), 1.0)
+    dx = apx - t * abx
+    dy = apy - t * aby
+    return dx * dx + dy * dy
+
+
 def dilate_coarse(coarse: np.ndarray) -> np.ndarray:
     """Return the coarse cells and their eight neighbours (sorted, unique)."""
     mask = (1 << _AXIS_BITS) - 1
@@ -117,6 +138,7 @@ class ObstacleMemory:
         self._keys = np.zeros(0, dtype=np.int64)
         self._xy = np.zeros((0, 2))
         self._angular = np.zeros(0)
+        self._angular_max: float | None = None
         self._updates = 0
         # per coarse cell, the last update that inserted / removed points there (sorted keys)
         self._stamps = {kind: (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
@@ -149,6 +171,13 @@ class ObstacleMemory:
         return _read_only(self._angular)
 
     @property
+    def angular_max_m(self) -> float:
+        """Return the largest angular term of any remembered point (0 when empty)."""
+        if self._angular_max is None:
+            self._angular_max = float(self._angular.max()) if self._angular.size else 0.0
+        return self._angular_max
+
+    @property
     def keys(self) -> np.ndarray:
         """Return the sorted thinning-cell keys of the points (read-only view)."""
         return _read_only(self._keys)
@@ -164,6 +193,7 @@ class ObstacleMemory:
         self._keys = np.zeros(0, dtype=np.int64)
         self._xy = np.zeros((0, 2))
         self._angular = np.zeros(0)
+        self._angular_max = None
         self._updates += 1
         self._stamp('removed', changed)
 
@@ -218,6 +248,43 @@ class ObstacleMemory:
         cx = np.arange(x0, x1 + 1, dtype=np.int64)
         cy = np.arange(y0, y1 + 1, dtype=np.int64)
         return ((np.repeat(cx, cy.size) << _AXIS_BITS) | np.tile(cy, cx.size))
+
+    def lane_indices(self, a_xy, b_xy, reach_m: float) -> np.ndarray:
+        """Return the indices of the points of every coarse cell within ``reach_m`` of [AB].
+
+        A superset of the points within reach_m of the segment: a cell is taken when its
+        centre lies within reach_m + half its diagonal. The cells of one column of coarse
+        cells that meet the band round [AB] are contiguous (the band is convex), and so are
+        their points in the sorted arrays: one binary search per column.
+        """
+        if self._keys.size == 0:
+            return np.zeros(0, dtype=np.int64)
+        ax, ay, bx, by = float(a_xy[0]), float(a_xy[1]), float(b_xy[0]), float(b_xy[1])
+        s, size = self._spacing, self._coarse_m
+        x0 = (math.floor((min(ax, bx) - reach_m) / s) + _OFFSET) >> COARSE_BITS
+        x1 = (math.floor((max(ax, bx) + reach_m) / s) + _OFFSET) >> COARSE_BITS
+        y0 = (math.floor((min(ay, by) - reach_m) / s) + _OFFSET) >> COARSE_BITS
+        y1 = (math.floor((max(ay, by) + reach_m) / s) + _OFFSET) >> COARSE_BITS
+        cx = np.arange(x0, x1 + 1, dtype=np.int64)
+        if cx.size * (y1 - y0 + 1) <= 4:
+            lo_y = np.full(cx.size, y0, dtype=np.int64)
+            hi_y = np.full(cx.size, y1, dtype=np.int64)
+        else:
+            cy = np.arange(y0, y1 + 1, dtype=np.int64)
+            xc = ((cx << COARSE_BITS) - _OFFSET) * s + 0.5 * size
+            yc = ((cy << COARSE_BITS) - _OFFSET) * s + 0.5 * size
+            limit = reach_m + size * math.sqrt(0.5)
+            near = lane_sq_distances(xc[:, None], yc[None, :], ax, ay, bx, by) \
+                <= limit * limit
+            rows = near.any(axis=1)
+            cx = cx[rows]
+            near = near[rows]
+            lo_y = y0 + np.argmax(near, axis=1)
+            hi_y = y1 - np.argmax(near[:, ::-1], axis=1)
+        shift = 2 * COARSE_BITS
+        lo = np.searchsorted(self._keys, ((cx << _AXIS_BITS) | lo_y) << shift)
+        hi = np.searchsorted(self._keys, (((cx << _AXIS_BITS) | hi_y) + 1) << shift)
+        return _ranges(lo, hi)
 
     def pairs_near(self, xy: np.ndarray, reach_m: float) -> tuple[np.ndarray, np.ndarray]:
         """Return (query, point) index pairs for the points near each query position.
@@ -321,6 +388,7 @@ class ObstacleMemory:
             raise ValueError(f'the scan has {ranges.size} beams but the field was built from '
                              f'{opf.beam_count}')
         self._updates += 1
+        self._angular_max = None
         removed = [np.zeros(0, dtype=np.int64)]
         cleared = self._clear_seen_through(ranges, scan, opf, params, removed)
         inserted, sharpened, new_keys, sharper_keys = self._insert(opf, params)

@@ -31,7 +31,12 @@ Edges are segments whose lane is safe (Sec. 3) against the remembered points wit
 of eq. 2 seen from the current C (ObstacleMemory.uncertainty_from); edges from C are also
 checked against the current scan's own OPF at full resolution. Unknown space is free. An edge
 touches only the points of the coarse cells within r + max u_i of it (the memory's sorted
-keys); results are cached and re-checked only where points were inserted or removed since.
+keys). A lane test that fails names the point that blocks it, a *witness*: each node keeps
+the witnesses of its lanes (and its anchor point) during a search, and they are tried on its
+other candidate edges at once, vectorised, before any full test; the witness of a blocked
+edge is kept across searches (by its memory cell) and tried first next time. A witness is a
+point of the very test it stands for, with its r + u_i from the current C, so the verdicts are
+those of the full test: only the number of full tests changes.
 
 Search is lazy A* (edges are checked when a node is taken off the open list, which is where
 A* needs them): the shortest safe chain C -> S_1 -> ... -> G with Euclidean costs. Node-to-node
@@ -53,21 +58,22 @@ from nav_subgoal.planner.boundaries import BoundaryField
 from nav_subgoal.planner.exits import LEFT, RIGHT, unwrap
 from nav_subgoal.planner.obstacle_memory import (
     angular_term,
-    cell_indices,
-    cell_keys,
     dilate_coarse,
+    lane_sq_distances,
     MemoryUpdate,
     ObstacleMemory,
 )
-from nav_subgoal.planner.obstacle_points import ObstaclePointField
+from nav_subgoal.planner.obstacle_points import ObstaclePointField, uncertainty
 from nav_subgoal.planner.params import PlannerParams
-from nav_subgoal.planner.safety import LANE_TOLERANCE_M, lane_distances, unsafe_mask
+from nav_subgoal.planner.safety import LANE_TOLERANCE_M, lane_distances
 
 CHORD_FACTOR = 0.5       # corner headings over chords of at least 0.5 r
 EXTENSION_FACTOR = 4.0   # an end's last arc node is extended 4 r along the unseen back face
 ANCHOR_CELL_FACTOR = 0.5  # one node per direction for the anchors within a cell of 0.5 r
 PUSH_OUT = 3             # passes that push a too-close node out along its normal
 _START, _GOAL = -1, -2   # edge-cache ids of C and G
+WITNESS_SLOTS = 8          # blocking points kept per node during a search (the first: its anchor)
+CACHE_MAX_EDGES = 500_000  # blocked edges remembered across searches (then forgotten at once)
 
 
 @dataclass(frozen=True)
@@ -293,8 +299,7 @@ class SubgoalGraph:
         return xy, self._nodes_safe(xy, params)
 
     def _max_angular(self) -> float:
-        a = self.memory.angular_m
-        return float(a.max()) if a.size else 0.0
+        return self.memory.angular_max_m
 
     # ----------------------------------------------------------------- edges
     def segment_is_safe(self, a_xy: np.ndarray, b_xy: np.ndarray, params: PlannerParams,
@@ -305,50 +310,9 @@ class SubgoalGraph:
         u_i is eq. 2's seen from ``center_xy``; ``with_uncertainty`` False uses u_i = 0.
         """
         self.edge_checks += 1
-        a = np.asarray(a_xy, dtype=float)
-        b = np.asarray(b_xy, dtype=float)
-        if opf is not None and opf.size:
-            if with_uncertainty:
-                if unsafe_mask(opf, params, a, b).any():
-                    return False
-            elif (lane_distances(opf.points_xy, a, b) <
-                  params.effective_radius_m - LANE_TOLERANCE_M).any():
-                return False
-        return self._memory_safe(a, b, params, center_xy, with_uncertainty)[0]
-
-    def _memory_safe(self, a, b, params, center_xy, with_uncertainty,
-                     cells: np.ndarray | None = None) -> tuple[bool, np.ndarray]:
-        r = params.effective_radius_m
-        if cells is None:
-            reach = r + (self._max_angular() if with_uncertainty else 0.0)
-            cells = self._cells_near(a, b, reach)
-        if self._occupied_on(a, b, r):
-            return False, cells
-        idx = self.memory.indices_in_coarse(cells)
-        if idx.size == 0:
-            return True, cells
-        d = lane_distances(self.memory.points_xy[idx], a, b)
-        limit = r + (self.memory.uncertainty_from(center_xy, idx, params) if with_uncertainty
-                     else 0.0)
-        return not bool((d < limit - LANE_TOLERANCE_M).any()), cells
-
-    def _occupied_on(self, a: np.ndarray, b: np.ndarray, r: float) -> bool:
-        """Return True if [AB] runs through a thinning cell that holds a point (cheap reject).
-
-        Such a point is within s sqrt(2) < r of the segment: the lane is unsafe for any u_i.
-        Samples every s / 2 may step past a cell (a miss only costs the exact test).
-        """
-        s = self.memory.spacing_m
-        if self.memory.size == 0 or s * math.sqrt(2.0) >= r:
-            return False
-        length = math.hypot(b[0] - a[0], b[1] - a[1])
-        steps = max(1, int(math.ceil(2.0 * length / s)))
-        t = np.arange(steps + 1) * (1.0 / steps)
-        keys = cell_keys(*cell_indices(np.column_stack((a[0] + t * (b[0] - a[0]),
-                                                        a[1] + t * (b[1] - a[1]))), s))
-        stored = self.memory.keys
-        pos = np.minimum(np.searchsorted(stored, keys), stored.size - 1)
-        return bool((stored[pos] == keys).any())
+        lanes = _Lanes(self.memory, center_xy, params, opf, with_uncertainty)
+        return lanes.blocker(np.asarray(a_xy, dtype=float), np.asarray(b_xy, dtype=float),
+                             with_opf=True) is None
 
     def _cells_near(self, a: np.ndarray, b: np.ndarray, reach: float) -> np.ndarray:
         """Coarse cells whose square comes within ``reach`` of [AB] (exactly, by centre)."""
@@ -362,21 +326,6 @@ class SubgoalGraph:
         d = lane_distances(centres, a, b)
         return cells[d <= reach + size * math.sqrt(0.5)]
 
-    def _edge_ok(self, i: int, j: int, a, b, params, center_xy, opf, with_u: bool) -> bool:
-        """Edge (i, j) between nodes (or C / G) from the cache, or checked now."""
-        if i == _START:
-            return self.segment_is_safe(a, b, params, center_xy, opf, with_u)
-        key = (i, j, with_u) if i < j else (j, i, with_u)
-        cached = self._cache.get(key)
-        # a safe lane can only be spoilt by new points, an unsafe one only freed by clearing
-        if cached is not None and not self.memory.changed_since(
-                cached[2], cached[1], inserted=cached[0], removed=not cached[0]):
-            return cached[0]
-        self.edge_checks += 1
-        ok, cells = self._memory_safe(a, b, params, center_xy, with_u)
-        self._cache[key] = (ok, self.memory.update_index, cells)
-        return ok
-
     # ----------------------------------------------------------------- search
     def plan(self, center_xy: np.ndarray, goal_xy: np.ndarray, params: PlannerParams,
              opf: ObstaclePointField | None = None) -> ChainPlan:
@@ -389,14 +338,17 @@ class SubgoalGraph:
         g = np.asarray(goal_xy, dtype=float)
         goal_key = (float(g[0]), float(g[1]))
         if goal_key != self._goal_key:         # edges to G were cached for another goal
-            self._cache = {k: v for k, v in self._cache.items() if _GOAL not in k[:2]}
+            self._cache = {k: v for k, v in self._cache.items() if _GOAL not in k}
             self._goal_key = goal_key
+        if len(self._cache) > CACHE_MAX_EDGES:
+            self._cache.clear()
         checks0 = self.edge_checks
         start_inside = self._inside(c, params, c, with_u=False, opf=opf)
         goal_inside = self._inside(g, params, c, with_u=True, opf=None)
         expansions = 0
+        lanes = _Lanes(self.memory, c, params, opf, True)
         for limit in (params.memory_edge_max_m, math.inf):
-            chain, n = self._astar(c, g, params, opf, True, limit)
+            chain, n = self._astar(c, g, params, lanes, limit)
             expansions += n
             if chain is not None or params.memory_edge_max_m == math.inf:
                 break
@@ -404,7 +356,8 @@ class SubgoalGraph:
             length = float(np.hypot(*np.diff(np.vstack((c, chain)), axis=0).T).sum())
             return ChainPlan(True, chain, length, goal_inside, start_inside,
                              expansions=expansions, edge_checks=self.edge_checks - checks0)
-        relaxed, n = self._astar(c, g, params, opf, False, math.inf)
+        relaxed, n = self._astar(c, g, params, _Lanes(self.memory, c, params, opf, False),
+                                 math.inf)
         expansions += n
         gap = self._gap(c, relaxed, params, opf) if relaxed is not None else None
         return ChainPlan(False, np.zeros((0, 2)), math.inf, goal_inside, start_inside,
@@ -418,12 +371,15 @@ class SubgoalGraph:
         return not self.segment_is_safe(xy, xy, params, center_xy, opf, with_u) \
             if self.memory.size or opf is not None else False
 
-    def _astar(self, c, g, params, opf, with_u: bool, edge_max: float):
+    def _astar(self, c, g, params, lanes: _Lanes, edge_max: float):
         """Lazy A*: an edge is checked when its far node is taken off the open list.
 
         Each open node holds its best tentative parent among the closed nodes; when that edge
         turns out unsafe, the next best closed parent is found (vectorised) and the node goes
-        back on the list, so the result is the shortest chain of safe edges.
+        back on the list, so the result is the shortest chain of safe edges. The points that
+        block a node's edges (its witnesses, and every node's anchor point) are tried on its
+        other candidate parents at once, before any of them gets the full lane test: a
+        witness in a lane is a point of the lane test, so this never changes a verdict.
         """
         ids = np.flatnonzero(self._alive)
         # a node the robot stands on is not a subgoal (it is reached)
@@ -432,32 +388,37 @@ class SubgoalGraph:
         xy = np.vstack((self._xy[ids], c, g))
         m = ids.size
         start, goal = m, m + 1
-        h = np.hypot(xy[:, 0] - g[0], xy[:, 1] - g[1])
+        px, py = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
+        h = np.hypot(px - g[0], py - g[1])
         closed = np.zeros(m + 2, dtype=bool)
         best = np.full(m + 2, np.inf)
         parent = np.full(m + 2, -1, dtype=np.int64)
         best[start] = 0.0
         heap = [(float(h[start]), start)]
-        bad: dict[int, set[int]] = {}
-        cache_id = np.concatenate((ids, [_START, _GOAL]))
+        search = _Witnesses(lanes, px, py, self._anchor[ids], start)
+        cache_id = np.concatenate((ids, [_START, _GOAL])).tolist()
         expansions = 0
         while heap:
             f, n = heapq.heappop(heap)
             if closed[n] or not abs(f - (best[n] + h[n])) <= 1e-9 * (1.0 + f):
                 continue                       # closed already, or a stale entry
             par = int(parent[n])
-            if par >= 0 and not self._edge_ok(int(cache_id[par]), int(cache_id[n]), xy[par],
-                                              xy[n], params, c, opf, with_u):
-                bad.setdefault(n, set()).add(par)
-                cl = np.flatnonzero(closed)    # the next best closed parent of n
-                d = np.hypot(xy[cl, 0] - xy[n, 0], xy[cl, 1] - xy[n, 1])
-                ok = (d <= edge_max) | (cl == start) | (n == goal)
-                allowed = np.ones(m + 2, dtype=bool)
-                allowed[list(bad[n])] = False
-                ok &= allowed[cl]
+            if par >= 0 and not self._edge_ok(par, n, cache_id, search, start):
+                bad = search.bad(n)
+                bad[par] = True
+                cl = np.flatnonzero(closed & ~bad)     # the next best closed parent of n
+                d = np.hypot(px[cl] - px[n], py[cl] - py[n])
+                if n != goal:
+                    ok = (d <= edge_max) | (cl == start)
+                    cl, d = cl[ok], d[ok]
                 best[n], parent[n] = np.inf, -1
-                if ok.any():
-                    cost = np.where(ok, best[cl] + d, np.inf)
+                if cl.size:
+                    blocked = search.prefilter(cl, n)
+                    if blocked.any():
+                        bad[cl[blocked]] = True
+                        cl, d = cl[~blocked], d[~blocked]
+                if cl.size:
+                    cost = best[cl] + d
                     j = int(np.argmin(cost))
                     best[n], parent[n] = cost[j], cl[j]
                     heapq.heappush(heap, (float(cost[j] + h[n]), n))
@@ -466,17 +427,19 @@ class SubgoalGraph:
             if n == goal:
                 break
             expansions += 1
-            d = np.hypot(xy[:, 0] - xy[n, 0], xy[:, 1] - xy[n, 1])
+            d = np.hypot(px - px[n], py - py[n])
             gk = best[n] + d
             better = ~closed & (gk < best)
             if n != start:
                 better[:m] &= d[:m] <= edge_max
             better[start] = False
             improved = np.flatnonzero(better)
+            if improved.size:                  # edges a known witness blocks are not tried
+                improved = improved[~search.prefilter(improved, n)]
             best[improved] = gk[improved]
             parent[improved] = n
-            for k in improved.tolist():        # one push per improved node
-                heapq.heappush(heap, (float(gk[k] + h[k]), k))
+            for k, fk in zip(improved.tolist(), (gk[improved] + h[improved]).tolist()):
+                heapq.heappush(heap, (fk, k))  # one push per improved node
         if not closed[goal]:
             return None, expansions
         path = []
@@ -485,6 +448,34 @@ class SubgoalGraph:
             path.append(xy[n])
             n = int(parent[n])
         return np.array(path[::-1]), expansions
+
+    def _edge_ok(self, par: int, n: int, cache_id: list, search: _Witnesses,
+                 start: int) -> bool:
+        """Return True if the edge from node ``par`` to node ``n`` is safe (Sec. 3).
+
+        The point that blocked this edge in an earlier search first, if it still does; then
+        the full lane test, whose blocking point becomes a witness of both ends (and its memory
+        cell key the edge's cache entry).
+        """
+        i, j = cache_id[par], cache_id[n]
+        key = (i, j) if i < j else (j, i)
+        if par != start:
+            cached = self._cache.get(key)
+            if cached is not None:
+                w = search.lanes.point(cached)
+                if w is not None and search.blocks(w, par, n):
+                    search.add(n, w)
+                    return False
+        self.edge_checks += 1
+        w = search.lanes.blocker(search.xy(par), search.xy(n), with_opf=par == start)
+        if w is None:
+            return True
+        search.add(par, w)
+        if w[3] >= 0:                  # a scan point is a witness for lanes from C only
+            search.add(n, w)
+            if par != start:
+                self._cache[key] = w[3]
+        return False
 
     def _gap(self, c, relaxed: np.ndarray, params, opf) -> Gap | None:
         """Name the gap: the first edge of the relaxed chain that u closes, and its jaws."""
@@ -537,6 +528,161 @@ class SubgoalGraph:
         pts = np.vstack((np.asarray(center_xy, dtype=float), waypoints_xy))
         return all(self.segment_is_safe(a, b, params, center_xy, opf if k == 0 else None)
                    for k, (a, b) in enumerate(zip(pts[:-1], pts[1:])))
+
+
+class _Lanes:
+    """Sec. 3's lane test seen from one centre C, for one search or one segment.
+
+    A lane [AB] is unsafe when some remembered point O_i lies nearer to the segment than
+    r + u_i (less LANE_TOLERANCE_M), u_i of eq. 2 seen from C (ObstacleMemory.uncertainty_from)
+    or 0 when ``with_u`` is False; a lane from C is also tested against C's own scan (``opf``,
+    its u_i). Each test returns the point that blocks it, a *witness* (x, y, limit^2, cell
+    key, -1 for a scan point): any later lane that a witness enters is unsafe too.
+    """
+
+    def __init__(self, memory: ObstacleMemory, center_xy: np.ndarray, params: PlannerParams,
+                 opf: ObstaclePointField | None, with_u: bool):
+        self.memory = memory
+        self.c = np.asarray(center_xy, dtype=float)
+        self.r = params.effective_radius_m
+        self.with_u = with_u
+        self.xy = memory.points_xy
+        self.keys = memory.keys
+        self.reach = self.r + (memory.angular_max_m if with_u else 0.0)
+        self.flat2 = max(self.r - LANE_TOLERANCE_M, 0.0) ** 2        # u_i = 0
+        self.opf = opf if opf is not None and opf.size else None
+        if self.opf is not None:
+            pts = self.opf.points_xy
+            self.opf_x, self.opf_y = pts[:, 0], pts[:, 1]
+            if with_u:
+                lim = np.maximum(self.opf.expanded_radius_m(params) - LANE_TOLERANCE_M, 0.0)
+                self.opf_l2 = lim * lim
+            else:
+                self.opf_l2 = np.full(pts.shape[0], self.flat2)
+
+    def limits2(self, idx: np.ndarray) -> np.ndarray:
+        """Return (r + u_i - tolerance)^2 of the remembered points ``idx``, seen from C."""
+        if not self.with_u:
+            return np.full(idx.shape, self.flat2)
+        p = self.xy[idx]
+        d = np.hypot(p[..., 0] - self.c[0], p[..., 1] - self.c[1])
+        lim = np.maximum(self.r + uncertainty(self.memory.angular_m[idx], d, 1.0, self.r)
+                         - LANE_TOLERANCE_M, 0.0)
+        return lim * lim
+
+    def find(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return the index of the remembered point of each cell key, and whether it exists."""
+        if self.keys.size == 0:
+            return np.zeros(keys.shape, dtype=np.int64), np.zeros(keys.shape, dtype=bool)
+        pos = np.minimum(np.searchsorted(self.keys, keys), self.keys.size - 1)
+        return pos, self.keys[pos] == keys
+
+    def point(self, key: int) -> tuple | None:
+        """Return the remembered point of a cell key as a witness, or None if it is gone."""
+        pos, found = self.find(np.array([key], dtype=np.int64))
+        if not found[0]:
+            return None
+        i = int(pos[0])
+        return (float(self.xy[i, 0]), float(self.xy[i, 1]),
+                float(self.limits2(pos)[0]), key)
+
+    def blocker(self, a: np.ndarray, b: np.ndarray, with_opf: bool) -> tuple | None:
+        """Return the point that blocks the lane of [AB] most, or None if it is safe."""
+        ax, ay, bx, by = float(a[0]), float(a[1]), float(b[0]), float(b[1])
+        if with_opf and self.opf is not None:
+            over = self.opf_l2 - lane_sq_distances(self.opf_x, self.opf_y, ax, ay, bx, by)
+            k = int(np.argmax(over))
+            if over[k] > 0.0:
+                return (float(self.opf_x[k]), float(self.opf_y[k]), float(self.opf_l2[k]), -1)
+        idx = self.memory.lane_indices(a, b, self.reach)
+        if idx.size == 0:
+            return None
+        p = self.xy[idx]
+        l2 = self.limits2(idx)
+        over = l2 - lane_sq_distances(p[:, 0], p[:, 1], ax, ay, bx, by)
+        k = int(np.argmax(over))
+        if over[k] > 0.0:
+            return (float(p[k, 0]), float(p[k, 1]), float(l2[k]), int(self.keys[idx[k]]))
+        return None
+
+
+class _Witnesses:
+    """The points known to block lanes during one search over nodes ``px``, ``py``.
+
+    Each node keeps up to WITNESS_SLOTS points: its anchor (the remembered point it was built
+    on, if it is still there) and the last blocking points the search found for its lanes;
+    C keeps every point found in its lanes (points of its own scan are witnesses of lanes from
+    C only). A witness in a lane is one of the points of that lane's test, so a lane it
+    enters is unsafe: trying them first, on many candidate edges at once, changes no
+    verdict, it only spares full lane tests.
+    """
+
+    def __init__(self, lanes: _Lanes, px: np.ndarray, py: np.ndarray,
+                 anchor_keys: np.ndarray, start: int):
+        self.lanes = lanes
+        self.px, self.py = px, py
+        self.start = start
+        size = px.size
+        self.wx = np.zeros((size, WITNESS_SLOTS))
+        self.wy = np.zeros((size, WITNESS_SLOTS))
+        self.wl2 = np.full((size, WITNESS_SLOTS), -1.0)   # an empty slot blocks nothing
+        self.fill = np.ones(size, dtype=np.int64)         # witnesses added per node, + 1
+        pos, found = lanes.find(anchor_keys)
+        at = np.flatnonzero(found)
+        if at.size:
+            idx = pos[at]
+            self.wx[at, 0], self.wy[at, 0] = lanes.xy[idx, 0], lanes.xy[idx, 1]
+            self.wl2[at, 0] = lanes.limits2(idx)
+        self._from_c: list[tuple] = []
+        self._c_arrays: tuple | None = None
+        self._bad: dict[int, np.ndarray] = {}
+
+    def xy(self, n: int) -> tuple[float, float]:
+        return float(self.px[n]), float(self.py[n])
+
+    def bad(self, n: int) -> np.ndarray:
+        """Return the mask of the candidate parents of n found unsafe in this search."""
+        mask = self._bad.get(n)
+        if mask is None:
+            mask = self._bad[n] = np.zeros(self.px.size, dtype=bool)
+        return mask
+
+    def add(self, n: int, w: tuple) -> None:
+        """Remember that witness w blocks a lane of node n (the oldest found goes first)."""
+        if n == self.start:
+            self._from_c.append(w)
+            self._c_arrays = None
+            return
+        k = int(self.fill[n])
+        slot = 1 + (k - 1) % (WITNESS_SLOTS - 1)
+        self.wx[n, slot], self.wy[n, slot], self.wl2[n, slot] = w[0], w[1], w[2]
+        self.fill[n] = k + 1
+
+    def blocks(self, w: tuple, a: int, b: int) -> bool:
+        """Return True if witness w lies in the lane between nodes a and b."""
+        return bool(lane_sq_distances(w[0], w[1], self.px[a], self.py[a], self.px[b],
+                                      self.py[b]) < w[2])
+
+    def prefilter(self, cand: np.ndarray, n: int) -> np.ndarray:
+        """Return, per candidate node, whether a known witness blocks its edge to node n."""
+        ax, ay = self.px[cand][:, None], self.py[cand][:, None]
+        bx, by = float(self.px[n]), float(self.py[n])
+        k = cand.size
+        qx = np.concatenate((self.wx[cand], np.broadcast_to(self.wx[n], (k, WITNESS_SLOTS))), 1)
+        qy = np.concatenate((self.wy[cand], np.broadcast_to(self.wy[n], (k, WITNESS_SLOTS))), 1)
+        q2 = np.concatenate((self.wl2[cand], np.broadcast_to(self.wl2[n], (k, WITNESS_SLOTS))),
+                            1)
+        hit = (lane_sq_distances(qx, qy, ax, ay, bx, by) < q2).any(axis=1)
+        if self._from_c:
+            rows = np.arange(k) if n == self.start else np.flatnonzero(cand == self.start)
+            if rows.size:
+                if self._c_arrays is None:
+                    self._c_arrays = tuple(np.array([w[i] for w in self._from_c])[None, :]
+                                           for i in range(3))
+                cx, cy, c2 = self._c_arrays
+                d2 = lane_sq_distances(cx, cy, ax[rows], ay[rows], bx, by)
+                hit[rows] |= (d2 < c2).any(axis=1)
+        return hit
 
 
 def _arc_step(step_rad: float) -> float:
