@@ -9,7 +9,7 @@ from nav_subgoal.planner import obstacle_memory
 from nav_subgoal.planner.obstacle_memory import ObstacleMemory
 from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
 from nav_subgoal.planner.params import PlannerParams
-from nav_subgoal.planner.safety import segment_is_safe
+from nav_subgoal.planner.safety import lane_distances, segment_is_safe
 from nav_subgoal.planner.types import Pose2D
 
 P = PlannerParams()                 # r = 0.13, s = r / 8
@@ -182,3 +182,39 @@ def test_clear_forgets_everything():
     cells = memory.coarse_cells_of(memory.points_xy)
     memory.clear()
     assert memory.size == 0 and memory.changed_since(cells, stamp, inserted=False)
+
+
+def cluttered_memory():
+    """Return a memory of two crates and two walls seen from three poses."""
+    memory = ObstacleMemory(P)
+    scene = np.concatenate((box(1.0, 1.0, 1.6, 1.4), box(-2.0, -1.5, -1.2, -0.4), WALL,
+                            polyline((-3.0, 2.5), (1.0, 2.8))))
+    for pose in (Pose2D(0.0, 0.0), Pose2D(-0.5, 1.5), Pose2D(0.5, -1.5)):
+        see(memory, pose, scene, beams=1080)
+    return memory
+
+
+def test_points_near_positions_and_lanes_are_all_found():
+    """pairs_near and lane_indices: supersets of the points within reach, each point once."""
+    memory = cluttered_memory()
+    pts = memory.points_xy
+    rng = np.random.default_rng(3)
+    xy = rng.uniform(-3.5, 3.5, (400, 2))
+    for reach in (0.0, 0.05, 0.2, 0.7, 1.3):
+        query, idx = memory.pairs_near(xy, reach)
+        assert (np.diff(query) >= 0).all()
+        found = set(zip(query.tolist(), idx.tolist()))
+        assert len(found) == query.size                       # no pair twice
+        d = np.hypot(xy[:, None, 0] - pts[None, :, 0], xy[:, None, 1] - pts[None, :, 1])
+        assert set(zip(*np.nonzero(d <= reach))) <= found
+    for _ in range(200):
+        a, b = rng.uniform(-3.5, 3.5, (2, 2))
+        if rng.random() < 0.1:
+            b = a.copy()                                      # a lane of length 0
+        reach = rng.uniform(0.0, 1.5)
+        idx = memory.lane_indices(a, b, reach)
+        near = np.flatnonzero(lane_distances(pts, a, b) <= reach)
+        assert np.isin(near, idx).all() and np.unique(idx).size == idx.size
+        np.testing.assert_allclose(
+            obstacle_memory.lane_sq_distances(pts[:, 0], pts[:, 1], a[0], a[1], b[0], b[1]),
+            lane_distances(pts, a, b) ** 2, atol=1e-12)

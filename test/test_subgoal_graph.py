@@ -9,7 +9,7 @@ from nav_subgoal.planner.boundaries import build_boundary_field
 from nav_subgoal.planner.obstacle_memory import lane_sq_distances, ObstacleMemory
 from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
 from nav_subgoal.planner.params import PlannerParams
-from nav_subgoal.planner.safety import lane_distances, segment_is_safe
+from nav_subgoal.planner.safety import segment_is_safe
 from nav_subgoal.planner.subgoal_graph import _Lanes, _Witnesses, SubgoalGraph, WITNESS_SLOTS
 from nav_subgoal.planner.types import Pose2D
 
@@ -350,19 +350,3 @@ def test_a_witness_never_contradicts_the_full_lane_test(seed):
         if blocked[k]:
             assert not segment_is_safe(field, P, a, b)
     assert blocked.any() and not blocked.all()
-
-
-def test_the_lane_cells_hold_every_point_near_the_lane():
-    memory, graph, opf, c, _, rng = random_world(5)
-    pts = memory.points_xy
-    for _ in range(200):
-        a, b = rng.uniform(-6.0, 6.0, (2, 2))
-        if rng.random() < 0.1:
-            b = a.copy()
-        reach = rng.uniform(0.0, 1.5)
-        idx = memory.lane_indices(a, b, reach)
-        near = np.flatnonzero(lane_distances(pts, a, b) <= reach)
-        assert np.isin(near, idx).all()
-        assert np.unique(idx).size == idx.size
-        np.testing.assert_allclose(lane_sq_distances(pts[:, 0], pts[:, 1], *a, *b),
-                                   lane_distances(pts, a, b) ** 2, atol=1e-12)

@@ -289,22 +289,30 @@ class ObstacleMemory:
     def pairs_near(self, xy: np.ndarray, reach_m: float) -> tuple[np.ndarray, np.ndarray]:
         """Return (query, point) index pairs for the points near each query position.
 
-        Every point of the coarse cells within ``reach_m`` of a query is paired with it (a
-        superset of the points within reach), vectorised.
+        Every point within ``reach_m`` of a query is paired with it, and some farther ones
+        (a superset), vectorised: per coarse cell that meets the query's box [xy - reach,
+        xy + reach], the points of the thinning columns that meet it (one contiguous run of
+        the sorted keys). Queries come out in order (``query`` is non-decreasing).
         """
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)
         if xy.shape[0] == 0 or self._keys.size == 0:
             return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-        ix, iy = cell_indices(xy, self._spacing)
-        cx, cy = ix >> COARSE_BITS, iy >> COARSE_BITS
-        k = int(math.ceil(reach_m / self._coarse_m))
-        off = np.arange(-k, k + 1, dtype=np.int64)
-        ox, oy = np.repeat(off, off.size), np.tile(off, off.size)
-        cells = coarse_keys((cx[:, None] + ox[None, :]).ravel(),
-                            (cy[:, None] + oy[None, :]).ravel())
-        lo = np.searchsorted(self._keys, cells << (2 * COARSE_BITS))
-        hi = np.searchsorted(self._keys, (cells + 1) << (2 * COARSE_BITS))
-        query = np.repeat(np.repeat(np.arange(xy.shape[0]), off.size * off.size), hi - lo)
+        lo_i = np.floor((xy - reach_m) / self._spacing).astype(np.int64) + _OFFSET
+        hi_i = np.floor((xy + reach_m) / self._spacing).astype(np.int64) + _OFFSET
+        c_lo, c_hi = lo_i >> COARSE_BITS, hi_i >> COARSE_BITS
+        span = int((c_hi - c_lo).max()) + 1
+        off = np.arange(span, dtype=np.int64)
+        cx = c_lo[:, 0, None] + off                              # (Q, span)
+        cy = c_lo[:, 1, None] + off
+        fx0 = np.maximum(lo_i[:, 0, None] - (cx << COARSE_BITS), 0)
+        fx1 = np.minimum(hi_i[:, 0, None] - (cx << COARSE_BITS), _FINE_MASK)
+        valid = (cx <= c_hi[:, 0, None])[:, :, None] & (cy <= c_hi[:, 1, None])[:, None, :]
+        base = ((cx[:, :, None] << _AXIS_BITS) | cy[:, None, :]) << (2 * COARSE_BITS)
+        first = base | (fx0 << COARSE_BITS)[:, :, None]
+        after = (base | (fx1 << COARSE_BITS)[:, :, None]) + COARSE_CELLS
+        lo = np.searchsorted(self._keys, first[valid])
+        hi = np.searchsorted(self._keys, after[valid])
+        query = np.repeat(np.nonzero(valid)[0], hi - lo)
         return query, _ranges(lo, hi)
 
     def indices_in_coarse(self, coarse: np.ndarray) -> np.ndarray:

@@ -55,7 +55,7 @@ import math
 import numpy as np
 
 from nav_subgoal.planner.boundaries import BoundaryField
-from nav_subgoal.planner.exits import LEFT, RIGHT, unwrap
+from nav_subgoal.planner.exits import LEFT, RIGHT
 from nav_subgoal.planner.obstacle_memory import (
     angular_term,
     dilate_coarse,
@@ -71,6 +71,7 @@ CHORD_FACTOR = 0.5       # corner headings over chords of at least 0.5 r
 EXTENSION_FACTOR = 4.0   # an end's last arc node is extended 4 r along the unseen back face
 ANCHOR_CELL_FACTOR = 0.5  # one node per direction for the anchors within a cell of 0.5 r
 PUSH_OUT = 3             # passes that push a too-close node out along its normal
+_KEY_OFFSET = 1 << 23     # shifts anchor cells to non-negative in a node key
 _START, _GOAL = -1, -2   # edge-cache ids of C and G
 WITNESS_SLOTS = 8          # blocking points kept per node during a search (the first: its anchor)
 CACHE_MAX_EDGES = 500_000  # blocked edges remembered across searches (then forgotten at once)
@@ -117,9 +118,8 @@ class SubgoalGraph:
         self._xy = np.zeros((0, 2))
         self._anchor = np.zeros(0, dtype=np.int64)      # memory cell key of the anchor point
         self._alive = np.zeros(0, dtype=bool)
-        # (anchor cell of ANCHOR_CELL_FACTOR r, normal direction bin) -> node id
-        self._cells: dict[tuple[int, int, int], int] = {}
-        self._node_keys: list[tuple[int, int, int]] = []
+        # per node, its (anchor cell of ANCHOR_CELL_FACTOR r, normal direction bin) key
+        self._key = np.zeros(0, dtype=np.int64)
         self._cache: dict[tuple, tuple[bool, int, np.ndarray]] = {}
         self._goal_key: tuple[float, float] | None = None
         self.edge_checks = 0
@@ -140,8 +140,7 @@ class SubgoalGraph:
         self._xy = np.zeros((0, 2))
         self._anchor = np.zeros(0, dtype=np.int64)
         self._alive = np.zeros(0, dtype=bool)
-        self._cells.clear()
-        self._node_keys.clear()
+        self._key = np.zeros(0, dtype=np.int64)
         self._cache.clear()
 
     def add_scan(self, opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
@@ -158,30 +157,19 @@ class SubgoalGraph:
         bins = np.round(np.arctan2(normals[:, 1], normals[:, 0])
                         / _arc_step(params.memory_corner_step_rad)).astype(np.int64)
         near = np.floor(anchor_xy / (ANCHOR_CELL_FACTOR * params.effective_radius_m))
-        near = near.astype(np.int64)
-        keys, fresh = [], []
-        seen = set()
-        for k in range(xy.shape[0]):        # one pass per candidate node, not per point
-            key = (int(near[k, 0]), int(near[k, 1]), int(bins[k]))
-            if key not in self._cells and key not in seen:
-                seen.add(key)
-                keys.append(key)
-                fresh.append(k)
-        if not fresh:
+        keys = _node_keys(near.astype(np.int64), bins)
+        # the first candidate of each key that no live node has yet
+        unique, first = np.unique(keys, return_index=True)
+        fresh = np.sort(first[~np.isin(unique, self._key[self._alive])])
+        if fresh.size == 0:
             return 0
-        fresh = np.asarray(fresh)
         xy, keep = self._push_out(xy[fresh], normals[fresh], params)
-        anchors = anchors[fresh]
         new = np.flatnonzero(keep)
-        base = self._xy.shape[0]
-        for j, k in enumerate(new.tolist()):
-            self._cells[keys[k]] = base + j
-            self._node_keys.append(keys[k])
         added = int(new.size)
-        new_xy, new_anchor = xy[new], anchors[new]
         if added:
-            self._xy = np.vstack((self._xy, new_xy))
-            self._anchor = np.concatenate((self._anchor, new_anchor.astype(np.int64)))
+            self._xy = np.vstack((self._xy, xy[new]))
+            self._anchor = np.concatenate((self._anchor, anchors[fresh[new]].astype(np.int64)))
+            self._key = np.concatenate((self._key, keys[fresh[new]]))
             self._alive = np.concatenate((self._alive, np.ones(added, dtype=bool)))
         return added
 
@@ -200,53 +188,57 @@ class SubgoalGraph:
                 crowded = self._intrusion(self._xy[near], params, params.exit_clearance_m) \
                     > LANE_TOLERANCE_M
                 dead = np.union1d(dead, near[crowded])
-        for i in dead.tolist():
-            self._alive[i] = False
-            if self._cells.get(self._node_keys[i]) == i:
-                del self._cells[self._node_keys[i]]
+        self._alive[dead] = False
 
     def _candidates(self, opf: ObstaclePointField, obf: BoundaryField,
                     params: PlannerParams) -> tuple[np.ndarray, ...]:
-        """Return candidate node positions, outward normals, anchor cell keys and anchors."""
+        """Return candidate node positions, outward normals, anchor cell keys and anchors.
+
+        Per boundary, in order: its right end's arc, its left end's arc (Sec. 5's point
+        exits; none for a closed ring round C, none where the memory continues the outline),
+        its corner nodes; all boundaries at once.
+        """
         r, eps = params.effective_radius_m, params.exit_clearance_m
         own = opf.size - opf.remembered_count
+        empty = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=np.int64),
+                 np.zeros((0, 2)))
         if own == 0 or obf.count == 0:
-            return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=np.int64), \
-                np.zeros((0, 2))
-        p = opf.points_xy
+            return empty
+        runs = _Runs(opf.points_xy, obf, own)
+        if runs.count == 0:
+            return empty
         # the observation's angular term (>= the memory's smallest), as the nodes' u
         angular = angular_term(opf.range_m, opf.angular_resolution_rad, params)
-        out_xy, out_n, out_i = [], [], []
         chord = CHORD_FACTOR * r
-        for k in range(obf.count):          # one pass per boundary, vectorised inside
-            idx = obf.members(k)
-            idx = idx[idx < own]
-            if idx.size == 0:
-                continue
-            if not obf.closed:              # a closed ring round C has no ends
-                for side in (RIGHT, LEFT):
-                    xy, n, i = _end_arc(p, angular, idx, side, opf.sensor_pose.xy, r, eps,
-                                        chord, params.memory_corner_step_rad)
-                    if xy.shape[0] and self._continued(p[i[0]], xy[xy.shape[0] // 2] - p[i[0]],
-                                                       params):
-                        continue            # the memory has the outline beyond this end
-                    out_xy.append(xy)
-                    out_n.append(n)
-                    out_i.append(i)
-            xy, n, i = _corner_nodes(p[idx], angular[idx], idx, r, eps, chord,
-                                     params.memory_corner_step_rad)
-            out_xy.append(xy)
-            out_n.append(n)
-            out_i.append(i)
-        xy = np.concatenate(out_xy) if out_xy else np.zeros((0, 2))
-        n = np.concatenate(out_n) if out_n else np.zeros((0, 2))
-        i = np.concatenate(out_i).astype(np.int64) if out_i else np.zeros(0, dtype=np.int64)
-        from_opf = p[i]
+        step = _arc_step(params.memory_corner_step_rad)
+        parts = []                          # (run, kind, xy, normal, OPF index) per part
+        if not obf.closed:                  # a closed ring round C has no ends
+            for kind, side in enumerate((RIGHT, LEFT)):
+                end, xy, normal = _end_arcs(runs, side, opf.sensor_pose.xy, angular, r, eps,
+                                            chord, step)
+                q_end = runs.q[end]
+                mid = xy.shape[1] // 2
+                # the memory has the outline beyond this end: no arc
+                arcs = np.flatnonzero(~self._continued(q_end, xy[:, mid] - q_end, params))
+                per = xy.shape[1]
+                parts.append((np.repeat(arcs, per), kind, xy[arcs].reshape(-1, 2),
+                              normal[arcs].reshape(-1, 2),
+                              np.repeat(runs.idx[end[arcs]], per)))
+        run, xy, normal, at = _corners(runs, angular, r, eps, chord, step)
+        parts.append((run, 2, xy, normal, at))
+        run = np.concatenate([part[0] for part in parts])
+        kind = np.concatenate([np.full(part[0].size, part[1]) for part in parts])
+        order = np.lexsort((kind, run))     # stable: within a part, its own order
+        xy = np.concatenate([part[2] for part in parts])[order]
+        n = np.concatenate([part[3] for part in parts])[order]
+        i = np.concatenate([part[4] for part in parts]).astype(np.int64)[order]
+        from_opf = opf.points_xy[i]
         anchors = self.memory.cell_keys_of(from_opf)
         return xy, n, anchors, from_opf
 
-    def _continued(self, end_xy: np.ndarray, ahead: np.ndarray, params: PlannerParams) -> bool:
-        """Return True if remembered points continue the outline just beyond a boundary end.
+    def _continued(self, end_xy: np.ndarray, ahead: np.ndarray,
+                   params: PlannerParams) -> np.ndarray:
+        """Return, per boundary end, whether remembered points continue the outline beyond it.
 
         Beyond the end (``ahead``: the middle of its arc) lies a disc of radius
         0.45 rho centred 0.5 rho ahead: a remembered point in it joins the end (eq. 4 with
@@ -254,16 +246,17 @@ class SubgoalGraph:
         not the end of the outline, and needs no arc.
         """
         rho = params.rho_m
-        norm = math.hypot(*ahead)
-        if norm < 1e-12:
-            return False
-        centre = end_xy + (0.5 * rho / norm) * ahead
-        idx = self.memory.indices_in_coarse(self.memory.coarse_cells_in_box(centre - rho,
-                                                                            centre + rho))
-        if idx.size == 0:
-            return False
-        o = self.memory.points_xy[idx]
-        return bool((np.hypot(o[:, 0] - centre[0], o[:, 1] - centre[1]) < 0.45 * rho).any())
+        out = np.zeros(end_xy.shape[0], dtype=bool)
+        norm = np.hypot(ahead[:, 0], ahead[:, 1])
+        ok = np.flatnonzero(norm >= 1e-12)
+        if ok.size == 0 or self.memory.size == 0:
+            return out
+        centre = end_xy[ok] + (0.5 * rho / norm[ok])[:, None] * ahead[ok]
+        query, pts = self.memory.pairs_near(centre, 0.45 * rho)
+        o = self.memory.points_xy[pts]
+        hit = np.hypot(o[:, 0] - centre[query, 0], o[:, 1] - centre[query, 1]) < 0.45 * rho
+        out[ok[np.unique(query[hit])]] = True
+        return out
 
     def _intrusion(self, xy: np.ndarray, params: PlannerParams,
                    extra_m: float = 0.0) -> np.ndarray:
@@ -685,81 +678,158 @@ class _Witnesses:
         return hit
 
 
+def _node_keys(near: np.ndarray, bins: np.ndarray) -> np.ndarray:
+    """Return one int64 per (anchor cell x, anchor cell y, direction bin).
+
+    Anchor cells within +-2^23 of the origin (545 km at r = 0.13 m) and bins within +-2^15.
+    """
+    return (((near[:, 0] + _KEY_OFFSET) << 40) | ((near[:, 1] + _KEY_OFFSET) << 16)
+            | (bins + (1 << 15)))
+
+
 def _arc_step(step_rad: float) -> float:
     """Return the angular step of the arcs: pi divided into whole steps of at most step_rad."""
     return math.pi / math.ceil(math.pi / step_rad)
 
 
-def _end_arc(p: np.ndarray, angular: np.ndarray, idx: np.ndarray, side: int,
-             sensor_xy: np.ndarray, r: float, eps: float, chord_m: float, step_rad: float):
-    """Nodes round the expanded circle of a boundary's end, from its normal to its far side.
+class _Runs:
+    """The boundaries' own points, one boundary per row of (count, longest) arrays.
+
+    Row k holds boundary ``which[k]``'s points counter-clockwise (``length[k]`` of them, the
+    rest of the row repeats its last point); ``arc`` is the arc length from its first point,
+    ``arc_back`` from its last point, each summed in its own direction as a single boundary's
+    would be.
+    """
+
+    def __init__(self, points_xy: np.ndarray, obf: BoundaryField, own: int):
+        members = [m[m < own] for m in obf.boundaries]
+        sizes = np.array([m.size for m in members], dtype=np.int64)
+        self.which = np.flatnonzero(sizes)
+        self.count = int(self.which.size)
+        if self.count == 0:
+            return
+        self.idx = np.concatenate([members[k] for k in self.which])     # OPF indices
+        self.length = sizes[self.which]
+        self.first = np.cumsum(self.length) - self.length                # into idx
+        self.last = self.first + self.length - 1
+        self.q = points_xy[self.idx]
+        width = int(self.length.max())
+        col = np.arange(width)
+        self.valid = col[None, :] < self.length[:, None]
+        self.pos = self.first[:, None] + np.minimum(col[None, :], self.length[:, None] - 1)
+        pts = self.q[self.pos]                                           # (count, width, 2)
+        step = np.hypot(*np.moveaxis(np.diff(pts, axis=1), -1, 0))        # padding: 0
+        self.arc = _accumulate(step)
+        back = np.maximum(self.length[:, None] - 2 - col[None, :width - 1], 0)
+        self.arc_back = _accumulate(np.where(self.valid[:, 1:], np.take_along_axis(
+            step, back, axis=1), 0.0))
+
+
+def _accumulate(step: np.ndarray) -> np.ndarray:
+    """Return [0, step_0, step_0 + step_1, ...] along each row."""
+    out = np.zeros((step.shape[0], step.shape[1] + 1))
+    np.cumsum(step, axis=1, out=out[:, 1:])
+    return out
+
+
+def _end_arcs(runs: _Runs, side: int, sensor_xy: np.ndarray, angular: np.ndarray, r: float,
+              eps: float, chord_m: float, step: float):
+    """Nodes round the expanded circle of each boundary's end, from its normal to its far side.
 
     The outline beyond an end is unseen: the end is treated as a convex corner that turns half
-    a circle (Sec. 5's exits, all round the end point's circle r + u + epsilon).
+    a circle (Sec. 5's exits, all round the end point's circle r + u + epsilon). Returns the
+    ends (into runs.q) and, per end, the arc's nodes and outward normals (ends, steps + 2, 2).
     """
-    end = idx[-1] if side == LEFT else idx[0]
-    pts = p[idx]
-    if side == RIGHT:
-        pts = pts[::-1]
-    arc = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))))
-    back = int(np.searchsorted(arc, arc[-1] - chord_m, side='right')) - 1
-    back = min(max(back, 0), pts.shape[0] - 1)
-    d = pts[-1] - pts[back]
-    if math.hypot(*d) < 1e-9:              # a single point: the outline runs across the ray
-        ray = p[end] - sensor_xy
-        d = np.array([-ray[1], ray[0]]) * (1.0 if side == LEFT else -1.0)
-    heading = math.atan2(d[1], d[0])       # the outline's direction of travel at the end
-    step = _arc_step(step_rad)
+    rows = np.arange(runs.count)
+    last = runs.length - 1
+    # the outline's heading at the end: over a chord of at least chord_m back from it
+    arc = runs.arc if side == LEFT else runs.arc_back
+    reach = arc[rows, last] - chord_m
+    back = np.clip(((arc <= reach[:, None]) & runs.valid).sum(axis=1) - 1, 0, last)
+    if side == LEFT:
+        end, back = runs.last, runs.first + back
+    else:
+        end, back = runs.first, runs.first + last - back
+    d = runs.q[end] - runs.q[back]
+    flat = np.flatnonzero(np.hypot(d[:, 0], d[:, 1]) < 1e-9)
+    if flat.size:                          # a single point: the outline runs across the ray
+        ray = runs.q[end[flat]] - sensor_xy
+        d[flat] = np.column_stack((-ray[:, 1], ray[:, 0])) * (1.0 if side == LEFT else -1.0)
+    heading = np.arctan2(d[:, 1], d[:, 0])  # the outline's direction of travel at the end
     # ccw end: from the left normal clockwise round the front; cw end: the mirror image. The
     # directions are whole multiples of the step, so that the same end seen again gives the
     # same nodes (one per anchor cell and direction).
-    first = math.floor((heading + side * 0.5 * math.pi) / step) if side == LEFT else \
-        math.ceil((heading + side * 0.5 * math.pi) / step)
+    level = (heading + side * 0.5 * math.pi) / step
+    first = np.floor(level) if side == LEFT else np.ceil(level)
     turns = int(round(math.pi / step))
-    angles = (first - side * np.arange(turns + 1)) * step
-    normal = np.column_stack((np.cos(angles), np.sin(angles)))
-    radius = r + angular[end] + eps
-    xy = p[end] + radius * normal
+    angles = (first[:, None] - side * np.arange(turns + 1)[None, :]) * step
+    normal = np.stack((np.cos(angles), np.sin(angles)), axis=-1)
+    radius = r + angular[runs.idx[end]] + eps
+    q_end = runs.q[end]
+    xy = q_end[:, None, :] + radius[:, None, None] * normal
     # and one step along the unseen back face (the way round a thin wall's end into what
     # lies behind it): EXTENSION_FACTOR r back from the last node, against the heading
-    back_dir = -np.array([math.cos(heading), math.sin(heading)])
-    ext = xy[-1] + EXTENSION_FACTOR * r * back_dir
-    ext_dir = (ext - p[end]) / max(float(np.hypot(*(ext - p[end]))), 1e-12)
-    return (np.vstack((xy, ext)), np.vstack((normal, ext_dir)),
-            np.full(angles.size + 1, end, dtype=np.int64))
+    back_dir = -np.column_stack((np.cos(heading), np.sin(heading)))
+    ext = xy[:, -1] + EXTENSION_FACTOR * r * back_dir
+    v = ext - q_end
+    ext_dir = v / np.maximum(np.hypot(v[:, 0], v[:, 1]), 1e-12)[:, None]
+    return (end, np.concatenate((xy, ext[:, None, :]), axis=1),
+            np.concatenate((normal, ext_dir[:, None, :]), axis=1))
 
 
-def _corner_nodes(p: np.ndarray, angular: np.ndarray, idx: np.ndarray, r: float, eps: float,
-                  chord_m: float, step_rad: float):
-    """Corner nodes of one counter-clockwise boundary (see the module docstring)."""
-    empty = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=np.int64))
-    if p.shape[0] < 3:
-        return empty
+def _corners(runs: _Runs, angular: np.ndarray, r: float, eps: float, chord_m: float,
+             step: float):
+    """Corner nodes of the counter-clockwise boundaries (see the module docstring).
+
+    Returns per node its row in ``runs``, position, outward normal and OPF index.
+    """
+    empty = (np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros((0, 2)),
+             np.zeros(0, dtype=np.int64))
     # resample by arc length so that each chord is at least chord_m long
-    step = np.hypot(*np.diff(p, axis=0).T)
-    arc = np.concatenate(([0.0], np.cumsum(step)))
-    bins = np.floor(arc / chord_m).astype(np.int64)
-    pick = np.flatnonzero(np.diff(bins, prepend=-1))
-    if pick.size < 3:
+    bins = np.floor(runs.arc / chord_m).astype(np.int64)
+    fresh = runs.valid.copy()
+    fresh[:, 1:] &= bins[:, 1:] != bins[:, :-1]
+    picks = fresh.sum(axis=1)
+    rows = np.flatnonzero((runs.length >= 3) & (picks >= 3))
+    if rows.size == 0:
         return empty
-    q = p[pick]
-    heading = unwrap(np.arctan2(*(np.diff(q, axis=0).T[::-1])))
+    fresh = fresh[rows]
+    count = picks[rows]
+    width = int(count.max())
+    rank = np.cumsum(fresh, axis=1) - 1                 # pick number of each fresh column
+    at = np.zeros((rows.size, width), dtype=np.int64)   # into runs.q, padded by the last
+    r_i, c_i = np.nonzero(fresh)
+    at[r_i, rank[r_i, c_i]] = runs.pos[rows][r_i, c_i]
+    col = np.arange(width)
+    at = np.where(col[None, :] < count[:, None], at,
+                  np.take_along_axis(at, (count - 1)[:, None], axis=1))
+    q = runs.q[at]
+    dq = np.diff(q, axis=1)
+    raw = np.arctan2(dq[..., 1], dq[..., 0])            # (rows, width - 1)
+    turn = (np.diff(raw, axis=1) + np.pi) % (2 * np.pi) - np.pi
+    heading = np.empty_like(raw)                        # unwrapped along each boundary
+    heading[:, 0] = raw[:, 0]
+    np.cumsum(turn, axis=1, out=heading[:, 1:])
+    heading[:, 1:] += raw[:, :1]
     # vertex k (1 .. m-2) of the resampled chain turns from heading[k-1] to heading[k];
     # a clockwise turn (convex for a boundary seen from its counter-clockwise side) crosses
     # the levels j * step strictly below heading[k-1], down to heading[k]
-    before, after = heading[:-1], heading[1:]
-    step_rad = _arc_step(step_rad)               # the same directions as the end arcs
-    hi = np.floor(before / step_rad)
-    lo = np.floor(after / step_rad)
-    count = np.maximum(hi - lo, 0).astype(np.int64)
-    if count.sum() == 0:
+    before, after = heading[:, :-1], heading[:, 1:]
+    hi = np.floor(before / step)
+    lo = np.floor(after / step)
+    vertex_ok = col[None, 1:width - 1] <= (count - 2)[:, None]
+    crossings = np.where(vertex_ok, np.maximum(hi - lo, 0), 0).astype(np.int64)
+    total = int(crossings.sum())
+    if total == 0:
         return empty
-    vertex = np.repeat(np.arange(1, q.shape[0] - 1), count)
-    first = np.repeat(hi, count)
-    offset = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-    level = (first - offset) * step_rad          # the heading at each crossing
+    flat = crossings.ravel()
+    which = np.repeat(np.arange(flat.size), flat)
+    first = hi.ravel()[which]
+    offset = np.arange(total) - np.repeat(np.cumsum(flat) - flat, flat)
+    level = (first - offset) * step                     # the heading at each crossing
     normal = np.column_stack((np.cos(level + 0.5 * math.pi), np.sin(level + 0.5 * math.pi)))
-    at = pick[vertex]
-    xy = p[at] + (r + angular[at] + eps)[:, None] * normal
-    return xy, normal, idx[at]
-
+    row, k = np.divmod(which, width - 2)
+    pos = at[row, k + 1]
+    opf_i = runs.idx[pos]
+    xy = runs.q[pos] + (r + angular[opf_i] + eps)[:, None] * normal
+    return rows[row], xy, normal, opf_i
