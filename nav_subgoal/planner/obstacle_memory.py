@@ -116,6 +116,38 @@ def dilate_coarse(coarse: np.ndarray) -> np.ndarray:
                                  (cy[:, None] + oy.ravel()).ravel()))
 
 
+def pairs_near_keys(keys: np.ndarray, spacing_m: float, xy: np.ndarray,
+                    reach_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Return (query, index) pairs: each query with every point near it, of sorted cell keys.
+
+    ``keys`` are the sorted :func:`cell_keys` (thinning cell ``spacing_m``) of some points.
+    Every point within ``reach_m`` of a query is paired with it, and some farther ones (a
+    superset), vectorised: per coarse cell that meets the query's box [xy - reach,
+    xy + reach], the points of the thinning columns that meet it (one contiguous run of the
+    sorted keys). Queries come out in order (``query`` is non-decreasing).
+    """
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    if xy.shape[0] == 0 or keys.size == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    lo_i = np.floor((xy - reach_m) / spacing_m).astype(np.int64) + _OFFSET
+    hi_i = np.floor((xy + reach_m) / spacing_m).astype(np.int64) + _OFFSET
+    c_lo, c_hi = lo_i >> COARSE_BITS, hi_i >> COARSE_BITS
+    span = int((c_hi - c_lo).max()) + 1
+    off = np.arange(span, dtype=np.int64)
+    cx = c_lo[:, 0, None] + off                              # (Q, span)
+    cy = c_lo[:, 1, None] + off
+    fx0 = np.maximum(lo_i[:, 0, None] - (cx << COARSE_BITS), 0)
+    fx1 = np.minimum(hi_i[:, 0, None] - (cx << COARSE_BITS), _FINE_MASK)
+    valid = (cx <= c_hi[:, 0, None])[:, :, None] & (cy <= c_hi[:, 1, None])[:, None, :]
+    base = ((cx[:, :, None] << _AXIS_BITS) | cy[:, None, :]) << (2 * COARSE_BITS)
+    first = base | (fx0 << COARSE_BITS)[:, :, None]
+    after = (base | (fx1 << COARSE_BITS)[:, :, None]) + COARSE_CELLS
+    lo = np.searchsorted(keys, first[valid])
+    hi = np.searchsorted(keys, after[valid])
+    query = np.repeat(np.nonzero(valid)[0], hi - lo)
+    return query, _ranges(lo, hi)
+
+
 @dataclass(frozen=True)
 class MemoryUpdate:
     """What one update changed."""
@@ -125,6 +157,7 @@ class MemoryUpdate:
     cleared: int                 # points removed by ray clearing
     forgotten: int               # points removed by the radius or the budget
     removed_keys: np.ndarray     # thinning-cell keys of every removed point (sorted)
+    inserted_keys: np.ndarray    # thinning-cell keys of the points inserted (sorted)
     changed_coarse: np.ndarray   # coarse keys where points were inserted or removed (sorted)
     update_index: int            # the memory's update counter after this update
 
@@ -290,30 +323,9 @@ class ObstacleMemory:
         """Return (query, point) index pairs for the points near each query position.
 
         Every point within ``reach_m`` of a query is paired with it, and some farther ones
-        (a superset), vectorised: per coarse cell that meets the query's box [xy - reach,
-        xy + reach], the points of the thinning columns that meet it (one contiguous run of
-        the sorted keys). Queries come out in order (``query`` is non-decreasing).
+        (a superset): see :func:`pairs_near_keys`.
         """
-        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-        if xy.shape[0] == 0 or self._keys.size == 0:
-            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-        lo_i = np.floor((xy - reach_m) / self._spacing).astype(np.int64) + _OFFSET
-        hi_i = np.floor((xy + reach_m) / self._spacing).astype(np.int64) + _OFFSET
-        c_lo, c_hi = lo_i >> COARSE_BITS, hi_i >> COARSE_BITS
-        span = int((c_hi - c_lo).max()) + 1
-        off = np.arange(span, dtype=np.int64)
-        cx = c_lo[:, 0, None] + off                              # (Q, span)
-        cy = c_lo[:, 1, None] + off
-        fx0 = np.maximum(lo_i[:, 0, None] - (cx << COARSE_BITS), 0)
-        fx1 = np.minimum(hi_i[:, 0, None] - (cx << COARSE_BITS), _FINE_MASK)
-        valid = (cx <= c_hi[:, 0, None])[:, :, None] & (cy <= c_hi[:, 1, None])[:, None, :]
-        base = ((cx[:, :, None] << _AXIS_BITS) | cy[:, None, :]) << (2 * COARSE_BITS)
-        first = base | (fx0 << COARSE_BITS)[:, :, None]
-        after = (base | (fx1 << COARSE_BITS)[:, :, None]) + COARSE_CELLS
-        lo = np.searchsorted(self._keys, first[valid])
-        hi = np.searchsorted(self._keys, after[valid])
-        query = np.repeat(np.nonzero(valid)[0], hi - lo)
-        return query, _ranges(lo, hi)
+        return pairs_near_keys(self._keys, self._spacing, xy, reach_m)
 
     def indices_in_coarse(self, coarse: np.ndarray) -> np.ndarray:
         """Return the indices of the points in the given coarse cells (binary search)."""
@@ -407,8 +419,8 @@ class ObstacleMemory:
                                                                    sharper_keys)))))
         self._stamp('inserted', np.unique(coarse_of(new_keys)))
         changed = np.unique(coarse_of(np.concatenate((removed_keys, new_keys))))
-        return MemoryUpdate(inserted, sharpened, cleared, forgotten, removed_keys, changed,
-                            self._updates)
+        return MemoryUpdate(inserted, sharpened, cleared, forgotten, removed_keys,
+                            np.setdiff1d(new_keys, removed_keys), changed, self._updates)
 
     def _clear_seen_through(self, ranges, scan, opf, params, removed) -> int:
         """Ray clearing: remove the points both neighbouring beams passed beyond (see above)."""

@@ -62,6 +62,7 @@ from nav_subgoal.planner.obstacle_memory import (
     lane_sq_distances,
     MemoryUpdate,
     ObstacleMemory,
+    pairs_near_keys,
 )
 from nav_subgoal.planner.obstacle_points import ObstaclePointField, uncertainty
 from nav_subgoal.planner.params import PlannerParams
@@ -120,6 +121,9 @@ class SubgoalGraph:
         self._alive = np.zeros(0, dtype=bool)
         # per node, its (anchor cell of ANCHOR_CELL_FACTOR r, normal direction bin) key
         self._key = np.zeros(0, dtype=np.int64)
+        # per node, an upper bound of max(r + u_i + epsilon - |node O_i|) over the remembered
+        # points (exact when the node was made or last checked; new points raise it)
+        self._crowding = np.zeros(0)
         self._cache: dict[tuple, tuple[bool, int, np.ndarray]] = {}
         self._goal_key: tuple[float, float] | None = None
         self.edge_checks = 0
@@ -141,6 +145,7 @@ class SubgoalGraph:
         self._anchor = np.zeros(0, dtype=np.int64)
         self._alive = np.zeros(0, dtype=bool)
         self._key = np.zeros(0, dtype=np.int64)
+        self._crowding = np.zeros(0)
         self._cache.clear()
 
     def add_scan(self, opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
@@ -163,32 +168,71 @@ class SubgoalGraph:
         fresh = np.sort(first[~np.isin(unique, self._key[self._alive])])
         if fresh.size == 0:
             return 0
-        xy, keep = self._push_out(xy[fresh], normals[fresh], params)
+        xy, keep, crowding = self._push_out(xy[fresh], normals[fresh], params)
         new = np.flatnonzero(keep)
         added = int(new.size)
         if added:
             self._xy = np.vstack((self._xy, xy[new]))
             self._anchor = np.concatenate((self._anchor, anchors[fresh[new]].astype(np.int64)))
             self._key = np.concatenate((self._key, keys[fresh[new]]))
+            self._crowding = np.concatenate((self._crowding, crowding[new]))
             self._alive = np.concatenate((self._alive, np.ones(added, dtype=bool)))
         return added
 
     def _drop_stale(self, update: MemoryUpdate, params: PlannerParams) -> None:
+        """Drop the nodes whose anchor was cleared, and those new points crowd (see below).
+
+        Nodes in or next to a coarse cell where points were inserted or removed are checked
+        again: a node that the points leave without its epsilon goes (its chords would no
+        longer clear them); the scans that see its corner again build it anew, pushed clear.
+        Each node's crowding bound is raised by the points inserted near it; removed and
+        sharpened points only lower the true value, so a node whose bound clears is clear,
+        one that a new point crowds is crowded, and only the others are measured again.
+        """
         alive = np.flatnonzero(self._alive)
         if alive.size == 0:
             return
         dead = alive[np.isin(self._anchor[alive], update.removed_keys)]
+        raised = self._crowding.copy()
+        by_new = self._crowded_by(update.inserted_keys, alive, params)
+        raised[alive] = np.maximum(raised[alive], by_new)
         if update.changed_coarse.size:
-            # nodes in or next to a coarse cell with new points: check them again. A node that
-            # new points leave without its epsilon goes (its chords would no longer clear
-            # them); the scans that see its corner again build it anew, pushed clear.
-            near = alive[np.isin(self.memory.coarse_cells_of(self._xy[alive]),
-                                 dilate_coarse(update.changed_coarse))]
-            if near.size:
-                crowded = self._intrusion(self._xy[near], params, params.exit_clearance_m) \
-                    > LANE_TOLERANCE_M
-                dead = np.union1d(dead, near[crowded])
+            near = np.flatnonzero(np.isin(self.memory.coarse_cells_of(self._xy[alive]),
+                                          dilate_coarse(update.changed_coarse)))
+            unsure = near[(raised[alive[near]] > LANE_TOLERANCE_M)
+                          & ~(by_new[near] > LANE_TOLERANCE_M)]
+            if unsure.size:
+                raised[alive[unsure]] = self._intrusion(self._xy[alive[unsure]], params,
+                                                        params.exit_clearance_m)
+            crowded = alive[near[raised[alive[near]] > LANE_TOLERANCE_M]]
+            dead = np.union1d(dead, crowded)
+        self._crowding = raised
         self._alive[dead] = False
+
+    def _crowded_by(self, keys: np.ndarray, nodes: np.ndarray,
+                    params: PlannerParams) -> np.ndarray:
+        """Return, per node, max(r + u_i + epsilon - |node O_i|) over the points of ``keys``."""
+        out = np.full(nodes.size, -np.inf)
+        memory = self.memory
+        if keys.size == 0 or nodes.size == 0 or memory.size == 0:
+            return out
+        pos = np.minimum(np.searchsorted(memory.keys, keys), memory.size - 1)
+        pos = pos[memory.keys[pos] == keys]          # inserted and still remembered
+        if pos.size == 0:
+            return out
+        o, angular = memory.points_xy[pos], memory.angular_m[pos]
+        extra = params.effective_radius_m + params.exit_clearance_m
+        node_keys = memory.cell_keys_of(self._xy[nodes])
+        order = np.argsort(node_keys, kind='stable')
+        point, k = pairs_near_keys(node_keys[order], memory.spacing_m, o,
+                                   extra + float(angular.max()))
+        if k.size == 0:
+            return out
+        n = order[k]
+        value = extra + angular[point] - np.hypot(self._xy[nodes[n], 0] - o[point, 0],
+                                                  self._xy[nodes[n], 1] - o[point, 1])
+        np.maximum.at(out, n, value)
+        return out
 
     def _candidates(self, opf: ObstaclePointField, obf: BoundaryField,
                     params: PlannerParams) -> tuple[np.ndarray, ...]:
@@ -213,13 +257,15 @@ class SubgoalGraph:
         step = _arc_step(params.memory_corner_step_rad)
         parts = []                          # (run, kind, xy, normal, OPF index) per part
         if not obf.closed:                  # a closed ring round C has no ends
-            for kind, side in enumerate((RIGHT, LEFT)):
-                end, xy, normal = _end_arcs(runs, side, opf.sensor_pose.xy, angular, r, eps,
-                                            chord, step)
-                q_end = runs.q[end]
-                mid = xy.shape[1] // 2
-                # the memory has the outline beyond this end: no arc
-                arcs = np.flatnonzero(~self._continued(q_end, xy[:, mid] - q_end, params))
+            ends = [_end_arcs(runs, side, opf.sensor_pose.xy, angular, r, eps, chord, step)
+                    for side in (RIGHT, LEFT)]
+            end = np.concatenate([e[0] for e in ends])
+            xy = np.concatenate([e[1] for e in ends])
+            q_end = runs.q[end]
+            # the memory has the outline beyond an end: no arc
+            seen = self._continued(q_end, xy[:, xy.shape[1] // 2] - q_end, params)
+            for kind, (end, xy, normal) in enumerate(ends):
+                arcs = np.flatnonzero(~seen[kind * runs.count:(kind + 1) * runs.count])
                 per = xy.shape[1]
                 parts.append((np.repeat(arcs, per), kind, xy[arcs].reshape(-1, 2),
                               normal[arcs].reshape(-1, 2),
@@ -258,38 +304,44 @@ class SubgoalGraph:
         out[ok[np.unique(query[hit])]] = True
         return out
 
-    def _intrusion(self, xy: np.ndarray, params: PlannerParams,
-                   extra_m: float = 0.0) -> np.ndarray:
-        """Return, per point, max(r + u_i + extra - |P O_i|) over the remembered points."""
+    def _intrusion(self, xy: np.ndarray, params: PlannerParams, extra_m: float = 0.0,
+                   also_m: float | None = None):
+        """Return, per point, max(r + u_i + extra - |P O_i|) over the remembered points.
+
+        With ``also_m`` (<= extra_m) also the same with that extra, from the same points (a
+        point farther than r + u_i + also_m gives a negative value, as none would).
+        """
         r = params.effective_radius_m
         reach = r + float(self._max_angular()) + extra_m
-        out = np.full(xy.shape[0], -np.inf)
+        outs = [np.full(xy.shape[0], -np.inf) for _ in range(1 if also_m is None else 2)]
         query, pts = self.memory.pairs_near(xy, reach)
-        if pts.size == 0:
-            return out
-        o = self.memory.points_xy[pts]
-        d = np.hypot(xy[query, 0] - o[:, 0], xy[query, 1] - o[:, 1])
-        value = r + self.memory.angular_m[pts] + extra_m - d
-        starts = np.flatnonzero(np.diff(query, prepend=-1))      # query is non-decreasing
-        out[query[starts]] = np.maximum.reduceat(value, starts)
-        return out
-
-    def _nodes_safe(self, xy: np.ndarray, params: PlannerParams) -> np.ndarray:
-        """Return, per position, whether it lies outside every circle (O_i, r + u_i)."""
-        return self._intrusion(xy, params) <= LANE_TOLERANCE_M
+        if pts.size:
+            o = self.memory.points_xy[pts]
+            d = np.hypot(xy[query, 0] - o[:, 0], xy[query, 1] - o[:, 1])
+            starts = np.flatnonzero(np.diff(query, prepend=-1))  # query is non-decreasing
+            for out, extra in zip(outs, (extra_m, also_m)):
+                value = r + self.memory.angular_m[pts] + extra - d
+                out[query[starts]] = np.maximum.reduceat(value, starts)
+        return outs[0] if also_m is None else outs
 
     def _push_out(self, xy: np.ndarray, normals: np.ndarray,
-                  params: PlannerParams) -> tuple[np.ndarray, np.ndarray]:
-        """Move nodes that are too close out along their normal (once); flag the safe ones."""
+                  params: PlannerParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Move nodes that are too close out along their normal (up to PUSH_OUT passes).
+
+        Returns the positions, whether each lies outside every circle (O_i, r + u_i), and
+        its intrusion with epsilon (the crowding of a new node).
+        """
         eps = params.exit_clearance_m
         xy = xy.copy()
+        intrusion, flat = self._intrusion(xy, params, eps, also_m=0.0)
         for _ in range(PUSH_OUT):
-            intrusion = self._intrusion(xy, params, eps)
-            bad = intrusion > LANE_TOLERANCE_M
-            if not bad.any():
+            bad = np.flatnonzero(intrusion > LANE_TOLERANCE_M)
+            if bad.size == 0:
                 break
             xy[bad] += normals[bad] * intrusion[bad, None]
-        return xy, self._nodes_safe(xy, params)
+            # only the moved nodes see other distances
+            intrusion[bad], flat[bad] = self._intrusion(xy[bad], params, eps, also_m=0.0)
+        return xy, flat <= LANE_TOLERANCE_M, intrusion
 
     def _max_angular(self) -> float:
         return self.memory.angular_max_m
@@ -545,13 +597,15 @@ class _Lanes:
         self.flat2 = max(self.r - LANE_TOLERANCE_M, 0.0) ** 2        # u_i = 0
         self.opf = opf if opf is not None and opf.size else None
         if self.opf is not None:
-            pts = self.opf.points_xy
-            self.opf_x, self.opf_y = pts[:, 0], pts[:, 1]
-            if with_u:
-                lim = np.maximum(self.opf.expanded_radius_m(params) - LANE_TOLERANCE_M, 0.0)
-                self.opf_l2 = lim * lim
+            field = self.opf
+            self.opf_x, self.opf_y = field.derived(('lane_xy',), lambda: (
+                np.ascontiguousarray(field.points_xy[:, 0]),
+                np.ascontiguousarray(field.points_xy[:, 1])))
+            if with_u:          # (r + u_i - tolerance)^2 of the scan's points, once a cycle
+                self.opf_l2 = field.derived(('lane_limit2', self.r), lambda: np.maximum(
+                    field.expanded_radius_m(params) - LANE_TOLERANCE_M, 0.0) ** 2)
             else:
-                self.opf_l2 = np.full(pts.shape[0], self.flat2)
+                self.opf_l2 = np.full(field.size, self.flat2)
 
     def limits2(self, idx: np.ndarray) -> np.ndarray:
         """Return (r + u_i - tolerance)^2 of the remembered points ``idx``, seen from C."""
