@@ -6,7 +6,7 @@ import pytest
 from scenes import box, cast, clearance, polyline
 
 from nav_subgoal.planner.boundaries import build_boundary_field
-from nav_subgoal.planner.obstacle_memory import lane_sq_distances, ObstacleMemory
+from nav_subgoal.planner.obstacle_memory import dilate_coarse, lane_sq_distances, ObstacleMemory
 from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import segment_is_safe
@@ -350,3 +350,39 @@ def test_a_witness_never_contradicts_the_full_lane_test(seed):
         if blocked[k]:
             assert not segment_is_safe(field, P, a, b)
     assert blocked.any() and not blocked.all()
+
+
+def test_new_points_drop_the_nodes_they_crowd_and_only_those():
+    """The rule of _drop_stale against its definition, scan by scan.
+
+    Nodes in or next to a coarse cell with inserted or removed points go exactly when the
+    remembered points (now) leave them without epsilon; each node's crowding bound stays at
+    or above its true value. A crate that moves makes points appear and be cleared.
+    """
+    memory = ObstacleMemory(P)
+    graph = SubgoalGraph(memory, P)
+    rng = np.random.default_rng(4)
+    walls = polyline((-1.0, 1.5), (3.0, 1.5))
+    checked = dropped = 0
+    for k in range(14):
+        shift = 0.03 * k
+        scene = np.concatenate((box(1.0 + shift, -0.4, 1.5 + shift, 0.2 + shift), walls))
+        pose = Pose2D(*rng.uniform(-0.6, 0.0, 2))
+        scan = cast(pose, scene, beams=720)
+        opf = build_obstacle_point_field(scan, pose, P)
+        before = np.flatnonzero(graph._alive)
+        update = memory.update(scan, opf, P)
+        graph.add_scan(opf, build_boundary_field(opf, P), P, update)
+        if before.size == 0:
+            continue
+        true = graph._intrusion(graph._xy[before], P, EPS)
+        near = np.isin(memory.coarse_cells_of(graph._xy[before]),
+                       dilate_coarse(update.changed_coarse))
+        kept = graph._alive[before]
+        cleared = np.isin(graph._anchor[before], update.removed_keys)
+        crowded = true > 1e-9
+        assert np.array_equal(kept[near & ~cleared], ~crowded[near & ~cleared])
+        assert np.all(graph._crowding[before[kept]] >= true[kept] - 1e-12)
+        checked += int((near & ~cleared).sum())
+        dropped += int((near & ~cleared & crowded).sum())
+    assert checked > 100 and dropped > 0
