@@ -50,6 +50,7 @@ _FINE_MASK = COARSE_CELLS - 1
 RADIUS_TRIM_EVERY = 16            # updates between two passes of the radius bound
 BUDGET_SLACK = 0.05               # over budget, forget down to (1 - slack) of it at once
 SQRT2 = math.sqrt(2.0)
+_TINY = 1e-300                    # stands in for a zero segment length (no division by 0)
 
 
 def angular_term(range_m: np.ndarray, delta_rad: float, params: PlannerParams) -> np.ndarray:
@@ -85,6 +86,26 @@ def coarse_of(keys: np.ndarray) -> np.ndarray:
     return keys >> (2 * COARSE_BITS)
 
 
+def lane_sq_distances(px, py, ax, ay, bx, by) -> np.ndarray:
+    """Return the squared distance of points (px, py) to segments [A B], broadcast (Sec. 3).
+
+    Any argument may be an array: one segment against many points, many segments against
+    one point, or (K, 1) segments against (1, W) points. A segment of length 0 is its point.
+    """
+    abx, aby = bx - ax, by - ay
+    apx, apy = px - ax, py - ay
+    length2 = abx * abx + aby * aby
+    dot = apx * abx + apy * aby
+    if np.ndim(length2) == 0:
+        t = dot / length2 if length2 > 0.0 else dot * 0.0
+    else:                          # where length2 is 0, dot is 0 too
+        t = dot / np.maximum(length2, _TINY)
+    t = np.minimum(np.maximum(t, 0.0), 1.0)
+    dx = apx - t * abx
+    dy = apy - t * aby
+    return dx * dx + dy * dy
+
+
 def dilate_coarse(coarse: np.ndarray) -> np.ndarray:
     """Return the coarse cells and their eight neighbours (sorted, unique)."""
     mask = (1 << _AXIS_BITS) - 1
@@ -93,6 +114,38 @@ def dilate_coarse(coarse: np.ndarray) -> np.ndarray:
     ox, oy = np.meshgrid(off, off)
     return np.unique(coarse_keys((cx[:, None] + ox.ravel()).ravel(),
                                  (cy[:, None] + oy.ravel()).ravel()))
+
+
+def pairs_near_keys(keys: np.ndarray, spacing_m: float, xy: np.ndarray,
+                    reach_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Return (query, index) pairs: each query with every point near it, of sorted cell keys.
+
+    ``keys`` are the sorted :func:`cell_keys` (thinning cell ``spacing_m``) of some points.
+    Every point within ``reach_m`` of a query is paired with it, and some farther ones (a
+    superset), vectorised: per coarse cell that meets the query's box [xy - reach,
+    xy + reach], the points of the thinning columns that meet it (one contiguous run of the
+    sorted keys). Queries come out in order (``query`` is non-decreasing).
+    """
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    if xy.shape[0] == 0 or keys.size == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    lo_i = np.floor((xy - reach_m) / spacing_m).astype(np.int64) + _OFFSET
+    hi_i = np.floor((xy + reach_m) / spacing_m).astype(np.int64) + _OFFSET
+    c_lo, c_hi = lo_i >> COARSE_BITS, hi_i >> COARSE_BITS
+    span = int((c_hi - c_lo).max()) + 1
+    off = np.arange(span, dtype=np.int64)
+    cx = c_lo[:, 0, None] + off                              # (Q, span)
+    cy = c_lo[:, 1, None] + off
+    fx0 = np.maximum(lo_i[:, 0, None] - (cx << COARSE_BITS), 0)
+    fx1 = np.minimum(hi_i[:, 0, None] - (cx << COARSE_BITS), _FINE_MASK)
+    valid = (cx <= c_hi[:, 0, None])[:, :, None] & (cy <= c_hi[:, 1, None])[:, None, :]
+    base = ((cx[:, :, None] << _AXIS_BITS) | cy[:, None, :]) << (2 * COARSE_BITS)
+    first = base | (fx0 << COARSE_BITS)[:, :, None]
+    after = (base | (fx1 << COARSE_BITS)[:, :, None]) + COARSE_CELLS
+    lo = np.searchsorted(keys, first[valid])
+    hi = np.searchsorted(keys, after[valid])
+    query = np.repeat(np.nonzero(valid)[0], hi - lo)
+    return query, _ranges(lo, hi)
 
 
 @dataclass(frozen=True)
@@ -104,6 +157,7 @@ class MemoryUpdate:
     cleared: int                 # points removed by ray clearing
     forgotten: int               # points removed by the radius or the budget
     removed_keys: np.ndarray     # thinning-cell keys of every removed point (sorted)
+    inserted_keys: np.ndarray    # thinning-cell keys of the points inserted (sorted)
     changed_coarse: np.ndarray   # coarse keys where points were inserted or removed (sorted)
     update_index: int            # the memory's update counter after this update
 
@@ -117,6 +171,7 @@ class ObstacleMemory:
         self._keys = np.zeros(0, dtype=np.int64)
         self._xy = np.zeros((0, 2))
         self._angular = np.zeros(0)
+        self._angular_max: float | None = None
         self._updates = 0
         # per coarse cell, the last update that inserted / removed points there (sorted keys)
         self._stamps = {kind: (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
@@ -149,6 +204,13 @@ class ObstacleMemory:
         return _read_only(self._angular)
 
     @property
+    def angular_max_m(self) -> float:
+        """Return the largest angular term of any remembered point (0 when empty)."""
+        if self._angular_max is None:
+            self._angular_max = float(self._angular.max()) if self._angular.size else 0.0
+        return self._angular_max
+
+    @property
     def keys(self) -> np.ndarray:
         """Return the sorted thinning-cell keys of the points (read-only view)."""
         return _read_only(self._keys)
@@ -164,6 +226,7 @@ class ObstacleMemory:
         self._keys = np.zeros(0, dtype=np.int64)
         self._xy = np.zeros((0, 2))
         self._angular = np.zeros(0)
+        self._angular_max = None
         self._updates += 1
         self._stamp('removed', changed)
 
@@ -219,26 +282,50 @@ class ObstacleMemory:
         cy = np.arange(y0, y1 + 1, dtype=np.int64)
         return ((np.repeat(cx, cy.size) << _AXIS_BITS) | np.tile(cy, cx.size))
 
+    def lane_indices(self, a_xy, b_xy, reach_m: float) -> np.ndarray:
+        """Return the indices of the points of every coarse cell within ``reach_m`` of [AB].
+
+        A superset of the points within reach_m of the segment: a cell is taken when its
+        centre lies within reach_m + half its diagonal. The cells of one column of coarse
+        cells that meet the band round [AB] are contiguous (the band is convex), and so are
+        their points in the sorted arrays: one binary search per column.
+        """
+        if self._keys.size == 0:
+            return np.zeros(0, dtype=np.int64)
+        ax, ay, bx, by = float(a_xy[0]), float(a_xy[1]), float(b_xy[0]), float(b_xy[1])
+        s, size = self._spacing, self._coarse_m
+        x0 = (math.floor((min(ax, bx) - reach_m) / s) + _OFFSET) >> COARSE_BITS
+        x1 = (math.floor((max(ax, bx) + reach_m) / s) + _OFFSET) >> COARSE_BITS
+        y0 = (math.floor((min(ay, by) - reach_m) / s) + _OFFSET) >> COARSE_BITS
+        y1 = (math.floor((max(ay, by) + reach_m) / s) + _OFFSET) >> COARSE_BITS
+        cx = np.arange(x0, x1 + 1, dtype=np.int64)
+        if cx.size * (y1 - y0 + 1) <= 4:
+            lo_y = np.full(cx.size, y0, dtype=np.int64)
+            hi_y = np.full(cx.size, y1, dtype=np.int64)
+        else:
+            cy = np.arange(y0, y1 + 1, dtype=np.int64)
+            xc = ((cx << COARSE_BITS) - _OFFSET) * s + 0.5 * size
+            yc = ((cy << COARSE_BITS) - _OFFSET) * s + 0.5 * size
+            limit = reach_m + size * math.sqrt(0.5)
+            near = lane_sq_distances(xc[:, None], yc[None, :], ax, ay, bx, by) \
+                <= limit * limit
+            rows = near.any(axis=1)
+            cx = cx[rows]
+            near = near[rows]
+            lo_y = y0 + np.argmax(near, axis=1)
+            hi_y = y1 - np.argmax(near[:, ::-1], axis=1)
+        shift = 2 * COARSE_BITS
+        lo = np.searchsorted(self._keys, ((cx << _AXIS_BITS) | lo_y) << shift)
+        hi = np.searchsorted(self._keys, (((cx << _AXIS_BITS) | hi_y) + 1) << shift)
+        return _ranges(lo, hi)
+
     def pairs_near(self, xy: np.ndarray, reach_m: float) -> tuple[np.ndarray, np.ndarray]:
         """Return (query, point) index pairs for the points near each query position.
 
-        Every point of the coarse cells within ``reach_m`` of a query is paired with it (a
-        superset of the points within reach), vectorised.
+        Every point within ``reach_m`` of a query is paired with it, and some farther ones
+        (a superset): see :func:`pairs_near_keys`.
         """
-        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-        if xy.shape[0] == 0 or self._keys.size == 0:
-            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-        ix, iy = cell_indices(xy, self._spacing)
-        cx, cy = ix >> COARSE_BITS, iy >> COARSE_BITS
-        k = int(math.ceil(reach_m / self._coarse_m))
-        off = np.arange(-k, k + 1, dtype=np.int64)
-        ox, oy = np.repeat(off, off.size), np.tile(off, off.size)
-        cells = coarse_keys((cx[:, None] + ox[None, :]).ravel(),
-                            (cy[:, None] + oy[None, :]).ravel())
-        lo = np.searchsorted(self._keys, cells << (2 * COARSE_BITS))
-        hi = np.searchsorted(self._keys, (cells + 1) << (2 * COARSE_BITS))
-        query = np.repeat(np.repeat(np.arange(xy.shape[0]), off.size * off.size), hi - lo)
-        return query, _ranges(lo, hi)
+        return pairs_near_keys(self._keys, self._spacing, xy, reach_m)
 
     def indices_in_coarse(self, coarse: np.ndarray) -> np.ndarray:
         """Return the indices of the points in the given coarse cells (binary search)."""
@@ -323,6 +410,7 @@ class ObstacleMemory:
             raise ValueError(f'the scan has {ranges.size} beams but the field was built from '
                              f'{opf.beam_count}')
         self._updates += 1
+        self._angular_max = None
         removed = [np.zeros(0, dtype=np.int64)]
         cleared = self._clear_seen_through(ranges, scan, opf, params, removed)
         inserted, sharpened, new_keys, sharper_keys = self._insert(opf, params)
@@ -333,8 +421,8 @@ class ObstacleMemory:
                                                                    sharper_keys)))))
         self._stamp('inserted', np.unique(coarse_of(new_keys)))
         changed = np.unique(coarse_of(np.concatenate((removed_keys, new_keys))))
-        return MemoryUpdate(inserted, sharpened, cleared, forgotten, removed_keys, changed,
-                            self._updates)
+        return MemoryUpdate(inserted, sharpened, cleared, forgotten, removed_keys,
+                            np.setdiff1d(new_keys, removed_keys), changed, self._updates)
 
     def _clear_seen_through(self, ranges, scan, opf, params, removed) -> int:
         """Ray clearing: remove the points both neighbouring beams passed beyond (see above)."""

@@ -31,7 +31,12 @@ Edges are segments whose lane is safe (Sec. 3) against the remembered points wit
 of eq. 2 seen from the current C (ObstacleMemory.uncertainty_from); edges from C are also
 checked against the current scan's own OPF at full resolution. Unknown space is free. An edge
 touches only the points of the coarse cells within r + max u_i of it (the memory's sorted
-keys); results are cached and re-checked only where points were inserted or removed since.
+keys). A lane test that fails names the point that blocks it, a *witness*: each node keeps
+the witnesses of its lanes (and its anchor point) during a search, and they are tried on its
+other candidate edges at once, vectorised, before any full test; the witness of a blocked
+edge is kept across searches (by its memory cell) and tried first next time. A witness is a
+point of the very test it stands for, with its r + u_i from the current C, so the verdicts are
+those of the full test: only the number of full tests changes.
 
 Search is lazy A* (edges are checked when a node is taken off the open list, which is where
 A* needs them): the shortest safe chain C -> S_1 -> ... -> G with Euclidean costs. Node-to-node
@@ -50,24 +55,27 @@ import math
 import numpy as np
 
 from nav_subgoal.planner.boundaries import BoundaryField
-from nav_subgoal.planner.exits import LEFT, RIGHT, unwrap
+from nav_subgoal.planner.exits import LEFT, RIGHT
 from nav_subgoal.planner.obstacle_memory import (
     angular_term,
-    cell_indices,
-    cell_keys,
     dilate_coarse,
+    lane_sq_distances,
     MemoryUpdate,
     ObstacleMemory,
+    pairs_near_keys,
 )
-from nav_subgoal.planner.obstacle_points import ObstaclePointField
+from nav_subgoal.planner.obstacle_points import ObstaclePointField, uncertainty
 from nav_subgoal.planner.params import PlannerParams
-from nav_subgoal.planner.safety import LANE_TOLERANCE_M, lane_distances, unsafe_mask
+from nav_subgoal.planner.safety import LANE_TOLERANCE_M, lane_distances
 
 CHORD_FACTOR = 0.5       # corner headings over chords of at least 0.5 r
 EXTENSION_FACTOR = 4.0   # an end's last arc node is extended 4 r along the unseen back face
 ANCHOR_CELL_FACTOR = 0.5  # one node per direction for the anchors within a cell of 0.5 r
 PUSH_OUT = 3             # passes that push a too-close node out along its normal
+_KEY_OFFSET = 1 << 23     # shifts anchor cells to non-negative in a node key
 _START, _GOAL = -1, -2   # edge-cache ids of C and G
+WITNESS_SLOTS = 8          # blocking points kept per node during a search (the first: its anchor)
+CACHE_MAX_EDGES = 500_000  # blocked edges remembered across searches (then forgotten at once)
 
 
 @dataclass(frozen=True)
@@ -111,9 +119,11 @@ class SubgoalGraph:
         self._xy = np.zeros((0, 2))
         self._anchor = np.zeros(0, dtype=np.int64)      # memory cell key of the anchor point
         self._alive = np.zeros(0, dtype=bool)
-        # (anchor cell of ANCHOR_CELL_FACTOR r, normal direction bin) -> node id
-        self._cells: dict[tuple[int, int, int], int] = {}
-        self._node_keys: list[tuple[int, int, int]] = []
+        # per node, its (anchor cell of ANCHOR_CELL_FACTOR r, normal direction bin) key
+        self._key = np.zeros(0, dtype=np.int64)
+        # per node, an upper bound of max(r + u_i + epsilon - |node O_i|) over the remembered
+        # points (exact when the node was made or last checked; new points raise it)
+        self._crowding = np.zeros(0)
         self._cache: dict[tuple, tuple[bool, int, np.ndarray]] = {}
         self._goal_key: tuple[float, float] | None = None
         self.edge_checks = 0
@@ -134,8 +144,8 @@ class SubgoalGraph:
         self._xy = np.zeros((0, 2))
         self._anchor = np.zeros(0, dtype=np.int64)
         self._alive = np.zeros(0, dtype=bool)
-        self._cells.clear()
-        self._node_keys.clear()
+        self._key = np.zeros(0, dtype=np.int64)
+        self._crowding = np.zeros(0)
         self._cache.clear()
 
     def add_scan(self, opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
@@ -152,95 +162,129 @@ class SubgoalGraph:
         bins = np.round(np.arctan2(normals[:, 1], normals[:, 0])
                         / _arc_step(params.memory_corner_step_rad)).astype(np.int64)
         near = np.floor(anchor_xy / (ANCHOR_CELL_FACTOR * params.effective_radius_m))
-        near = near.astype(np.int64)
-        keys, fresh = [], []
-        seen = set()
-        for k in range(xy.shape[0]):        # one pass per candidate node, not per point
-            key = (int(near[k, 0]), int(near[k, 1]), int(bins[k]))
-            if key not in self._cells and key not in seen:
-                seen.add(key)
-                keys.append(key)
-                fresh.append(k)
-        if not fresh:
+        keys = _node_keys(near.astype(np.int64), bins)
+        # the first candidate of each key that no live node has yet
+        unique, first = np.unique(keys, return_index=True)
+        fresh = np.sort(first[~np.isin(unique, self._key[self._alive])])
+        if fresh.size == 0:
             return 0
-        fresh = np.asarray(fresh)
-        xy, keep = self._push_out(xy[fresh], normals[fresh], params)
-        anchors = anchors[fresh]
+        xy, keep, crowding = self._push_out(xy[fresh], normals[fresh], params)
         new = np.flatnonzero(keep)
-        base = self._xy.shape[0]
-        for j, k in enumerate(new.tolist()):
-            self._cells[keys[k]] = base + j
-            self._node_keys.append(keys[k])
         added = int(new.size)
-        new_xy, new_anchor = xy[new], anchors[new]
         if added:
-            self._xy = np.vstack((self._xy, new_xy))
-            self._anchor = np.concatenate((self._anchor, new_anchor.astype(np.int64)))
+            self._xy = np.vstack((self._xy, xy[new]))
+            self._anchor = np.concatenate((self._anchor, anchors[fresh[new]].astype(np.int64)))
+            self._key = np.concatenate((self._key, keys[fresh[new]]))
+            self._crowding = np.concatenate((self._crowding, crowding[new]))
             self._alive = np.concatenate((self._alive, np.ones(added, dtype=bool)))
         return added
 
     def _drop_stale(self, update: MemoryUpdate, params: PlannerParams) -> None:
+        """Drop the nodes whose anchor was cleared, and those new points crowd (see below).
+
+        Nodes in or next to a coarse cell where points were inserted or removed are checked
+        again: a node that the points leave without its epsilon goes (its chords would no
+        longer clear them); the scans that see its corner again build it anew, pushed clear.
+        Each node's crowding bound is raised by the points inserted near it; removed and
+        sharpened points only lower the true value, so a node whose bound clears is clear,
+        one that a new point crowds is crowded, and only the others are measured again.
+        """
         alive = np.flatnonzero(self._alive)
         if alive.size == 0:
             return
         dead = alive[np.isin(self._anchor[alive], update.removed_keys)]
+        raised = self._crowding.copy()
+        by_new = self._crowded_by(update.inserted_keys, alive, params)
+        raised[alive] = np.maximum(raised[alive], by_new)
         if update.changed_coarse.size:
-            # nodes in or next to a coarse cell with new points: check them again. A node that
-            # new points leave without its epsilon goes (its chords would no longer clear
-            # them); the scans that see its corner again build it anew, pushed clear.
-            near = alive[np.isin(self.memory.coarse_cells_of(self._xy[alive]),
-                                 dilate_coarse(update.changed_coarse))]
-            if near.size:
-                crowded = self._intrusion(self._xy[near], params, params.exit_clearance_m) \
-                    > LANE_TOLERANCE_M
-                dead = np.union1d(dead, near[crowded])
-        for i in dead.tolist():
-            self._alive[i] = False
-            if self._cells.get(self._node_keys[i]) == i:
-                del self._cells[self._node_keys[i]]
+            near = np.flatnonzero(np.isin(self.memory.coarse_cells_of(self._xy[alive]),
+                                          dilate_coarse(update.changed_coarse)))
+            unsure = near[(raised[alive[near]] > LANE_TOLERANCE_M)
+                          & ~(by_new[near] > LANE_TOLERANCE_M)]
+            if unsure.size:
+                raised[alive[unsure]] = self._intrusion(self._xy[alive[unsure]], params,
+                                                        params.exit_clearance_m)
+            crowded = alive[near[raised[alive[near]] > LANE_TOLERANCE_M]]
+            dead = np.union1d(dead, crowded)
+        self._crowding = raised
+        self._alive[dead] = False
+
+    def _crowded_by(self, keys: np.ndarray, nodes: np.ndarray,
+                    params: PlannerParams) -> np.ndarray:
+        """Return, per node, max(r + u_i + epsilon - |node O_i|) over the points of ``keys``."""
+        out = np.full(nodes.size, -np.inf)
+        memory = self.memory
+        if keys.size == 0 or nodes.size == 0 or memory.size == 0:
+            return out
+        pos = np.minimum(np.searchsorted(memory.keys, keys), memory.size - 1)
+        pos = pos[memory.keys[pos] == keys]          # inserted and still remembered
+        if pos.size == 0:
+            return out
+        o, angular = memory.points_xy[pos], memory.angular_m[pos]
+        extra = params.effective_radius_m + params.exit_clearance_m
+        node_keys = memory.cell_keys_of(self._xy[nodes])
+        order = np.argsort(node_keys, kind='stable')
+        point, k = pairs_near_keys(node_keys[order], memory.spacing_m, o,
+                                   extra + float(angular.max()))
+        if k.size == 0:
+            return out
+        n = order[k]
+        value = extra + angular[point] - np.hypot(self._xy[nodes[n], 0] - o[point, 0],
+                                                  self._xy[nodes[n], 1] - o[point, 1])
+        np.maximum.at(out, n, value)
+        return out
 
     def _candidates(self, opf: ObstaclePointField, obf: BoundaryField,
                     params: PlannerParams) -> tuple[np.ndarray, ...]:
-        """Return candidate node positions, outward normals, anchor cell keys and anchors."""
+        """Return candidate node positions, outward normals, anchor cell keys and anchors.
+
+        Per boundary, in order: its right end's arc, its left end's arc (Sec. 5's point
+        exits; none for a closed ring round C, none where the memory continues the outline),
+        its corner nodes; all boundaries at once.
+        """
         r, eps = params.effective_radius_m, params.exit_clearance_m
         own = opf.size - opf.remembered_count
+        empty = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=np.int64),
+                 np.zeros((0, 2)))
         if own == 0 or obf.count == 0:
-            return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=np.int64), \
-                np.zeros((0, 2))
-        p = opf.points_xy
+            return empty
+        runs = _Runs(opf.points_xy, obf, own)
+        if runs.count == 0:
+            return empty
         # the observation's angular term (>= the memory's smallest), as the nodes' u
         angular = angular_term(opf.range_m, opf.angular_resolution_rad, params)
-        out_xy, out_n, out_i = [], [], []
         chord = CHORD_FACTOR * r
-        for k in range(obf.count):          # one pass per boundary, vectorised inside
-            idx = obf.members(k)
-            idx = idx[idx < own]
-            if idx.size == 0:
-                continue
-            if not obf.closed:              # a closed ring round C has no ends
-                for side in (RIGHT, LEFT):
-                    xy, n, i = _end_arc(p, angular, idx, side, opf.sensor_pose.xy, r, eps,
-                                        chord, params.memory_corner_step_rad)
-                    if xy.shape[0] and self._continued(p[i[0]], xy[xy.shape[0] // 2] - p[i[0]],
-                                                       params):
-                        continue            # the memory has the outline beyond this end
-                    out_xy.append(xy)
-                    out_n.append(n)
-                    out_i.append(i)
-            xy, n, i = _corner_nodes(p[idx], angular[idx], idx, r, eps, chord,
-                                     params.memory_corner_step_rad)
-            out_xy.append(xy)
-            out_n.append(n)
-            out_i.append(i)
-        xy = np.concatenate(out_xy) if out_xy else np.zeros((0, 2))
-        n = np.concatenate(out_n) if out_n else np.zeros((0, 2))
-        i = np.concatenate(out_i).astype(np.int64) if out_i else np.zeros(0, dtype=np.int64)
-        from_opf = p[i]
+        step = _arc_step(params.memory_corner_step_rad)
+        parts = []                          # (run, kind, xy, normal, OPF index) per part
+        if not obf.closed:                  # a closed ring round C has no ends
+            ends = [_end_arcs(runs, side, opf.sensor_pose.xy, angular, r, eps, chord, step)
+                    for side in (RIGHT, LEFT)]
+            end = np.concatenate([e[0] for e in ends])
+            xy = np.concatenate([e[1] for e in ends])
+            q_end = runs.q[end]
+            # the memory has the outline beyond an end: no arc
+            seen = self._continued(q_end, xy[:, xy.shape[1] // 2] - q_end, params)
+            for kind, (end, xy, normal) in enumerate(ends):
+                arcs = np.flatnonzero(~seen[kind * runs.count:(kind + 1) * runs.count])
+                per = xy.shape[1]
+                parts.append((np.repeat(arcs, per), kind, xy[arcs].reshape(-1, 2),
+                              normal[arcs].reshape(-1, 2),
+                              np.repeat(runs.idx[end[arcs]], per)))
+        run, xy, normal, at = _corners(runs, angular, r, eps, chord, step)
+        parts.append((run, 2, xy, normal, at))
+        run = np.concatenate([part[0] for part in parts])
+        kind = np.concatenate([np.full(part[0].size, part[1]) for part in parts])
+        order = np.lexsort((kind, run))     # stable: within a part, its own order
+        xy = np.concatenate([part[2] for part in parts])[order]
+        n = np.concatenate([part[3] for part in parts])[order]
+        i = np.concatenate([part[4] for part in parts]).astype(np.int64)[order]
+        from_opf = opf.points_xy[i]
         anchors = self.memory.cell_keys_of(from_opf)
         return xy, n, anchors, from_opf
 
-    def _continued(self, end_xy: np.ndarray, ahead: np.ndarray, params: PlannerParams) -> bool:
-        """Return True if remembered points continue the outline just beyond a boundary end.
+    def _continued(self, end_xy: np.ndarray, ahead: np.ndarray,
+                   params: PlannerParams) -> np.ndarray:
+        """Return, per boundary end, whether remembered points continue the outline beyond it.
 
         Beyond the end (``ahead``: the middle of its arc) lies a disc of radius
         0.45 rho centred 0.5 rho ahead: a remembered point in it joins the end (eq. 4 with
@@ -248,53 +292,59 @@ class SubgoalGraph:
         not the end of the outline, and needs no arc.
         """
         rho = params.rho_m
-        norm = math.hypot(*ahead)
-        if norm < 1e-12:
-            return False
-        centre = end_xy + (0.5 * rho / norm) * ahead
-        idx = self.memory.indices_in_coarse(self.memory.coarse_cells_in_box(centre - rho,
-                                                                            centre + rho))
-        if idx.size == 0:
-            return False
-        o = self.memory.points_xy[idx]
-        return bool((np.hypot(o[:, 0] - centre[0], o[:, 1] - centre[1]) < 0.45 * rho).any())
-
-    def _intrusion(self, xy: np.ndarray, params: PlannerParams,
-                   extra_m: float = 0.0) -> np.ndarray:
-        """Return, per point, max(r + u_i + extra - |P O_i|) over the remembered points."""
-        r = params.effective_radius_m
-        reach = r + float(self._max_angular()) + extra_m
-        out = np.full(xy.shape[0], -np.inf)
-        query, pts = self.memory.pairs_near(xy, reach)
-        if pts.size == 0:
+        out = np.zeros(end_xy.shape[0], dtype=bool)
+        norm = np.hypot(ahead[:, 0], ahead[:, 1])
+        ok = np.flatnonzero(norm >= 1e-12)
+        if ok.size == 0 or self.memory.size == 0:
             return out
+        centre = end_xy[ok] + (0.5 * rho / norm[ok])[:, None] * ahead[ok]
+        query, pts = self.memory.pairs_near(centre, 0.45 * rho)
         o = self.memory.points_xy[pts]
-        d = np.hypot(xy[query, 0] - o[:, 0], xy[query, 1] - o[:, 1])
-        value = r + self.memory.angular_m[pts] + extra_m - d
-        starts = np.flatnonzero(np.diff(query, prepend=-1))      # query is non-decreasing
-        out[query[starts]] = np.maximum.reduceat(value, starts)
+        hit = np.hypot(o[:, 0] - centre[query, 0], o[:, 1] - centre[query, 1]) < 0.45 * rho
+        out[ok[np.unique(query[hit])]] = True
         return out
 
-    def _nodes_safe(self, xy: np.ndarray, params: PlannerParams) -> np.ndarray:
-        """Return, per position, whether it lies outside every circle (O_i, r + u_i)."""
-        return self._intrusion(xy, params) <= LANE_TOLERANCE_M
+    def _intrusion(self, xy: np.ndarray, params: PlannerParams, extra_m: float = 0.0,
+                   also_m: float | None = None):
+        """Return, per point, max(r + u_i + extra - |P O_i|) over the remembered points.
+
+        With ``also_m`` (<= extra_m) also the same with that extra, from the same points (a
+        point farther than r + u_i + also_m gives a negative value, as none would).
+        """
+        r = params.effective_radius_m
+        reach = r + float(self._max_angular()) + extra_m
+        outs = [np.full(xy.shape[0], -np.inf) for _ in range(1 if also_m is None else 2)]
+        query, pts = self.memory.pairs_near(xy, reach)
+        if pts.size:
+            o = self.memory.points_xy[pts]
+            d = np.hypot(xy[query, 0] - o[:, 0], xy[query, 1] - o[:, 1])
+            starts = np.flatnonzero(np.diff(query, prepend=-1))  # query is non-decreasing
+            for out, extra in zip(outs, (extra_m, also_m)):
+                value = r + self.memory.angular_m[pts] + extra - d
+                out[query[starts]] = np.maximum.reduceat(value, starts)
+        return outs[0] if also_m is None else outs
 
     def _push_out(self, xy: np.ndarray, normals: np.ndarray,
-                  params: PlannerParams) -> tuple[np.ndarray, np.ndarray]:
-        """Move nodes that are too close out along their normal (once); flag the safe ones."""
+                  params: PlannerParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Move nodes that are too close out along their normal (up to PUSH_OUT passes).
+
+        Returns the positions, whether each lies outside every circle (O_i, r + u_i), and
+        its intrusion with epsilon (the crowding of a new node).
+        """
         eps = params.exit_clearance_m
         xy = xy.copy()
+        intrusion, flat = self._intrusion(xy, params, eps, also_m=0.0)
         for _ in range(PUSH_OUT):
-            intrusion = self._intrusion(xy, params, eps)
-            bad = intrusion > LANE_TOLERANCE_M
-            if not bad.any():
+            bad = np.flatnonzero(intrusion > LANE_TOLERANCE_M)
+            if bad.size == 0:
                 break
             xy[bad] += normals[bad] * intrusion[bad, None]
-        return xy, self._nodes_safe(xy, params)
+            # only the moved nodes see other distances
+            intrusion[bad], flat[bad] = self._intrusion(xy[bad], params, eps, also_m=0.0)
+        return xy, flat <= LANE_TOLERANCE_M, intrusion
 
     def _max_angular(self) -> float:
-        a = self.memory.angular_m
-        return float(a.max()) if a.size else 0.0
+        return self.memory.angular_max_m
 
     # ----------------------------------------------------------------- edges
     def segment_is_safe(self, a_xy: np.ndarray, b_xy: np.ndarray, params: PlannerParams,
@@ -305,50 +355,9 @@ class SubgoalGraph:
         u_i is eq. 2's seen from ``center_xy``; ``with_uncertainty`` False uses u_i = 0.
         """
         self.edge_checks += 1
-        a = np.asarray(a_xy, dtype=float)
-        b = np.asarray(b_xy, dtype=float)
-        if opf is not None and opf.size:
-            if with_uncertainty:
-                if unsafe_mask(opf, params, a, b).any():
-                    return False
-            elif (lane_distances(opf.points_xy, a, b) <
-                  params.effective_radius_m - LANE_TOLERANCE_M).any():
-                return False
-        return self._memory_safe(a, b, params, center_xy, with_uncertainty)[0]
-
-    def _memory_safe(self, a, b, params, center_xy, with_uncertainty,
-                     cells: np.ndarray | None = None) -> tuple[bool, np.ndarray]:
-        r = params.effective_radius_m
-        if cells is None:
-            reach = r + (self._max_angular() if with_uncertainty else 0.0)
-            cells = self._cells_near(a, b, reach)
-        if self._occupied_on(a, b, r):
-            return False, cells
-        idx = self.memory.indices_in_coarse(cells)
-        if idx.size == 0:
-            return True, cells
-        d = lane_distances(self.memory.points_xy[idx], a, b)
-        limit = r + (self.memory.uncertainty_from(center_xy, idx, params) if with_uncertainty
-                     else 0.0)
-        return not bool((d < limit - LANE_TOLERANCE_M).any()), cells
-
-    def _occupied_on(self, a: np.ndarray, b: np.ndarray, r: float) -> bool:
-        """Return True if [AB] runs through a thinning cell that holds a point (cheap reject).
-
-        Such a point is within s sqrt(2) < r of the segment: the lane is unsafe for any u_i.
-        Samples every s / 2 may step past a cell (a miss only costs the exact test).
-        """
-        s = self.memory.spacing_m
-        if self.memory.size == 0 or s * math.sqrt(2.0) >= r:
-            return False
-        length = math.hypot(b[0] - a[0], b[1] - a[1])
-        steps = max(1, int(math.ceil(2.0 * length / s)))
-        t = np.arange(steps + 1) * (1.0 / steps)
-        keys = cell_keys(*cell_indices(np.column_stack((a[0] + t * (b[0] - a[0]),
-                                                        a[1] + t * (b[1] - a[1]))), s))
-        stored = self.memory.keys
-        pos = np.minimum(np.searchsorted(stored, keys), stored.size - 1)
-        return bool((stored[pos] == keys).any())
+        lanes = _Lanes(self.memory, center_xy, params, opf, with_uncertainty)
+        return lanes.blocker(np.asarray(a_xy, dtype=float), np.asarray(b_xy, dtype=float),
+                             with_opf=True) is None
 
     def _cells_near(self, a: np.ndarray, b: np.ndarray, reach: float) -> np.ndarray:
         """Coarse cells whose square comes within ``reach`` of [AB] (exactly, by centre)."""
@@ -362,21 +371,6 @@ class SubgoalGraph:
         d = lane_distances(centres, a, b)
         return cells[d <= reach + size * math.sqrt(0.5)]
 
-    def _edge_ok(self, i: int, j: int, a, b, params, center_xy, opf, with_u: bool) -> bool:
-        """Edge (i, j) between nodes (or C / G) from the cache, or checked now."""
-        if i == _START:
-            return self.segment_is_safe(a, b, params, center_xy, opf, with_u)
-        key = (i, j, with_u) if i < j else (j, i, with_u)
-        cached = self._cache.get(key)
-        # a safe lane can only be spoilt by new points, an unsafe one only freed by clearing
-        if cached is not None and not self.memory.changed_since(
-                cached[2], cached[1], inserted=cached[0], removed=not cached[0]):
-            return cached[0]
-        self.edge_checks += 1
-        ok, cells = self._memory_safe(a, b, params, center_xy, with_u)
-        self._cache[key] = (ok, self.memory.update_index, cells)
-        return ok
-
     # ----------------------------------------------------------------- search
     def plan(self, center_xy: np.ndarray, goal_xy: np.ndarray, params: PlannerParams,
              opf: ObstaclePointField | None = None) -> ChainPlan:
@@ -389,14 +383,17 @@ class SubgoalGraph:
         g = np.asarray(goal_xy, dtype=float)
         goal_key = (float(g[0]), float(g[1]))
         if goal_key != self._goal_key:         # edges to G were cached for another goal
-            self._cache = {k: v for k, v in self._cache.items() if _GOAL not in k[:2]}
+            self._cache = {k: v for k, v in self._cache.items() if _GOAL not in k}
             self._goal_key = goal_key
+        if len(self._cache) > CACHE_MAX_EDGES:
+            self._cache.clear()
         checks0 = self.edge_checks
         start_inside = self._inside(c, params, c, with_u=False, opf=opf)
         goal_inside = self._inside(g, params, c, with_u=True, opf=None)
         expansions = 0
+        lanes = _Lanes(self.memory, c, params, opf, True)
         for limit in (params.memory_edge_max_m, math.inf):
-            chain, n = self._astar(c, g, params, opf, True, limit)
+            chain, n = self._astar(c, g, params, lanes, limit)
             expansions += n
             if chain is not None or params.memory_edge_max_m == math.inf:
                 break
@@ -404,7 +401,8 @@ class SubgoalGraph:
             length = float(np.hypot(*np.diff(np.vstack((c, chain)), axis=0).T).sum())
             return ChainPlan(True, chain, length, goal_inside, start_inside,
                              expansions=expansions, edge_checks=self.edge_checks - checks0)
-        relaxed, n = self._astar(c, g, params, opf, False, math.inf)
+        relaxed, n = self._astar(c, g, params, _Lanes(self.memory, c, params, opf, False),
+                                 math.inf)
         expansions += n
         gap = self._gap(c, relaxed, params, opf) if relaxed is not None else None
         return ChainPlan(False, np.zeros((0, 2)), math.inf, goal_inside, start_inside,
@@ -418,12 +416,15 @@ class SubgoalGraph:
         return not self.segment_is_safe(xy, xy, params, center_xy, opf, with_u) \
             if self.memory.size or opf is not None else False
 
-    def _astar(self, c, g, params, opf, with_u: bool, edge_max: float):
+    def _astar(self, c, g, params, lanes: _Lanes, edge_max: float):
         """Lazy A*: an edge is checked when its far node is taken off the open list.
 
         Each open node holds its best tentative parent among the closed nodes; when that edge
         turns out unsafe, the next best closed parent is found (vectorised) and the node goes
-        back on the list, so the result is the shortest chain of safe edges.
+        back on the list, so the result is the shortest chain of safe edges. The points that
+        block a node's edges (its witnesses, and every node's anchor point) are tried on its
+        other candidate parents at once, before any of them gets the full lane test: a
+        witness in a lane is a point of the lane test, so this never changes a verdict.
         """
         ids = np.flatnonzero(self._alive)
         # a node the robot stands on is not a subgoal (it is reached)
@@ -432,32 +433,37 @@ class SubgoalGraph:
         xy = np.vstack((self._xy[ids], c, g))
         m = ids.size
         start, goal = m, m + 1
-        h = np.hypot(xy[:, 0] - g[0], xy[:, 1] - g[1])
+        px, py = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
+        h = np.hypot(px - g[0], py - g[1])
         closed = np.zeros(m + 2, dtype=bool)
         best = np.full(m + 2, np.inf)
         parent = np.full(m + 2, -1, dtype=np.int64)
         best[start] = 0.0
         heap = [(float(h[start]), start)]
-        bad: dict[int, set[int]] = {}
-        cache_id = np.concatenate((ids, [_START, _GOAL]))
+        search = _Witnesses(lanes, px, py, self._anchor[ids], start)
+        cache_id = np.concatenate((ids, [_START, _GOAL])).tolist()
         expansions = 0
         while heap:
             f, n = heapq.heappop(heap)
             if closed[n] or not abs(f - (best[n] + h[n])) <= 1e-9 * (1.0 + f):
                 continue                       # closed already, or a stale entry
             par = int(parent[n])
-            if par >= 0 and not self._edge_ok(int(cache_id[par]), int(cache_id[n]), xy[par],
-                                              xy[n], params, c, opf, with_u):
-                bad.setdefault(n, set()).add(par)
-                cl = np.flatnonzero(closed)    # the next best closed parent of n
-                d = np.hypot(xy[cl, 0] - xy[n, 0], xy[cl, 1] - xy[n, 1])
-                ok = (d <= edge_max) | (cl == start) | (n == goal)
-                allowed = np.ones(m + 2, dtype=bool)
-                allowed[list(bad[n])] = False
-                ok &= allowed[cl]
+            if par >= 0 and not self._edge_ok(par, n, cache_id, search, start):
+                bad = search.bad(n)
+                bad[par] = True
+                cl = np.flatnonzero(closed & ~bad)     # the next best closed parent of n
+                d = np.hypot(px[cl] - px[n], py[cl] - py[n])
+                if n != goal:
+                    ok = (d <= edge_max) | (cl == start)
+                    cl, d = cl[ok], d[ok]
                 best[n], parent[n] = np.inf, -1
-                if ok.any():
-                    cost = np.where(ok, best[cl] + d, np.inf)
+                if cl.size:
+                    blocked = search.prefilter(cl, n)
+                    if blocked.any():
+                        bad[cl[blocked]] = True
+                        cl, d = cl[~blocked], d[~blocked]
+                if cl.size:
+                    cost = best[cl] + d
                     j = int(np.argmin(cost))
                     best[n], parent[n] = cost[j], cl[j]
                     heapq.heappush(heap, (float(cost[j] + h[n]), n))
@@ -466,17 +472,19 @@ class SubgoalGraph:
             if n == goal:
                 break
             expansions += 1
-            d = np.hypot(xy[:, 0] - xy[n, 0], xy[:, 1] - xy[n, 1])
+            d = np.hypot(px - px[n], py - py[n])
             gk = best[n] + d
             better = ~closed & (gk < best)
             if n != start:
                 better[:m] &= d[:m] <= edge_max
             better[start] = False
             improved = np.flatnonzero(better)
+            if improved.size:                  # edges a known witness blocks are not tried
+                improved = improved[~search.prefilter(improved, n)]
             best[improved] = gk[improved]
             parent[improved] = n
-            for k in improved.tolist():        # one push per improved node
-                heapq.heappush(heap, (float(gk[k] + h[k]), k))
+            for k, fk in zip(improved.tolist(), (gk[improved] + h[improved]).tolist()):
+                heapq.heappush(heap, (fk, k))  # one push per improved node
         if not closed[goal]:
             return None, expansions
         path = []
@@ -485,6 +493,34 @@ class SubgoalGraph:
             path.append(xy[n])
             n = int(parent[n])
         return np.array(path[::-1]), expansions
+
+    def _edge_ok(self, par: int, n: int, cache_id: list, search: _Witnesses,
+                 start: int) -> bool:
+        """Return True if the edge from node ``par`` to node ``n`` is safe (Sec. 3).
+
+        The point that blocked this edge in an earlier search first, if it still does; then
+        the full lane test, whose blocking point becomes a witness of both ends (and its memory
+        cell key the edge's cache entry).
+        """
+        i, j = cache_id[par], cache_id[n]
+        key = (i, j) if i < j else (j, i)
+        if par != start:
+            cached = self._cache.get(key)
+            if cached is not None:
+                w = search.lanes.point(cached)
+                if w is not None and search.blocks(w, par, n):
+                    search.add(n, w)
+                    return False
+        self.edge_checks += 1
+        w = search.lanes.blocker(search.xy(par), search.xy(n), with_opf=par == start)
+        if w is None:
+            return True
+        search.add(par, w)
+        if w[3] >= 0:                  # a scan point is a witness for lanes from C only
+            search.add(n, w)
+            if par != start:
+                self._cache[key] = w[3]
+        return False
 
     def _gap(self, c, relaxed: np.ndarray, params, opf) -> Gap | None:
         """Name the gap: the first edge of the relaxed chain that u closes, and its jaws."""
@@ -539,81 +575,315 @@ class SubgoalGraph:
                    for k, (a, b) in enumerate(zip(pts[:-1], pts[1:])))
 
 
+class _Lanes:
+    """Sec. 3's lane test seen from one centre C, for one search or one segment.
+
+    A lane [AB] is unsafe when some remembered point O_i lies nearer to the segment than
+    r + u_i (less LANE_TOLERANCE_M), u_i of eq. 2 seen from C (ObstacleMemory.uncertainty_from)
+    or 0 when ``with_u`` is False; a lane from C is also tested against C's own scan (``opf``,
+    its u_i). Each test returns the point that blocks it, a *witness* (x, y, limit^2, cell
+    key, -1 for a scan point): any later lane that a witness enters is unsafe too.
+    """
+
+    def __init__(self, memory: ObstacleMemory, center_xy: np.ndarray, params: PlannerParams,
+                 opf: ObstaclePointField | None, with_u: bool):
+        self.memory = memory
+        self.c = np.asarray(center_xy, dtype=float)
+        self.r = params.effective_radius_m
+        self.with_u = with_u
+        self.xy = memory.points_xy
+        self.keys = memory.keys
+        self.reach = self.r + (memory.angular_max_m if with_u else 0.0)
+        self.flat2 = max(self.r - LANE_TOLERANCE_M, 0.0) ** 2        # u_i = 0
+        self.opf = opf if opf is not None and opf.size else None
+        if self.opf is not None:
+            field = self.opf
+            self.opf_x, self.opf_y = field.derived(('lane_xy',), lambda: (
+                np.ascontiguousarray(field.points_xy[:, 0]),
+                np.ascontiguousarray(field.points_xy[:, 1])))
+            if with_u:          # (r + u_i - tolerance)^2 of the scan's points, once a cycle
+                self.opf_l2 = field.derived(('lane_limit2', self.r), lambda: np.maximum(
+                    field.expanded_radius_m(params) - LANE_TOLERANCE_M, 0.0) ** 2)
+            else:
+                self.opf_l2 = np.full(field.size, self.flat2)
+
+    def limits2(self, idx: np.ndarray) -> np.ndarray:
+        """Return (r + u_i - tolerance)^2 of the remembered points ``idx``, seen from C."""
+        if not self.with_u:
+            return np.full(idx.shape, self.flat2)
+        p = self.xy[idx]
+        d = np.hypot(p[..., 0] - self.c[0], p[..., 1] - self.c[1])
+        lim = np.maximum(self.r + uncertainty(self.memory.angular_m[idx], d, 1.0, self.r)
+                         - LANE_TOLERANCE_M, 0.0)
+        return lim * lim
+
+    def find(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return the index of the remembered point of each cell key, and whether it exists."""
+        if self.keys.size == 0:
+            return np.zeros(keys.shape, dtype=np.int64), np.zeros(keys.shape, dtype=bool)
+        pos = np.minimum(np.searchsorted(self.keys, keys), self.keys.size - 1)
+        return pos, self.keys[pos] == keys
+
+    def point(self, key: int) -> tuple | None:
+        """Return the remembered point of a cell key as a witness, or None if it is gone."""
+        pos, found = self.find(np.array([key], dtype=np.int64))
+        if not found[0]:
+            return None
+        i = int(pos[0])
+        return (float(self.xy[i, 0]), float(self.xy[i, 1]),
+                float(self.limits2(pos)[0]), key)
+
+    def blocker(self, a: np.ndarray, b: np.ndarray, with_opf: bool) -> tuple | None:
+        """Return the point that blocks the lane of [AB] most, or None if it is safe."""
+        ax, ay, bx, by = float(a[0]), float(a[1]), float(b[0]), float(b[1])
+        if with_opf and self.opf is not None:
+            over = self.opf_l2 - lane_sq_distances(self.opf_x, self.opf_y, ax, ay, bx, by)
+            k = int(np.argmax(over))
+            if over[k] > 0.0:
+                return (float(self.opf_x[k]), float(self.opf_y[k]), float(self.opf_l2[k]), -1)
+        idx = self.memory.lane_indices(a, b, self.reach)
+        if idx.size == 0:
+            return None
+        p = self.xy[idx]
+        l2 = self.limits2(idx)
+        over = l2 - lane_sq_distances(p[:, 0], p[:, 1], ax, ay, bx, by)
+        k = int(np.argmax(over))
+        if over[k] > 0.0:
+            return (float(p[k, 0]), float(p[k, 1]), float(l2[k]), int(self.keys[idx[k]]))
+        return None
+
+
+class _Witnesses:
+    """The points known to block lanes during one search over nodes ``px``, ``py``.
+
+    Each node keeps up to WITNESS_SLOTS points: its anchor (the remembered point it was built
+    on, if it is still there) and the last blocking points the search found for its lanes;
+    C keeps every point found in its lanes (points of its own scan are witnesses of lanes from
+    C only). A witness in a lane is one of the points of that lane's test, so a lane it
+    enters is unsafe: trying them first, on many candidate edges at once, changes no
+    verdict, it only spares full lane tests.
+    """
+
+    def __init__(self, lanes: _Lanes, px: np.ndarray, py: np.ndarray,
+                 anchor_keys: np.ndarray, start: int):
+        self.lanes = lanes
+        self.px, self.py = px, py
+        self.start = start
+        size = px.size
+        self.wx = np.zeros((size, WITNESS_SLOTS))
+        self.wy = np.zeros((size, WITNESS_SLOTS))
+        self.wl2 = np.full((size, WITNESS_SLOTS), -1.0)   # an empty slot blocks nothing
+        self.fill = np.ones(size, dtype=np.int64)         # witnesses added per node, + 1
+        pos, found = lanes.find(anchor_keys)
+        at = np.flatnonzero(found)
+        if at.size:
+            idx = pos[at]
+            self.wx[at, 0], self.wy[at, 0] = lanes.xy[idx, 0], lanes.xy[idx, 1]
+            self.wl2[at, 0] = lanes.limits2(idx)
+        self._from_c: list[tuple] = []
+        self._c_arrays: tuple | None = None
+        self._bad: dict[int, np.ndarray] = {}
+
+    def xy(self, n: int) -> tuple[float, float]:
+        return float(self.px[n]), float(self.py[n])
+
+    def bad(self, n: int) -> np.ndarray:
+        """Return the mask of the candidate parents of n found unsafe in this search."""
+        mask = self._bad.get(n)
+        if mask is None:
+            mask = self._bad[n] = np.zeros(self.px.size, dtype=bool)
+        return mask
+
+    def add(self, n: int, w: tuple) -> None:
+        """Remember that witness w blocks a lane of node n (the oldest found goes first)."""
+        if n == self.start:
+            self._from_c.append(w)
+            self._c_arrays = None
+            return
+        k = int(self.fill[n])
+        slot = 1 + (k - 1) % (WITNESS_SLOTS - 1)
+        self.wx[n, slot], self.wy[n, slot], self.wl2[n, slot] = w[0], w[1], w[2]
+        self.fill[n] = k + 1
+
+    def blocks(self, w: tuple, a: int, b: int) -> bool:
+        """Return True if witness w lies in the lane between nodes a and b."""
+        return bool(lane_sq_distances(w[0], w[1], self.px[a], self.py[a], self.px[b],
+                                      self.py[b]) < w[2])
+
+    def prefilter(self, cand: np.ndarray, n: int) -> np.ndarray:
+        """Return, per candidate node, whether a known witness blocks its edge to node n."""
+        ax, ay = self.px[cand][:, None], self.py[cand][:, None]
+        bx, by = float(self.px[n]), float(self.py[n])
+        k = cand.size
+        qx = np.concatenate((self.wx[cand], np.broadcast_to(self.wx[n], (k, WITNESS_SLOTS))), 1)
+        qy = np.concatenate((self.wy[cand], np.broadcast_to(self.wy[n], (k, WITNESS_SLOTS))), 1)
+        q2 = np.concatenate((self.wl2[cand], np.broadcast_to(self.wl2[n], (k, WITNESS_SLOTS))),
+                            1)
+        hit = (lane_sq_distances(qx, qy, ax, ay, bx, by) < q2).any(axis=1)
+        if self._from_c:
+            rows = np.arange(k) if n == self.start else np.flatnonzero(cand == self.start)
+            if rows.size:
+                if self._c_arrays is None:
+                    self._c_arrays = tuple(np.array([w[i] for w in self._from_c])[None, :]
+                                           for i in range(3))
+                cx, cy, c2 = self._c_arrays
+                d2 = lane_sq_distances(cx, cy, ax[rows], ay[rows], bx, by)
+                hit[rows] |= (d2 < c2).any(axis=1)
+        return hit
+
+
+def _node_keys(near: np.ndarray, bins: np.ndarray) -> np.ndarray:
+    """Return one int64 per (anchor cell x, anchor cell y, direction bin).
+
+    Anchor cells within +-2^23 of the origin (545 km at r = 0.13 m) and bins within +-2^15.
+    """
+    return (((near[:, 0] + _KEY_OFFSET) << 40) | ((near[:, 1] + _KEY_OFFSET) << 16)
+            | (bins + (1 << 15)))
+
+
 def _arc_step(step_rad: float) -> float:
     """Return the angular step of the arcs: pi divided into whole steps of at most step_rad."""
     return math.pi / math.ceil(math.pi / step_rad)
 
 
-def _end_arc(p: np.ndarray, angular: np.ndarray, idx: np.ndarray, side: int,
-             sensor_xy: np.ndarray, r: float, eps: float, chord_m: float, step_rad: float):
-    """Nodes round the expanded circle of a boundary's end, from its normal to its far side.
+class _Runs:
+    """The boundaries' own points, one boundary per row of (count, longest) arrays.
+
+    Row k holds boundary ``which[k]``'s points counter-clockwise (``length[k]`` of them, the
+    rest of the row repeats its last point); ``arc`` is the arc length from its first point,
+    ``arc_back`` from its last point, each summed in its own direction as a single boundary's
+    would be.
+    """
+
+    def __init__(self, points_xy: np.ndarray, obf: BoundaryField, own: int):
+        members = [m[m < own] for m in obf.boundaries]
+        sizes = np.array([m.size for m in members], dtype=np.int64)
+        self.which = np.flatnonzero(sizes)
+        self.count = int(self.which.size)
+        if self.count == 0:
+            return
+        self.idx = np.concatenate([members[k] for k in self.which])     # OPF indices
+        self.length = sizes[self.which]
+        self.first = np.cumsum(self.length) - self.length                # into idx
+        self.last = self.first + self.length - 1
+        self.q = points_xy[self.idx]
+        width = int(self.length.max())
+        col = np.arange(width)
+        self.valid = col[None, :] < self.length[:, None]
+        self.pos = self.first[:, None] + np.minimum(col[None, :], self.length[:, None] - 1)
+        pts = self.q[self.pos]                                           # (count, width, 2)
+        step = np.hypot(*np.moveaxis(np.diff(pts, axis=1), -1, 0))        # padding: 0
+        self.arc = _accumulate(step)
+        back = np.maximum(self.length[:, None] - 2 - col[None, :width - 1], 0)
+        self.arc_back = _accumulate(np.where(self.valid[:, 1:], np.take_along_axis(
+            step, back, axis=1), 0.0))
+
+
+def _accumulate(step: np.ndarray) -> np.ndarray:
+    """Return [0, step_0, step_0 + step_1, ...] along each row."""
+    out = np.zeros((step.shape[0], step.shape[1] + 1))
+    np.cumsum(step, axis=1, out=out[:, 1:])
+    return out
+
+
+def _end_arcs(runs: _Runs, side: int, sensor_xy: np.ndarray, angular: np.ndarray, r: float,
+              eps: float, chord_m: float, step: float):
+    """Nodes round the expanded circle of each boundary's end, from its normal to its far side.
 
     The outline beyond an end is unseen: the end is treated as a convex corner that turns half
-    a circle (Sec. 5's exits, all round the end point's circle r + u + epsilon).
+    a circle (Sec. 5's exits, all round the end point's circle r + u + epsilon). Returns the
+    ends (into runs.q) and, per end, the arc's nodes and outward normals (ends, steps + 2, 2).
     """
-    end = idx[-1] if side == LEFT else idx[0]
-    pts = p[idx]
-    if side == RIGHT:
-        pts = pts[::-1]
-    arc = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))))
-    back = int(np.searchsorted(arc, arc[-1] - chord_m, side='right')) - 1
-    back = min(max(back, 0), pts.shape[0] - 1)
-    d = pts[-1] - pts[back]
-    if math.hypot(*d) < 1e-9:              # a single point: the outline runs across the ray
-        ray = p[end] - sensor_xy
-        d = np.array([-ray[1], ray[0]]) * (1.0 if side == LEFT else -1.0)
-    heading = math.atan2(d[1], d[0])       # the outline's direction of travel at the end
-    step = _arc_step(step_rad)
+    rows = np.arange(runs.count)
+    last = runs.length - 1
+    # the outline's heading at the end: over a chord of at least chord_m back from it
+    arc = runs.arc if side == LEFT else runs.arc_back
+    reach = arc[rows, last] - chord_m
+    back = np.clip(((arc <= reach[:, None]) & runs.valid).sum(axis=1) - 1, 0, last)
+    if side == LEFT:
+        end, back = runs.last, runs.first + back
+    else:
+        end, back = runs.first, runs.first + last - back
+    d = runs.q[end] - runs.q[back]
+    flat = np.flatnonzero(np.hypot(d[:, 0], d[:, 1]) < 1e-9)
+    if flat.size:                          # a single point: the outline runs across the ray
+        ray = runs.q[end[flat]] - sensor_xy
+        d[flat] = np.column_stack((-ray[:, 1], ray[:, 0])) * (1.0 if side == LEFT else -1.0)
+    heading = np.arctan2(d[:, 1], d[:, 0])  # the outline's direction of travel at the end
     # ccw end: from the left normal clockwise round the front; cw end: the mirror image. The
     # directions are whole multiples of the step, so that the same end seen again gives the
     # same nodes (one per anchor cell and direction).
-    first = math.floor((heading + side * 0.5 * math.pi) / step) if side == LEFT else \
-        math.ceil((heading + side * 0.5 * math.pi) / step)
+    level = (heading + side * 0.5 * math.pi) / step
+    first = np.floor(level) if side == LEFT else np.ceil(level)
     turns = int(round(math.pi / step))
-    angles = (first - side * np.arange(turns + 1)) * step
-    normal = np.column_stack((np.cos(angles), np.sin(angles)))
-    radius = r + angular[end] + eps
-    xy = p[end] + radius * normal
+    angles = (first[:, None] - side * np.arange(turns + 1)[None, :]) * step
+    normal = np.stack((np.cos(angles), np.sin(angles)), axis=-1)
+    radius = r + angular[runs.idx[end]] + eps
+    q_end = runs.q[end]
+    xy = q_end[:, None, :] + radius[:, None, None] * normal
     # and one step along the unseen back face (the way round a thin wall's end into what
     # lies behind it): EXTENSION_FACTOR r back from the last node, against the heading
-    back_dir = -np.array([math.cos(heading), math.sin(heading)])
-    ext = xy[-1] + EXTENSION_FACTOR * r * back_dir
-    ext_dir = (ext - p[end]) / max(float(np.hypot(*(ext - p[end]))), 1e-12)
-    return (np.vstack((xy, ext)), np.vstack((normal, ext_dir)),
-            np.full(angles.size + 1, end, dtype=np.int64))
+    back_dir = -np.column_stack((np.cos(heading), np.sin(heading)))
+    ext = xy[:, -1] + EXTENSION_FACTOR * r * back_dir
+    v = ext - q_end
+    ext_dir = v / np.maximum(np.hypot(v[:, 0], v[:, 1]), 1e-12)[:, None]
+    return (end, np.concatenate((xy, ext[:, None, :]), axis=1),
+            np.concatenate((normal, ext_dir[:, None, :]), axis=1))
 
 
-def _corner_nodes(p: np.ndarray, angular: np.ndarray, idx: np.ndarray, r: float, eps: float,
-                  chord_m: float, step_rad: float):
-    """Corner nodes of one counter-clockwise boundary (see the module docstring)."""
-    empty = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=np.int64))
-    if p.shape[0] < 3:
-        return empty
+def _corners(runs: _Runs, angular: np.ndarray, r: float, eps: float, chord_m: float,
+             step: float):
+    """Corner nodes of the counter-clockwise boundaries (see the module docstring).
+
+    Returns per node its row in ``runs``, position, outward normal and OPF index.
+    """
+    empty = (np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros((0, 2)),
+             np.zeros(0, dtype=np.int64))
     # resample by arc length so that each chord is at least chord_m long
-    step = np.hypot(*np.diff(p, axis=0).T)
-    arc = np.concatenate(([0.0], np.cumsum(step)))
-    bins = np.floor(arc / chord_m).astype(np.int64)
-    pick = np.flatnonzero(np.diff(bins, prepend=-1))
-    if pick.size < 3:
+    bins = np.floor(runs.arc / chord_m).astype(np.int64)
+    fresh = runs.valid.copy()
+    fresh[:, 1:] &= bins[:, 1:] != bins[:, :-1]
+    picks = fresh.sum(axis=1)
+    rows = np.flatnonzero((runs.length >= 3) & (picks >= 3))
+    if rows.size == 0:
         return empty
-    q = p[pick]
-    heading = unwrap(np.arctan2(*(np.diff(q, axis=0).T[::-1])))
+    fresh = fresh[rows]
+    count = picks[rows]
+    width = int(count.max())
+    rank = np.cumsum(fresh, axis=1) - 1                 # pick number of each fresh column
+    at = np.zeros((rows.size, width), dtype=np.int64)   # into runs.q, padded by the last
+    r_i, c_i = np.nonzero(fresh)
+    at[r_i, rank[r_i, c_i]] = runs.pos[rows][r_i, c_i]
+    col = np.arange(width)
+    at = np.where(col[None, :] < count[:, None], at,
+                  np.take_along_axis(at, (count - 1)[:, None], axis=1))
+    q = runs.q[at]
+    dq = np.diff(q, axis=1)
+    raw = np.arctan2(dq[..., 1], dq[..., 0])            # (rows, width - 1)
+    turn = (np.diff(raw, axis=1) + np.pi) % (2 * np.pi) - np.pi
+    heading = np.empty_like(raw)                        # unwrapped along each boundary
+    heading[:, 0] = raw[:, 0]
+    np.cumsum(turn, axis=1, out=heading[:, 1:])
+    heading[:, 1:] += raw[:, :1]
     # vertex k (1 .. m-2) of the resampled chain turns from heading[k-1] to heading[k];
     # a clockwise turn (convex for a boundary seen from its counter-clockwise side) crosses
     # the levels j * step strictly below heading[k-1], down to heading[k]
-    before, after = heading[:-1], heading[1:]
-    step_rad = _arc_step(step_rad)               # the same directions as the end arcs
-    hi = np.floor(before / step_rad)
-    lo = np.floor(after / step_rad)
-    count = np.maximum(hi - lo, 0).astype(np.int64)
-    if count.sum() == 0:
+    before, after = heading[:, :-1], heading[:, 1:]
+    hi = np.floor(before / step)
+    lo = np.floor(after / step)
+    vertex_ok = col[None, 1:width - 1] <= (count - 2)[:, None]
+    crossings = np.where(vertex_ok, np.maximum(hi - lo, 0), 0).astype(np.int64)
+    total = int(crossings.sum())
+    if total == 0:
         return empty
-    vertex = np.repeat(np.arange(1, q.shape[0] - 1), count)
-    first = np.repeat(hi, count)
-    offset = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-    level = (first - offset) * step_rad          # the heading at each crossing
+    flat = crossings.ravel()
+    which = np.repeat(np.arange(flat.size), flat)
+    first = hi.ravel()[which]
+    offset = np.arange(total) - np.repeat(np.cumsum(flat) - flat, flat)
+    level = (first - offset) * step                     # the heading at each crossing
     normal = np.column_stack((np.cos(level + 0.5 * math.pi), np.sin(level + 0.5 * math.pi)))
-    at = pick[vertex]
-    xy = p[at] + (r + angular[at] + eps)[:, None] * normal
-    return xy, normal, idx[at]
-
+    row, k = np.divmod(which, width - 2)
+    pos = at[row, k + 1]
+    opf_i = runs.idx[pos]
+    xy = runs.q[pos] + (r + angular[opf_i] + eps)[:, None] * normal
+    return rows[row], xy, normal, opf_i
