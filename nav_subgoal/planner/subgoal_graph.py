@@ -64,7 +64,7 @@ from nav_subgoal.planner.obstacle_memory import (
     ObstacleMemory,
     pairs_near_keys,
 )
-from nav_subgoal.planner.obstacle_points import ObstaclePointField, uncertainty
+from nav_subgoal.planner.obstacle_points import ObstaclePointField, uncertainty_from_term
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import LANE_TOLERANCE_M, lane_distances
 
@@ -591,6 +591,7 @@ class _Lanes:
         self.c = np.asarray(center_xy, dtype=float)
         self.r = params.effective_radius_m
         self.with_u = with_u
+        self.floor_m = params.contact_radius_m - params.effective_radius_m   # eq. 2's floor
         self.xy = memory.points_xy
         self.keys = memory.keys
         self.reach = self.r + (memory.angular_max_m if with_u else 0.0)
@@ -613,7 +614,8 @@ class _Lanes:
             return np.full(idx.shape, self.flat2)
         p = self.xy[idx]
         d = np.hypot(p[..., 0] - self.c[0], p[..., 1] - self.c[1])
-        lim = np.maximum(self.r + uncertainty(self.memory.angular_m[idx], d, 1.0, self.r)
+        lim = np.maximum(self.r + uncertainty_from_term(self.memory.angular_m[idx], d, self.r,
+                                                        self.floor_m)
                          - LANE_TOLERANCE_M, 0.0)
         return lim * lim
 
