@@ -1,6 +1,7 @@
 """Time the remembered obstacle field and the safe subgoal graph, and drive them closed loop.
 
-Run: ``.venv/bin/python benchmarks/bench_memory.py [--quick] [--worlds maze rooms maze:1 ...]``.
+Run: ``.venv/bin/python benchmarks/bench_memory.py [--quick] [--worlds maze rooms maze:1 ...]
+[--navigator stress_forest maze:1 ...] [--skip-update] [--skip-drive]``.
 
 Three parts, figures only (issue 12's target: planner CPU p99 <= 5 ms per cycle at 1080
 beams in the largest grid maps):
@@ -20,6 +21,11 @@ beams in the largest grid maps):
    whether the goal was reached, the path length against the straight line, and the per-cycle
    CPU of the planner (update + add_scan + check + plan: median, p99, max) by memory size.
    The bench cases run only on_demand (A* every cycle there takes too long for a bench).
+3. **The navigator.** The Navigator itself in memory mode (``memory: true``), in the simulator's
+   closed loop (``run_closed_loop``, the world's robot and laser; bench cases with their
+   family's): its CPU per cycle (``time.thread_time``, everything ``Navigator.step`` does:
+   fields, memory update, nodes, checks and the chain searches when it re-plans), and the
+   cycles that re-planned. This is the figure of issue 12 (p99 <= 5 ms at 1080 beams).
 """
 from __future__ import annotations
 
@@ -34,7 +40,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from nav_subgoal.bench.suite import case_params  # noqa: E402
 from nav_subgoal.planner.boundaries import build_boundary_field  # noqa: E402
+from nav_subgoal.planner.navigator import Navigator  # noqa: E402
 from nav_subgoal.planner.obstacle_memory import ObstacleMemory  # noqa: E402
 from nav_subgoal.planner.obstacle_points import (  # noqa: E402
     build_obstacle_point_field,
@@ -42,9 +50,14 @@ from nav_subgoal.planner.obstacle_points import (  # noqa: E402
 )
 from nav_subgoal.planner.params import PlannerParams  # noqa: E402
 from nav_subgoal.planner.subgoal_graph import SubgoalGraph  # noqa: E402
-from nav_subgoal.planner.types import LaserScan, Pose2D  # noqa: E402
+from nav_subgoal.planner.types import LaserScan, Mode, NavigatorOutput, Pose2D  # noqa: E402
 from nav_subgoal.sim.laser import LaserModel  # noqa: E402
-from nav_subgoal.sim.runner import laser_for_world, params_for_world  # noqa: E402
+from nav_subgoal.sim.laser_settings import LaserSettings  # noqa: E402
+from nav_subgoal.sim.runner import (  # noqa: E402
+    laser_for_world,
+    params_for_world,
+    run_closed_loop,
+)
 from nav_subgoal.sim.world import load_world  # noqa: E402
 from nav_subgoal.bench.worlds import FAMILIES, generate_case  # noqa: E402
 
@@ -52,6 +65,7 @@ STEP_M = 0.05            # robot motion per cycle (0.4 m/s at 8 Hz; finer than a
 REPLAN_PERIOD = 20       # on_demand: a full A* at least this often (cycles)
 MAX_CYCLES = 6000
 BENCH_CASES = ['maze:0', 'maze:1', 'rooms:0', 'random_blocks:0']   # nav-subgoal bench cases
+NAVIGATOR_WORLDS = ['maze', 'rooms', 'stress_forest'] + BENCH_CASES
 LARGEST_GRID = 'maze:1'
 
 
@@ -205,15 +219,75 @@ def bench_closed_loop(names: list[str], quick: bool) -> None:
                           f'{_stats(list(ms[sel]))} ms')
 
 
+class _Recording:
+    """The Navigator for run_closed_loop, noting which cycles re-planned."""
+
+    def __init__(self, navigator: Navigator):
+        self._navigator = navigator
+        self.replanned: list[bool] = []
+
+    @property
+    def mode(self) -> Mode:
+        return self._navigator.mode
+
+    def set_goal(self, x_m: float, y_m: float) -> None:
+        self._navigator.set_goal(x_m, y_m)
+
+    def step(self, scan: LaserScan, pose: Pose2D, dt_s: float) -> NavigatorOutput:
+        out = self._navigator.step(scan, pose, dt_s)
+        self.replanned.append(out.replanned)
+        return out
+
+
+def bench_navigator(names: list[str]) -> None:
+    """Part 3: the Navigator's CPU per cycle in memory mode (see the module docstring)."""
+    print('3. the Navigator in memory mode, closed loop (CPU per cycle, time.thread_time):')
+    for name in names:
+        if ':' in name:                     # a bench case: its family's robot, laser, limits
+            family, index = name.split(':')
+            fam = FAMILIES[family]
+            case = generate_case(family, int(index))
+            world, params = case.world, case_params(case, fam).with_changes(memory=True)
+            laser = LaserSettings(**{**fam.laser, **case.world.laser})
+            loop = {'max_time_s': fam.max_time_s, 'seed': case.noise_seed,
+                    'control_period_s': fam.control_period_s}
+        else:
+            world = load_world(ROOT / 'config' / 'worlds' / f'{name}.yaml')
+            params, laser = params_for_world(world, memory=True), laser_for_world(world)
+            loop = {'max_time_s': 300.0}
+        recording = _Recording(Navigator(params.with_changes(
+            laser_x_m=laser.mount_x_m, laser_y_m=laser.mount_y_m,
+            laser_yaw_rad=laser.mount_yaw_rad)))
+        result = run_closed_loop(world, params, laser, planner=recording,
+                                 planner_timer=time.thread_time, **loop)
+        replanned = np.asarray(recording.replanned[:result.cycles])
+        beams = laser.beams
+        ms = np.asarray(result.planner_ms)
+        print(f'   {name:16s} {result.outcome:8s} after {result.time_s:5.1f} s, '
+              f'{ms.size:4d} cycles, {beams} beams: {_stats(list(ms))} ms')
+        if replanned.any():
+            print(f'      {int(replanned.sum())} cycles re-planned: '
+                  f'{_stats(list(ms[replanned]))} ms; the others: '
+                  f'{_stats(list(ms[~replanned]))} ms')
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--quick', action='store_true', help='fewer sizes, a 16 x 16 maze')
     parser.add_argument('--worlds', nargs='*', default=['maze', 'rooms'] + BENCH_CASES)
     parser.add_argument('--skip-update', action='store_true')
+    parser.add_argument('--skip-drive', action='store_true', help='no part 2')
+    parser.add_argument('--navigator', nargs='*', default=None, metavar='WORLD',
+                        help=f'part 3 on these worlds (default {" ".join(NAVIGATOR_WORLDS)}; '
+                        'with --quick: maze rooms)')
     args = parser.parse_args()
     if not args.skip_update:
         bench_update_vs_size(args.quick)
-    bench_closed_loop(args.worlds, args.quick)
+    if not args.skip_drive:
+        bench_closed_loop(args.worlds, args.quick)
+    navigator = args.navigator if args.navigator else \
+        (['maze', 'rooms'] if args.quick else NAVIGATOR_WORLDS)
+    bench_navigator(navigator)
 
 
 if __name__ == '__main__':

@@ -386,3 +386,34 @@ def test_new_points_drop_the_nodes_they_crowd_and_only_those():
         checked += int((near & ~cleared).sum())
         dropped += int((near & ~cleared & crowded).sum())
     assert checked > 100 and dropped > 0
+
+
+@pytest.mark.parametrize('seed', [6, 9])
+def test_cached_safe_lanes_never_outlive_the_points_that_spoil_them(seed):
+    """Plan after every scan with one graph: no cached safe lane outlives a new point near it.
+
+    The graph caches node-to-node lanes found safe from any C. Each plan matches brute-force
+    Dijkstra over the memory as it is then, from a C that moves (so u_i changes too).
+    """
+    params = P.with_changes(memory_edge_max_m=2.0)
+    segments, free = random_scene(np.random.default_rng(seed), 10, 3, 3.5, (0.2, 0.4), 16,
+                                  4.0, 5)
+    memory = ObstacleMemory(params)
+    graph = SubgoalGraph(memory, params)
+    goal = free[4]
+    compared = 0
+    for c in free[:4]:
+        pose = Pose2D(*c)
+        scan = cast(pose, segments, beams=360)
+        opf = build_obstacle_point_field(scan, pose, params)
+        graph.add_scan(opf, build_boundary_field(opf, params), params,
+                       memory.update(scan, opf, params))
+        for start in free[:4]:
+            start = np.asarray(start)
+            plan = graph.plan(start, goal, params, opf)
+            expected = reference_length(memory, graph, start, goal, params, opf)
+            assert plan.found == math.isfinite(expected)
+            if plan.found:
+                assert plan.length_m == pytest.approx(expected, abs=1e-9)
+                compared += 1
+    assert compared >= 4

@@ -292,6 +292,19 @@ class ObstacleMemory:
         """
         if self._keys.size == 0:
             return np.zeros(0, dtype=np.int64)
+        cx, lo_y, hi_y = self._lane_columns(a_xy, b_xy, reach_m)
+        shift = 2 * COARSE_BITS
+        lo = np.searchsorted(self._keys, ((cx << _AXIS_BITS) | lo_y) << shift)
+        hi = np.searchsorted(self._keys, (((cx << _AXIS_BITS) | hi_y) + 1) << shift)
+        return _ranges(lo, hi)
+
+    def lane_cells(self, a_xy, b_xy, reach_m: float) -> np.ndarray:
+        """Return the coarse keys of the cells :meth:`lane_indices` reads (sorted)."""
+        cx, lo_y, hi_y = self._lane_columns(a_xy, b_xy, reach_m)
+        return _ranges((cx << _AXIS_BITS) | lo_y, ((cx << _AXIS_BITS) | hi_y) + 1)
+
+    def _lane_columns(self, a_xy, b_xy, reach_m: float):
+        """Return, per column of coarse cells meeting the band round [AB], its cell rows."""
         ax, ay, bx, by = float(a_xy[0]), float(a_xy[1]), float(b_xy[0]), float(b_xy[1])
         s, size = self._spacing, self._coarse_m
         x0 = (math.floor((min(ax, bx) - reach_m) / s) + _OFFSET) >> COARSE_BITS
@@ -300,24 +313,16 @@ class ObstacleMemory:
         y1 = (math.floor((max(ay, by) + reach_m) / s) + _OFFSET) >> COARSE_BITS
         cx = np.arange(x0, x1 + 1, dtype=np.int64)
         if cx.size * (y1 - y0 + 1) <= 4:
-            lo_y = np.full(cx.size, y0, dtype=np.int64)
-            hi_y = np.full(cx.size, y1, dtype=np.int64)
-        else:
-            cy = np.arange(y0, y1 + 1, dtype=np.int64)
-            xc = ((cx << COARSE_BITS) - _OFFSET) * s + 0.5 * size
-            yc = ((cy << COARSE_BITS) - _OFFSET) * s + 0.5 * size
-            limit = reach_m + size * math.sqrt(0.5)
-            near = lane_sq_distances(xc[:, None], yc[None, :], ax, ay, bx, by) \
-                <= limit * limit
-            rows = near.any(axis=1)
-            cx = cx[rows]
-            near = near[rows]
-            lo_y = y0 + np.argmax(near, axis=1)
-            hi_y = y1 - np.argmax(near[:, ::-1], axis=1)
-        shift = 2 * COARSE_BITS
-        lo = np.searchsorted(self._keys, ((cx << _AXIS_BITS) | lo_y) << shift)
-        hi = np.searchsorted(self._keys, (((cx << _AXIS_BITS) | hi_y) + 1) << shift)
-        return _ranges(lo, hi)
+            return cx, np.full(cx.size, y0, dtype=np.int64), np.full(cx.size, y1,
+                                                                    dtype=np.int64)
+        cy = np.arange(y0, y1 + 1, dtype=np.int64)
+        xc = ((cx << COARSE_BITS) - _OFFSET) * s + 0.5 * size
+        yc = ((cy << COARSE_BITS) - _OFFSET) * s + 0.5 * size
+        limit = reach_m + size * math.sqrt(0.5)
+        near = lane_sq_distances(xc[:, None], yc[None, :], ax, ay, bx, by) <= limit * limit
+        rows = near.any(axis=1)
+        near = near[rows]
+        return cx[rows], y0 + np.argmax(near, axis=1), y1 - np.argmax(near[:, ::-1], axis=1)
 
     def pairs_near(self, xy: np.ndarray, reach_m: float) -> tuple[np.ndarray, np.ndarray]:
         """Return (query, point) index pairs for the points near each query position.

@@ -48,6 +48,7 @@ names the gap: the nearest blocking point on each side of it.
 """
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 import heapq
 import math
@@ -71,10 +72,12 @@ from nav_subgoal.planner.safety import LANE_TOLERANCE_M, lane_distances
 CHORD_FACTOR = 0.5       # corner headings over chords of at least 0.5 r
 EXTENSION_FACTOR = 4.0   # an end's last arc node is extended 4 r along the unseen back face
 ANCHOR_CELL_FACTOR = 0.5  # one node per direction for the anchors within a cell of 0.5 r
+LEVEL_SNAP = 1e-9         # a heading this close to a whole arc step (in steps) is on it
 PUSH_OUT = 3             # passes that push a too-close node out along its normal
 _KEY_OFFSET = 1 << 23     # shifts anchor cells to non-negative in a node key
 _START, _GOAL = -1, -2   # edge-cache ids of C and G
-WITNESS_SLOTS = 8          # blocking points kept per node during a search (the first: its anchor)
+WITNESS_SLOTS = 4          # blocking points kept per node during a search (the first: its anchor)
+CACHE_REACH_SLACK = 0.5   # a safe lane is cached with the cells within r + max u + 0.5 r
 CACHE_MAX_EDGES = 500_000  # blocked edges remembered across searches (then forgotten at once)
 
 
@@ -391,9 +394,17 @@ class SubgoalGraph:
         start_inside = self._inside(c, params, c, with_u=False, opf=opf)
         goal_inside = self._inside(g, params, c, with_u=True, opf=None)
         expansions = 0
-        lanes = _Lanes(self.memory, c, params, opf, True)
+        ids = np.flatnonzero(self._alive)
+        # a node the robot stands on is not a subgoal (it is reached)
+        ids = ids[np.hypot(self._xy[ids, 0] - c[0], self._xy[ids, 1] - c[1])
+                  > params.subgoal_tolerance_m]
+        xy = np.vstack((self._xy[ids], c, g))
+        px, py = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
+        # one set of witnesses for both passes: the lanes are the same, only longer edges
+        search = _Witnesses(_Lanes(self.memory, c, params, opf, True), px, py,
+                            self._anchor[ids], ids.size)
         for limit in (params.memory_edge_max_m, math.inf):
-            chain, n = self._astar(c, g, params, lanes, limit)
+            chain, n = self._astar(ids, xy, search, limit)
             expansions += n
             if chain is not None or params.memory_edge_max_m == math.inf:
                 break
@@ -401,8 +412,8 @@ class SubgoalGraph:
             length = float(np.hypot(*np.diff(np.vstack((c, chain)), axis=0).T).sum())
             return ChainPlan(True, chain, length, goal_inside, start_inside,
                              expansions=expansions, edge_checks=self.edge_checks - checks0)
-        relaxed, n = self._astar(c, g, params, _Lanes(self.memory, c, params, opf, False),
-                                 math.inf)
+        relaxed, n = self._astar(ids, xy, search.relaxed(
+            _Lanes(self.memory, c, params, opf, False)), math.inf)
         expansions += n
         gap = self._gap(c, relaxed, params, opf) if relaxed is not None else None
         return ChainPlan(False, np.zeros((0, 2)), math.inf, goal_inside, start_inside,
@@ -416,7 +427,7 @@ class SubgoalGraph:
         return not self.segment_is_safe(xy, xy, params, center_xy, opf, with_u) \
             if self.memory.size or opf is not None else False
 
-    def _astar(self, c, g, params, lanes: _Lanes, edge_max: float):
+    def _astar(self, ids: np.ndarray, xy: np.ndarray, search: _Witnesses, edge_max: float):
         """Lazy A*: an edge is checked when its far node is taken off the open list.
 
         Each open node holds its best tentative parent among the closed nodes; when that edge
@@ -425,22 +436,17 @@ class SubgoalGraph:
         block a node's edges (its witnesses, and every node's anchor point) are tried on its
         other candidate parents at once, before any of them gets the full lane test: a
         witness in a lane is a point of the lane test, so this never changes a verdict.
+        ``xy`` holds the nodes ``ids``, then C, then G.
         """
-        ids = np.flatnonzero(self._alive)
-        # a node the robot stands on is not a subgoal (it is reached)
-        ids = ids[np.hypot(self._xy[ids, 0] - c[0], self._xy[ids, 1] - c[1])
-                  > params.subgoal_tolerance_m]
-        xy = np.vstack((self._xy[ids], c, g))
         m = ids.size
         start, goal = m, m + 1
-        px, py = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
-        h = np.hypot(px - g[0], py - g[1])
+        px, py = search.px, search.py
+        h = np.hypot(px - xy[goal, 0], py - xy[goal, 1])
         closed = np.zeros(m + 2, dtype=bool)
         best = np.full(m + 2, np.inf)
         parent = np.full(m + 2, -1, dtype=np.int64)
         best[start] = 0.0
         heap = [(float(h[start]), start)]
-        search = _Witnesses(lanes, px, py, self._anchor[ids], start)
         cache_id = np.concatenate((ids, [_START, _GOAL])).tolist()
         expansions = 0
         while heap:
@@ -498,22 +504,32 @@ class SubgoalGraph:
                  start: int) -> bool:
         """Return True if the edge from node ``par`` to node ``n`` is safe (Sec. 3).
 
-        The point that blocked this edge in an earlier search first, if it still does; then
-        the full lane test, whose blocking point becomes a witness of both ends (and its memory
+        From an earlier search: a node-to-node lane safe from any C while no point was
+        inserted near it since, or the point that blocked it if that still does; else the
+        full lane test, whose blocking point becomes a witness of both ends (and its memory
         cell key the edge's cache entry).
         """
         i, j = cache_id[par], cache_id[n]
         key = (i, j) if i < j else (j, i)
+        lanes = search.lanes
         if par != start:
             cached = self._cache.get(key)
-            if cached is not None:
-                w = search.lanes.point(cached)
+            if isinstance(cached, tuple):
+                if self._still_safe(cached, lanes):
+                    return True
+            elif cached is not None:
+                w = lanes.point(cached)
                 if w is not None and search.blocks(w, par, n):
                     search.add(n, w)
                     return False
         self.edge_checks += 1
-        w = search.lanes.blocker(search.xy(par), search.xy(n), with_opf=par == start)
+        a, b = search.xy(par), search.xy(n)
+        w = lanes.blocker(a, b, with_opf=par == start, robust=par != start)
         if w is None:
+            if par != start and lanes.robust:
+                reach = lanes.r + self.memory.angular_max_m + CACHE_REACH_SLACK * lanes.r
+                self._cache[key] = (lanes.with_u, self.memory.update_index, reach,
+                                    self.memory.lane_cells(a, b, reach))
             return True
         search.add(par, w)
         if w[3] >= 0:                  # a scan point is a witness for lanes from C only
@@ -521,6 +537,17 @@ class SubgoalGraph:
             if par != start:
                 self._cache[key] = w[3]
         return False
+
+    def _still_safe(self, cached: tuple, lanes: _Lanes) -> bool:
+        """Return True if a lane found safe from any C is still safe (no new points near it).
+
+        Only points inserted since can spoil it: in the cells within ``reach`` of it, or
+        farther, when a larger angular term than any so far widens the reach.
+        """
+        with_u, stamp, reach, cells = cached
+        return (with_u or not lanes.with_u) and \
+            lanes.r + self.memory.angular_max_m <= reach and \
+            not self.memory.changed_since(cells, stamp, inserted=True, removed=False)
 
     def _gap(self, c, relaxed: np.ndarray, params, opf) -> Gap | None:
         """Name the gap: the first edge of the relaxed chain that u closes, and its jaws."""
@@ -635,8 +662,15 @@ class _Lanes:
         return (float(self.xy[i, 0]), float(self.xy[i, 1]),
                 float(self.limits2(pos)[0]), key)
 
-    def blocker(self, a: np.ndarray, b: np.ndarray, with_opf: bool) -> tuple | None:
-        """Return the point that blocks the lane of [AB] most, or None if it is safe."""
+    def blocker(self, a: np.ndarray, b: np.ndarray, with_opf: bool,
+                robust: bool = False) -> tuple | None:
+        """Return the point that blocks the lane of [AB] most, or None if it is safe.
+
+        With ``robust``, :attr:`robust` tells whether a safe lane is also safe with every
+        u_i at its angular term (its largest, from any C): a verdict that only new points
+        can change.
+        """
+        self.robust = False
         ax, ay, bx, by = float(a[0]), float(a[1]), float(b[0]), float(b[1])
         if with_opf and self.opf is not None:
             over = self.opf_l2 - lane_sq_distances(self.opf_x, self.opf_y, ax, ay, bx, by)
@@ -645,13 +679,21 @@ class _Lanes:
                 return (float(self.opf_x[k]), float(self.opf_y[k]), float(self.opf_l2[k]), -1)
         idx = self.memory.lane_indices(a, b, self.reach)
         if idx.size == 0:
+            self.robust = True
             return None
         p = self.xy[idx]
         l2 = self.limits2(idx)
-        over = l2 - lane_sq_distances(p[:, 0], p[:, 1], ax, ay, bx, by)
+        d2 = lane_sq_distances(p[:, 0], p[:, 1], ax, ay, bx, by)
+        over = l2 - d2
         k = int(np.argmax(over))
         if over[k] > 0.0:
             return (float(p[k, 0]), float(p[k, 1]), float(l2[k]), int(self.keys[idx[k]]))
+        if robust:
+            if self.with_u:
+                lim = np.maximum(self.r + self.memory.angular_m[idx] - LANE_TOLERANCE_M, 0.0)
+                self.robust = not bool((d2 < lim * lim).any())
+            else:
+                self.robust = True
         return None
 
 
@@ -685,6 +727,21 @@ class _Witnesses:
         self._from_c: list[tuple] = []
         self._c_arrays: tuple | None = None
         self._bad: dict[int, np.ndarray] = {}
+
+    def relaxed(self, lanes: _Lanes) -> _Witnesses:
+        """Return the same witnesses for a search with every u_i = 0 (``lanes``).
+
+        A point in a lane is a point of the test whatever its radius: each keeps its place
+        with the radius r (less the tolerance). Found-unsafe parents do not carry over.
+        """
+        out = copy.copy(self)
+        out.lanes = lanes
+        out.wx, out.wy, out.fill = self.wx.copy(), self.wy.copy(), self.fill.copy()
+        out.wl2 = np.where(self.wl2 >= 0.0, lanes.flat2, -1.0)
+        out._from_c = [(w[0], w[1], lanes.flat2, w[3]) for w in self._from_c]
+        out._c_arrays = None
+        out._bad = {}
+        return out
 
     def xy(self, n: int) -> tuple[float, float]:
         return float(self.px[n]), float(self.py[n])
@@ -741,6 +798,17 @@ def _node_keys(near: np.ndarray, bins: np.ndarray) -> np.ndarray:
     """
     return (((near[:, 0] + _KEY_OFFSET) << 40) | ((near[:, 1] + _KEY_OFFSET) << 16)
             | (bins + (1 << 15)))
+
+
+def _levels(turns: np.ndarray) -> np.ndarray:
+    """Return headings in arc steps, those within LEVEL_SNAP of a whole step on it.
+
+    A straight wall along a direction that is a whole number of steps (the axes of a grid
+    map: 0 and pi) has headings that rounding puts on either side of the level: on it, they
+    must not read as a turn across it at every chord (nor turn an end's arc by a step).
+    """
+    whole = np.rint(turns)
+    return np.where(np.abs(turns - whole) < LEVEL_SNAP, whole, turns)
 
 
 def _arc_step(step_rad: float) -> float:
@@ -815,7 +883,7 @@ def _end_arcs(runs: _Runs, side: int, sensor_xy: np.ndarray, angular: np.ndarray
     # ccw end: from the left normal clockwise round the front; cw end: the mirror image. The
     # directions are whole multiples of the step, so that the same end seen again gives the
     # same nodes (one per anchor cell and direction).
-    level = (heading + side * 0.5 * math.pi) / step
+    level = _levels((heading + side * 0.5 * math.pi) / step)
     first = np.floor(level) if side == LEFT else np.ceil(level)
     turns = int(round(math.pi / step))
     angles = (first[:, None] - side * np.arange(turns + 1)[None, :]) * step
@@ -871,8 +939,8 @@ def _corners(runs: _Runs, angular: np.ndarray, r: float, eps: float, chord_m: fl
     # a clockwise turn (convex for a boundary seen from its counter-clockwise side) crosses
     # the levels j * step strictly below heading[k-1], down to heading[k]
     before, after = heading[:, :-1], heading[:, 1:]
-    hi = np.floor(before / step)
-    lo = np.floor(after / step)
+    hi = np.floor(_levels(before / step))
+    lo = np.floor(_levels(after / step))
     vertex_ok = col[None, 1:width - 1] <= (count - 2)[:, None]
     crossings = np.where(vertex_ok, np.maximum(hi - lo, 0), 0).astype(np.int64)
     total = int(crossings.sum())
