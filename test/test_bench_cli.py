@@ -25,8 +25,8 @@ def quick(tmp_path_factory):
     import subprocess
     import sys
     proc = subprocess.run([sys.executable, '-m', 'nav_subgoal.cli', 'bench', '--quick',
-                           '--jobs', '2', '--json', str(out / 'r.json'), '--png',
-                           str(out / 'r.png'), '--failures', str(out / 'fail')],
+                           '--jobs', '2', '--json', str(out / 'new' / 'r.json'), '--png',
+                           str(out / 'new' / 'r.png'), '--failures', str(out / 'fail')],
                           capture_output=True, text=True, timeout=600)
     return out, proc
 
@@ -48,7 +48,7 @@ def test_quick_bench_table_has_every_column_family_and_planner(quick):
 
 def test_quick_bench_json_png_and_failure_plots(quick):
     out, _ = quick
-    data = json.loads((out / 'r.json').read_text())
+    data = json.loads((out / 'new' / 'r.json').read_text())
     assert list(data) == ['results']
     assert all(list(row) == list(COLUMNS) for row in data['results'])
     assert {(r['planner'], r['family']) for r in data['results']} == \
@@ -56,7 +56,7 @@ def test_quick_bench_json_png_and_failure_plots(quick):
     for row in data['results']:
         assert row['runs'] == FAMILIES[row['family']].quick
         assert 0.0 <= row['success_rate'] <= 1.0
-    with Image.open(out / 'r.png') as img:
+    with Image.open(out / 'new' / 'r.png') as img:
         assert img.size[0] > 600 and img.size[1] > 300
     failures = sorted((out / 'fail').glob('*.png'))
     failed = sum(round(r['runs'] * (1.0 - r['success_rate'])) for r in data['results'])

@@ -120,6 +120,7 @@ def write_json(table: list[dict], target: str) -> str:
     """Write the JSON report to a file, or return it for stdout with target '-'."""
     text = json.dumps(json_report(table), indent=2) + '\n'
     if target != '-':
+        Path(target).parent.mkdir(parents=True, exist_ok=True)
         Path(target).write_text(text)
     return text
 
@@ -156,6 +157,7 @@ def plot_summary(table: list[dict], path: str | Path) -> Path:
     axes[0].legend(fontsize=7, loc='lower left')
     fig.suptitle('nav-subgoal bench: success and path length per family')
     fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
