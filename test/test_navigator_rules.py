@@ -10,11 +10,15 @@ import numpy as np
 import pytest
 from scenes import cast, drive, polyline
 
+from nav_subgoal.bench.suite import case_params
+from nav_subgoal.bench.worlds import FAMILIES, generate_case
 from nav_subgoal.planner.episode import FollowingEpisode, FULL_TURN_RAD, ProgressWatch
 from nav_subgoal.planner.exits import LEFT
 from nav_subgoal.planner.navigator import Navigator, VERDICT_SCANS
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.types import Mode, Pose2D
+from nav_subgoal.sim.laser import LaserModel
+from nav_subgoal.sim.laser_settings import LaserSettings
 from nav_subgoal.sim.runner import laser_for_world, params_for_world, run_closed_loop
 from nav_subgoal.sim.world import load_world
 
@@ -206,6 +210,28 @@ def test_a_gap_too_narrow_even_with_u_zero_is_a_proven_verdict():
     for _ in range(VERDICT_SCANS):
         out = nav.step(cast(Pose2D(), room, beams=BEAMS), Pose2D(), 0.1)
     assert out.mode is Mode.UNREACHABLE and 'even with every u_i = 0' in out.reason
+
+
+def test_a_set_closed_only_round_its_own_corner_is_no_verdict():
+    """Rule 4: Step 5 closes a set whose exits lie round a corner of the set itself.
+
+    The bench's maze:3 (strategy left once said "unreachable" here): the robot at the bend
+    of a dead end, whose 1.2 m mouth the lanes to the exits of the one boundary cannot see.
+    The scan's r-discs do not wall the goal off, so there is no verdict; the robot looks
+    again. A ring round the robot with a gap narrower than the body stays a verdict (above).
+    """
+    fam = FAMILIES['maze']
+    case = generate_case('maze', 3)
+    params = case_params(case, fam).with_changes(strategy='left')
+    laser = LaserModel(LaserSettings(**{**fam.laser, **case.world.laser}), seed=0)
+    pose = Pose2D(6.1882, 14.8346, -2.1478)
+    nav = Navigator(params)
+    nav.set_goal(*case.world.goal)
+    for k in range(2 * VERDICT_SCANS):
+        out = nav.step(laser.scan(case.world, pose, stamp_s=0.1 * k), pose, 0.1)
+        assert out.mode is not Mode.UNREACHABLE, out.reason
+    assert 'do not wall the goal off' in out.reason
+    assert out.command.linear_mps == 0.0 and out.command.angular_radps > 0.0   # looks round
 
 
 @pytest.mark.parametrize('name', ['stress_corridor', 'stress_slot'])

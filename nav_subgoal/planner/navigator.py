@@ -86,6 +86,14 @@ VERDICT_SCANS = 5
 # The separation proof gathers the points into cells of this many r (its discs shrink by half
 # a cell's diagonal: 0.82 r at 1/4).
 SEPARATION_CELL_RADII = 0.25
+# One scan's points are few: its proof gathers them into cells of r / 16 (discs of 0.96 r),
+# so that it can tell a gap narrower than 2 r, as eq. 4 with u = 0 does, within 1 cm at r=0.13.
+SCAN_SEPARATION_CELL_RADII = 1.0 / 16.0
+DISC_MARGIN = 1e-6          # a proof's discs stop this fraction short of C and G
+# With no exit in view and no proof, the robot turns counter-clockwise in place toward a
+# target this far round from its heading, at this fraction of the subgoal tolerance.
+LOOK_ROUND_RAD = 0.75 * math.pi
+LOOK_ROUND_FRACTION = 0.5
 # Parameters whose change invalidates the remembered field (its cells and circles).
 MEMORY_SHAPE = ('memory', 'memory_spacing_factor', 'body_radius_m', 'safety_clearance_m',
                 'memory_corner_step_rad')
@@ -127,6 +135,7 @@ class Navigator:
         self._remembered = ObstacleMemory(params)
         self._graph = SubgoalGraph(self._remembered, params)
         self._clock_s = 0.0
+        self._yaw_rad = 0.0
         self._cycle = 0                                  # scans processed with a goal
         self._command = STOP
         self._reset_run(Mode.IDLE, 'no goal')
@@ -265,6 +274,7 @@ class Navigator:
         obf = scan_obf if scan_obf is not None and opf is scan_opf else \
             build_boundary_field(opf, p)
         c, g = opf.center_xy, self._goal          # C is base_link's position, as pose.xy
+        self._yaw_rad = pose.yaw_rad
         d = math.hypot(g[0] - c[0], g[1] - c[1])
         if d <= p.goal_tolerance_m:                                   # Alg. 3 Step 1(a)
             return self._finish(Mode.GOAL_REACHED, 'goal reached', opf, obf, d)
@@ -405,7 +415,7 @@ class Navigator:
         (or it is one only a closer look at a tight spot can tell), and Alg. 3 drives for a
         while (None, mode unchanged).
         """
-        p, g, graph = self._params, self._goal, self._graph
+        p, graph = self._params, self._graph
         if plan.chain_without_uncertainty:
             relaxed = plan.relaxed_waypoints_xy
             gap = plan.gap
@@ -419,8 +429,7 @@ class Navigator:
                           f'again at the gap near ({key[0]:.2f}, {key[1]:.2f})')
                 return reach[None, :]
         points = np.vstack((self._remembered.points_xy, opf.points_xy))
-        r = p.effective_radius_m
-        if separated(points, r, c, g, SEPARATION_CELL_RADII * r):
+        if self._walled_off_by(points, c):
             self._walled_off = True
             self._say('no chain to the goal over everything seen, even with every u_i = 0: '
                       'the obstacles seen wall it off (a closed chain of overlapping r-discs '
@@ -675,27 +684,55 @@ class Navigator:
         return open_pairs if open_pairs else self._closed_verdict(opf, c)
 
     def _closed_verdict(self, opf: ObstaclePointField, c: np.ndarray) -> _Closed:
-        """Rule 4: Step 5's closed set is proven only if it stays closed with every u_i = 0.
+        """Rule 4: Step 5's closed set is a verdict only if the scan walls the goal off.
 
         Far returns carry a large u_i = r_i delta (eq. 2), which can close a gap the robot
         could pass. If the way opens with u = 0, the robot looks closer first (see
-        :meth:`_look_closer`); once it cannot get any closer, the gap counts as closed, with
-        how far it was seen from.
+        :meth:`_look_closer`). Step 5 also reports a set as closed when the lanes to its exits
+        cross the set itself: the way out lies round a corner of B, out of view, which proves
+        nothing. So the set counts as closed only when the scan's r-discs wall the goal off
+        (:meth:`_walled_off_by`); otherwise the robot stands and looks again, and the stall
+        rule (rule 6) decides what happens next.
         """
         exact = self._exact_subgoal(opf, c)
         if exact is None:
-            return _Closed('the blocking boundary set is closed, even with every u_i = 0 '
-                           '(no gap wide enough for the robot)')
-        plan = self._look_closer(opf, c, math.inf, exact)
-        s = exact[0]
-        if plan is None:
-            return _Closed(f'the blocking boundary set is closed: the way toward '
-                           f'({s[0]:.2f}, {s[1]:.2f}) is closed by the uncertainty of its '
-                           f'returns even seen from {float(np.hypot(*(s - c))):.2f} m, as close '
-                           'as is safe')
-        return _Closed(f'the blocking boundary set is closed only by the uncertainty of far '
-                       f'returns: approaching to look again at the way toward '
-                       f'({s[0]:.2f}, {s[1]:.2f})', plan)
+            reason = ('the blocking boundary set is closed, even with every u_i = 0 (no gap '
+                      'wide enough for the robot)')
+        else:
+            plan = self._look_closer(opf, c, math.inf, exact)
+            s = exact[0]
+            if plan is not None:
+                return _Closed(f'the blocking boundary set is closed only by the uncertainty '
+                               f'of far returns: approaching to look again at the way toward '
+                               f'({s[0]:.2f}, {s[1]:.2f})', plan)
+            reason = (f'the blocking boundary set is closed: the way toward ({s[0]:.2f}, '
+                      f'{s[1]:.2f}) is closed by the uncertainty of its returns even seen from '
+                      f'{float(np.hypot(*(s - c))):.2f} m, as close as is safe')
+        if self._walled_off_by(opf.points_xy, c, SCAN_SEPARATION_CELL_RADII):
+            return _Closed(reason)
+        # Turn in place to look round (a target behind, within the subgoal tolerance, so
+        # that it is re-planned every cycle); a partial scanner's scan memory fills in.
+        behind = self._yaw_rad + LOOK_ROUND_RAD
+        look = c + LOOK_ROUND_FRACTION * self._params.subgoal_tolerance_m * np.array(
+            [math.cos(behind), math.sin(behind)])
+        return _Closed('Alg. 1/2 find no exit in view, but the points seen do not wall the goal '
+                       'off (the way out may lie round a corner of the blocking set): turning '
+                       'to look again', _Plan(look, None, 0.0, c.copy()))
+
+    def _walled_off_by(self, points_xy: np.ndarray, c: np.ndarray,
+                       cell_radii: float = SEPARATION_CELL_RADII) -> bool:
+        """Return True if discs of r round the points separate C from the goal (separation.py).
+
+        The discs are those of every u_i = 0, shrunk if need be to keep C and G outside them:
+        a smaller disc can only open a wall, so a True is a proof.
+        """
+        p, g = self._params, self._goal
+        if points_xy.shape[0] == 0:
+            return False
+        nearest = min(float(np.min(np.hypot(*(points_xy - c).T))),
+                      float(np.min(np.hypot(*(points_xy - g).T))))
+        r = min(p.effective_radius_m, nearest * (1.0 - DISC_MARGIN))
+        return r > 0.0 and separated(points_xy, r, c, g, cell_radii * r)
 
     def _exact_subgoal(self, opf: ObstaclePointField,
                        c: np.ndarray) -> tuple[np.ndarray, np.ndarray | None] | None:
