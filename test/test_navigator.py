@@ -79,9 +79,14 @@ def test_enclosed_goal_is_reported_unreachable(strategy):
     _, r = run(box(2.0, -1.0, 4.0, 1.0), Pose2D(), (3.0, 0.0), strategy)
     assert r['final'] is Mode.UNREACHABLE
     reason = r['outputs'][-1].reason
-    assert 'went round the goal' in reason and not r['contact']
-    lap_m = float(reason.split('a lap of ')[1].split(' m')[0])
-    assert lap_m > 8.0               # at least the 2 m x 2 m box's perimeter: a whole lap
+    assert not r['contact']
+    # rule 4: proven by the returns seen from the places it followed the box from, or by a lap
+    if 'went round the goal' in reason:
+        lap_m = float(reason.split('a lap of ')[1].split(' m')[0])
+        assert lap_m > 8.0           # at least the 2 m x 2 m box's perimeter: a whole lap
+    else:
+        assert 'places along the way wall the goal off' in reason, reason
+        assert any(o.mode in (Mode.FOLLOWING_LEFT, Mode.FOLLOWING_RIGHT) for o in r['outputs'])
 
 
 def test_goal_inside_an_obstacles_expanded_circle_is_unreachable_once_the_scans_agree():

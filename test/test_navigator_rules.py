@@ -5,6 +5,7 @@ and in hand-built scenes; each now ends right.
 """
 import math
 from pathlib import Path
+import re
 
 import numpy as np
 import pytest
@@ -43,6 +44,11 @@ def run_world(name, strategy, period_s=0.2, max_time_s=400.0, **laser):
 def walk(episode, points):
     for xy in points:
         episode.advance(np.asarray(xy, dtype=float))
+
+
+# The verdicts of following (rule 4): a lap, or the returns seen from the places followed
+# from walling the goal off, whichever comes first.
+PROVEN = re.compile(r'went round the goal|seen from \d+ places along the way wall the goal off')
 
 
 def test_a_lap_is_a_full_turn_round_the_goal_that_comes_back_to_the_start():
@@ -125,12 +131,12 @@ def test_a_robot_that_cannot_move_is_a_stall_and_something_defined_happens():
 # -- rule 1: moving toward the goal needs real progress ---------------------------------------
 
 @pytest.mark.parametrize('strategy', STRATEGIES)
-def test_goal_at_the_centre_of_a_solid_disc_is_unreachable_by_a_lap_not_a_timeout(strategy):
+def test_goal_at_the_centre_of_a_solid_disc_is_unreachable_by_a_proof_not_a_timeout(strategy):
     nav = Navigator(PlannerParams(strategy=strategy))
     nav.set_goal(2.0, 0.0)
     r = drive(nav, circle((2.0, 0.0), 0.5), Pose2D(), max_steps=1500)
     assert r['final'] is Mode.UNREACHABLE and not r['contact']
-    assert 'went round the goal' in r['outputs'][-1].reason
+    assert PROVEN.search(r['outputs'][-1].reason), r['outputs'][-1].reason
     assert Mode.FOLLOWING_LEFT in r['mode_set'] or Mode.FOLLOWING_RIGHT in r['mode_set']
 
 
@@ -234,6 +240,25 @@ def test_a_set_closed_only_round_its_own_corner_is_no_verdict():
     assert out.command.linear_mps == 0.0 and out.command.angular_radps > 0.0   # looks round
 
 
+def test_a_wall_seen_whole_only_from_several_places_is_a_proven_verdict():
+    """Rule 4 from several places: a wall whose only gap is narrower than the body.
+
+    The bench's unreachable:5. From beside the wall each scan sees the wall's far end at
+    a grazing angle, too sparse for eq. 4, so no one scan is closed; following shuttles along
+    the wall, which is no lap. The returns kept from the places it stood wall the goal off.
+    """
+    fam = FAMILIES['unreachable']
+    case = generate_case('unreachable', 5)
+    assert case.world.name.endswith('_narrow')
+    params = case_params(case, fam).with_changes(strategy='left')
+    laser = LaserSettings(**{**fam.laser, **case.world.laser})
+    result = run_closed_loop(case.world, params, laser, max_time_s=fam.max_time_s,
+                             seed=case.noise_seed, control_period_s=fam.control_period_s)
+    assert result.outcome == 'unreachable' and result.contacts == 0, result.summary_line()
+    assert 'seen from' in result.reason and 'places along the way wall the goal off' in \
+        result.reason
+
+
 @pytest.mark.parametrize('name', ['stress_corridor', 'stress_slot'])
 @pytest.mark.parametrize('strategy', STRATEGIES)
 def test_a_passage_2_2_r_wide_seen_from_3_m_is_the_way_not_a_verdict(name, strategy):
@@ -253,7 +278,7 @@ def test_stress_worlds_end_right(name, expected, strategy):
     result = run_world(name, strategy)
     assert result.outcome == expected and result.contacts == 0, result.summary_line()
     if expected == 'unreachable':
-        assert 'went round the goal' in result.reason
+        assert PROVEN.search(result.reason), result.reason
 
 
 def test_a_verdict_needs_scans_that_agree_a_phantom_return_is_no_proof():

@@ -92,6 +92,12 @@ SCAN_SEPARATION_CELL_RADII = 1.0 / 16.0
 DISC_MARGIN = 1e-6          # a proof's discs stop this fraction short of C and G
 # With no exit in view and no proof, the robot turns counter-clockwise in place toward a
 # target this far round from its heading, at this fraction of the subgoal tolerance.
+# Rule 4 from several places: while following, the scans of up to PROOF_VIEWS places, each
+# this many r from the others, are kept for the separation proof (memoryless mode).
+PROOF_VIEWS = 16
+PROOF_VIEW_SPACING_RADII = 4.0
+VIEW_CELL_RADII = 0.25
+VIEW_PROOF_CELL_RADII = 0.125   # the views' proof: cells of body / 8 (discs of 0.91 body)
 LOOK_ROUND_RAD = 0.75 * math.pi
 LOOK_ROUND_FRACTION = 0.5
 # Parameters whose change invalidates the remembered field (its cells and circles).
@@ -218,6 +224,8 @@ class Navigator:
         self._fallback_until_s = -math.inf
         self._walled_off = False
         self._verdict_scans, self._verdict_cycle = 0, -2
+        self._views: list[tuple[np.ndarray, np.ndarray]] = []   # (C, its scan's points)
+        self._views_wall: str | None = None
 
     @property
     def _d_min(self) -> float:
@@ -287,6 +295,11 @@ class Navigator:
             return self._verdict("the goal lies inside an obstacle's expanded circle", opf,
                                  obf, d)
         self._watch.update(c, d, self._clock_s, pose.yaw_rad)
+        if not p.memory and self._following and self._views_wall is None and \
+                self._add_view(opf, c):
+            self._views_wall = self._wall_of_views(c)
+        if self._views_wall is not None:
+            return self._verdict(self._views_wall, opf, obf, d)
         if p.memory and self._clock_s >= self._fallback_until_s:
             out = self._over_memory(opf, obf, c, d, pose, dt_s, update)
             if out is not None:
@@ -719,19 +732,56 @@ class Navigator:
                        'off (the way out may lie round a corner of the blocking set): turning '
                        'to look again', _Plan(look, None, 0.0, c.copy()))
 
+    def _add_view(self, opf: ObstaclePointField, c: np.ndarray) -> bool:
+        """Keep this scan's points if C is PROOF_VIEW_SPACING_RADII r from every kept view.
+
+        The last PROOF_VIEWS views of the run are kept (rule 4's proof from several places);
+        return True when one was added.
+        """
+        spacing = PROOF_VIEW_SPACING_RADII * self._params.effective_radius_m
+        if opf.size == 0 or any(float(np.hypot(*(v - c))) < spacing for v, _ in self._views):
+            return False
+        # one point per cell of r / 4 (fewer discs can only open a wall)
+        cells = np.floor(opf.points_xy / (VIEW_CELL_RADII * self._params.effective_radius_m))
+        keep = np.unique(cells, axis=0, return_index=True)[1]
+        self._views.append((c.copy(), opf.points_xy[np.sort(keep)]))
+        del self._views[:-PROOF_VIEWS]
+        return True
+
+    def _wall_of_views(self, c: np.ndarray) -> str | None:
+        """Rule 4 from several places: the reason if the points of the kept views wall G off.
+
+        A wall whose ends a single scan sees only at grazing angles (too sparse for eq. 4 to
+        join) is seen whole from near each end; the points together prove it.
+        """
+        if len(self._views) < 2:
+            return None
+        points = np.vstack([pts for _, pts in self._views])
+        # discs of the body alone: the body cannot pass, whatever the safety clearance, and
+        # the noise of many scans together has that clearance more to close a gap with
+        if not self._walled_off_by(points, c, VIEW_PROOF_CELL_RADII,
+                                   self._params.body_radius_m):
+            return None
+        return (f'the returns seen from {len(self._views)} places along the way wall the goal '
+                'off (a closed chain of overlapping discs of the body radius separates the '
+                'robot from it)')
+
     def _walled_off_by(self, points_xy: np.ndarray, c: np.ndarray,
-                       cell_radii: float = SEPARATION_CELL_RADII) -> bool:
+                       cell_radii: float = SEPARATION_CELL_RADII,
+                       radius_m: float | None = None) -> bool:
         """Return True if discs of r round the points separate C from the goal (separation.py).
 
-        The discs are those of every u_i = 0, shrunk if need be to keep C and G outside them:
-        a smaller disc can only open a wall, so a True is a proof.
+        The discs are those of every u_i = 0, less the range noise margin (a return may lie
+        3 sigma short), shrunk if need be to keep C and G outside them: a smaller disc can
+        only open a wall, so a True is a proof.
         """
         p, g = self._params, self._goal
         if points_xy.shape[0] == 0:
             return False
         nearest = min(float(np.min(np.hypot(*(points_xy - c).T))),
                       float(np.min(np.hypot(*(points_xy - g).T))))
-        r = min(p.effective_radius_m, nearest * (1.0 - DISC_MARGIN))
+        radius_m = p.effective_radius_m if radius_m is None else radius_m
+        r = min(radius_m - p.range_noise_margin_m, nearest * (1.0 - DISC_MARGIN))
         return r > 0.0 and separated(points_xy, r, c, g, cell_radii * r)
 
     def _exact_subgoal(self, opf: ObstaclePointField,
