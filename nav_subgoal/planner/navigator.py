@@ -90,14 +90,14 @@ SEPARATION_CELL_RADII = 0.25
 # so that it can tell a gap narrower than 2 r, as eq. 4 with u = 0 does, within 1 cm at r=0.13.
 SCAN_SEPARATION_CELL_RADII = 1.0 / 16.0
 DISC_MARGIN = 1e-6          # a proof's discs stop this fraction short of C and G
-# With no exit in view and no proof, the robot turns counter-clockwise in place toward a
-# target this far round from its heading, at this fraction of the subgoal tolerance.
 # Rule 4 from several places: while following, the scans of up to PROOF_VIEWS places, each
 # this many r from the others, are kept for the separation proof (memoryless mode).
 PROOF_VIEWS = 16
 PROOF_VIEW_SPACING_RADII = 4.0
-VIEW_CELL_RADII = 0.25
+VIEW_CELL_RADII = 0.25          # a kept view: one return per cell of r / 4
 VIEW_PROOF_CELL_RADII = 0.125   # the views' proof: cells of body / 8 (discs of 0.91 body)
+# With no exit in view and no proof, the robot turns counter-clockwise in place toward a
+# target this far round from its heading, at this fraction of the subgoal tolerance.
 LOOK_ROUND_RAD = 0.75 * math.pi
 LOOK_ROUND_FRACTION = 0.5
 # Parameters whose change invalidates the remembered field (its cells and circles).
@@ -704,8 +704,8 @@ class Navigator:
         :meth:`_look_closer`). Step 5 also reports a set as closed when the lanes to its exits
         cross the set itself: the way out lies round a corner of B, out of view, which proves
         nothing. So the set counts as closed only when the scan's r-discs wall the goal off
-        (:meth:`_walled_off_by`); otherwise the robot stands and looks again, and the stall
-        rule (rule 6) decides what happens next.
+        (:meth:`_walled_off_by`); otherwise the robot turns in place to look again, and the
+        stall rule (rule 6) decides what happens next.
         """
         exact = self._exact_subgoal(opf, c)
         if exact is None:
@@ -769,11 +769,11 @@ class Navigator:
     def _walled_off_by(self, points_xy: np.ndarray, c: np.ndarray,
                        cell_radii: float = SEPARATION_CELL_RADII,
                        radius_m: float | None = None) -> bool:
-        """Return True if discs of r round the points separate C from the goal (separation.py).
+        """Return True if discs round the points separate C from the goal (separation.py).
 
-        The discs are those of every u_i = 0, less the range noise margin (a return may lie
-        3 sigma short), shrunk if need be to keep C and G outside them: a smaller disc can
-        only open a wall, so a True is a proof.
+        The discs have radius ``radius_m`` (default r: those of every u_i = 0), less the
+        range noise margin (a return may lie 3 sigma short), shrunk if need be to keep C and
+        G outside them: a smaller disc can only open a wall, so a True is a proof.
         """
         p, g = self._params, self._goal
         if points_xy.shape[0] == 0:
