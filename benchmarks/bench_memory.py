@@ -40,7 +40,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from nav_subgoal.bench.suite import case_params  # noqa: E402
+from nav_subgoal.bench.suite import case_laser, case_params  # noqa: E402
 from nav_subgoal.planner.boundaries import build_boundary_field  # noqa: E402
 from nav_subgoal.planner.navigator import Navigator  # noqa: E402
 from nav_subgoal.planner.obstacle_memory import ObstacleMemory  # noqa: E402
@@ -52,7 +52,6 @@ from nav_subgoal.planner.params import PlannerParams  # noqa: E402
 from nav_subgoal.planner.subgoal_graph import SubgoalGraph  # noqa: E402
 from nav_subgoal.planner.types import LaserScan, Mode, NavigatorOutput, Pose2D  # noqa: E402
 from nav_subgoal.sim.laser import LaserModel  # noqa: E402
-from nav_subgoal.sim.laser_settings import LaserSettings  # noqa: E402
 from nav_subgoal.sim.runner import (  # noqa: E402
     laser_for_world,
     params_for_world,
@@ -248,7 +247,7 @@ def bench_navigator(names: list[str]) -> None:
             fam = FAMILIES[family]
             case = generate_case(family, int(index))
             world, params = case.world, case_params(case, fam).with_changes(memory=True)
-            laser = LaserSettings(**{**fam.laser, **case.world.laser})
+            laser = case_laser(case, fam)
             loop = {'max_time_s': fam.max_time_s, 'seed': case.noise_seed,
                     'control_period_s': fam.control_period_s}
         else:

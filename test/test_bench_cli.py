@@ -10,9 +10,10 @@ import yaml
 
 from nav_subgoal.bench.records import RunRecord
 from nav_subgoal.bench.report import COLUMNS, json_report, quantile, summarise
-from nav_subgoal.bench.suite import NAV_VARIANTS, planner_names, run_suite, SuiteConfig
+from nav_subgoal.bench.suite import (case_laser, case_params, NAV_VARIANTS, planner_names,
+                                     run_suite, SuiteConfig, variant_params)
 from nav_subgoal.bench.userworlds import load_user_cases
-from nav_subgoal.bench.worlds import FAMILIES
+from nav_subgoal.bench.worlds import FAMILIES, generate_case
 from nav_subgoal.cli import main
 from nav_subgoal.planner.params import PlannerParams
 
@@ -76,6 +77,22 @@ def test_nav_subgoal_variants_are_parameter_overrides():
     assert planner_names()[:4] == list(NAV_VARIANTS)
     for overrides in NAV_VARIANTS.values():                 # each one is valid PlannerParams
         PlannerParams().with_changes(**overrides)
+
+
+def test_tell_noise_gives_the_variants_the_lasers_sigma_and_nothing_else():
+    fam = FAMILIES['stress_noisy']
+    case = generate_case('stress_noisy', 0)
+    laser = case_laser(case, fam)
+    assert laser.noise_sigma_m == pytest.approx(0.02)
+    base = case_params(case, fam)
+    told = variant_params(base, 'nav_subgoal-memory', laser, tell_noise=True)
+    assert told.range_noise_sigma_m == pytest.approx(0.02) and told.memory
+    plain = variant_params(base, 'nav_subgoal-memory', laser)
+    assert plain.range_noise_sigma_m == 0.0            # the paper's eq. 2 unless told
+    assert told == plain.with_changes(range_noise_sigma_m=0.02)
+    quiet = case_laser(generate_case('stress', 0), FAMILIES['stress'])
+    assert variant_params(base, 'nav_subgoal-left', quiet,
+                          tell_noise=True).range_noise_sigma_m == 0.0
 
 
 def record(expected, outcome, path=10.0, optimum=5.0, contacts=0, ms=(1.0,)):

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scenes import cast, drive, polyline
 
-from nav_subgoal.bench.suite import case_params
+from nav_subgoal.bench.suite import case_laser, case_params
 from nav_subgoal.bench.worlds import FAMILIES, generate_case
 from nav_subgoal.planner.episode import FollowingEpisode, FULL_TURN_RAD, ProgressWatch
 from nav_subgoal.planner.exits import LEFT
@@ -19,7 +19,6 @@ from nav_subgoal.planner.navigator import Navigator, VERDICT_SCANS
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.types import Mode, Pose2D
 from nav_subgoal.sim.laser import LaserModel
-from nav_subgoal.sim.laser_settings import LaserSettings
 from nav_subgoal.sim.runner import laser_for_world, params_for_world, run_closed_loop
 from nav_subgoal.sim.world import load_world
 
@@ -229,7 +228,7 @@ def test_a_set_closed_only_round_its_own_corner_is_no_verdict():
     fam = FAMILIES['maze']
     case = generate_case('maze', 3)
     params = case_params(case, fam).with_changes(strategy='left')
-    laser = LaserModel(LaserSettings(**{**fam.laser, **case.world.laser}), seed=0)
+    laser = LaserModel(case_laser(case, fam), seed=0)
     pose = Pose2D(6.1882, 14.8346, -2.1478)
     nav = Navigator(params)
     nav.set_goal(*case.world.goal)
@@ -251,7 +250,7 @@ def test_a_wall_seen_whole_only_from_several_places_is_a_proven_verdict():
     case = generate_case('unreachable', 5)
     assert case.world.name.endswith('_narrow')
     params = case_params(case, fam).with_changes(strategy='left')
-    laser = LaserSettings(**{**fam.laser, **case.world.laser})
+    laser = case_laser(case, fam)
     result = run_closed_loop(case.world, params, laser, max_time_s=fam.max_time_s,
                              seed=case.noise_seed, control_period_s=fam.control_period_s)
     assert result.outcome == 'unreachable' and result.contacts == 0, result.summary_line()

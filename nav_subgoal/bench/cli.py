@@ -38,6 +38,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--failures', default=None, metavar='DIR',
                         help='write a plot of every failed run into DIR')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+    parser.add_argument('--tell-noise', action='store_true',
+                        help="set the nav_subgoal variants' range_noise_sigma_m to the laser's "
+                             "noise sigma (default: 0, the paper's eq. 2)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -58,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
                       families=args.families,
                       failures_dir=Path(args.failures) if args.failures else None,
                       extra_cases=extra_cases, extra_families=extra_families,
-                      progress=not args.no_progress)
+                      progress=not args.no_progress, tell_noise=args.tell_noise)
     result = run_suite(cfg)
     for line in result.skipped:
         print(f'nav-subgoal bench: skipped {line}', file=sys.stderr)

@@ -48,14 +48,32 @@ def case_params(case: BenchCase, fam: Family) -> PlannerParams:
     return PlannerParams().with_changes(**changes)
 
 
-def run_case(case: BenchCase, fam: Family, planner: str, *,
-             keep_result: bool = False) -> tuple[RunRecord, RunResult | None]:
-    """Run one planner on one world; return its record (and the full result if asked)."""
+def case_laser(case: BenchCase, fam: Family) -> LaserSettings:
+    """Return the LaserSettings of the family's laser (the world's laser keys on top)."""
+    return LaserSettings(**{**fam.laser, **case.world.laser})
+
+
+def variant_params(params: PlannerParams, planner: str, laser: LaserSettings, *,
+                   tell_noise: bool = False) -> PlannerParams:
+    """Return a nav_subgoal variant's parameters: its overrides, and the noise if told."""
+    params = params.with_changes(**NAV_VARIANTS[planner])
+    if tell_noise:
+        params = params.with_changes(range_noise_sigma_m=laser.noise_sigma_m)
+    return params
+
+
+def run_case(case: BenchCase, fam: Family, planner: str, *, keep_result: bool = False,
+             tell_noise: bool = False) -> tuple[RunRecord, RunResult | None]:
+    """Run one planner on one world; return its record (and the full result if asked).
+
+    With ``tell_noise`` the nav_subgoal variants are set up for the laser's range noise
+    (``range_noise_sigma_m`` = its sigma), as the README tells a user with a noisy scanner to.
+    """
     params = case_params(case, fam)
-    laser = LaserSettings(**{**fam.laser, **case.world.laser})
+    laser = case_laser(case, fam)
     obj = None
     if planner in NAV_VARIANTS:
-        params = params.with_changes(**NAV_VARIANTS[planner])
+        params = variant_params(params, planner, laser, tell_noise=tell_noise)
     elif planner in BASELINES:
         mounted = params.with_changes(laser_x_m=laser.mount_x_m, laser_y_m=laser.mount_y_m,
                                       laser_yaw_rad=laser.mount_yaw_rad)
@@ -87,6 +105,7 @@ class SuiteConfig:
     extra_cases: list[BenchCase] = field(default_factory=list)
     extra_families: dict[str, Family] = field(default_factory=dict)
     progress: bool = True
+    tell_noise: bool = False           # nav_subgoal gets range_noise_sigma_m = the laser's
 
 
 class ProgressBar:
@@ -134,10 +153,11 @@ def _init_worker(families: dict[str, Family]) -> None:
     _WORKER_FAMILIES.update(families)
 
 
-def _run(item: tuple[BenchCase, str, str | None]) -> RunRecord:
-    case, planner, failures_dir = item
+def _run(item: tuple[BenchCase, str, str | None, bool]) -> RunRecord:
+    case, planner, failures_dir, tell_noise = item
     fam = _WORKER_FAMILIES.get(case.family) or FAMILIES[case.family]
-    record, result = run_case(case, fam, planner, keep_result=failures_dir is not None)
+    record, result = run_case(case, fam, planner, keep_result=failures_dir is not None,
+                              tell_noise=tell_noise)
     if failures_dir is not None and not record.success:
         record.failure_plot = str(plot_failure(case, fam, record, result, Path(failures_dir)))
     return record
@@ -187,7 +207,7 @@ def run_suite(cfg: SuiteConfig) -> SuiteResult:
         Path(cfg.failures_dir).mkdir(parents=True, exist_ok=True)
     failures = str(cfg.failures_dir) if cfg.failures_dir is not None else None
     # Longest runs first (the time limit is a fair proxy), so that the pool ends together.
-    items = sorted(((c, p, failures) for c in cases for p in planners),
+    items = sorted(((c, p, failures, cfg.tell_noise) for c in cases for p in planners),
                    key=lambda it: -families[it[0].family].max_time_s)
     bar = ProgressBar(len(items), 'runs  ', cfg.progress)
     records = _map(_run, items, jobs, bar, families)
