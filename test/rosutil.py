@@ -95,8 +95,8 @@ class NodeProcess:
         self.stop(signal.SIGKILL)
 
 
-def planner_args(*params: str, params_file: Path = CONFIG) -> list[str]:
-    """Return --ros-args for planner_node: the shipped YAML and ``-p name:=value`` overrides."""
+def node_args(*params: str, params_file: Path = CONFIG) -> list[str]:
+    """Return --ros-args for a node: the shipped YAML and ``-p name:=value`` overrides."""
     args = ['--params-file', str(params_file)]
     for p in params:
         args += ['-p', p]

@@ -42,7 +42,7 @@ def test_played_bag_drives_planner_node_the_same_way():
     recorded = [(m.linear.x, m.angular.z) for _, _, m in read_messages(bag, ['/cmd_vel'])]
     domain = rosutil.new_domain_id()
     planner = rosutil.NodeProcess.module('nav_subgoal.ros.planner_node', domain,
-                                         rosutil.planner_args(*_params(bag)))
+                                         rosutil.node_args(*_params(bag)))
     player = None
     try:
         with rosutil.probe(domain) as probe:

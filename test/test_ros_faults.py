@@ -254,8 +254,7 @@ def _laser(domain, *extra):
     world_file = rosutil.WORLDS / 'default.yaml'
     return rosutil.NodeProcess.module(
         'nav_subgoal.ros.fake_laser_node', domain,
-        ['--params-file', str(rosutil.CONFIG), '-p', f'world_file:={world_file}',
-         '-p', 'cmd_vel_timeout_s:=0.5', *extra])
+        rosutil.node_args(f'world_file:={world_file}', 'cmd_vel_timeout_s:=0.5', *extra))
 
 
 def _planner(domain, *extra):
@@ -263,7 +262,7 @@ def _planner(domain, *extra):
     from nav_subgoal.sim.world import load_world
     world = load_world(rosutil.WORLDS / 'default.yaml')
     return rosutil.NodeProcess.module('nav_subgoal.ros.planner_node', domain,
-                                      rosutil.planner_args(*planner_overrides(world), *extra))
+                                      rosutil.node_args(*planner_overrides(world), *extra))
 
 
 def _speed(msg) -> float:
@@ -347,8 +346,8 @@ def test_scans_at_200_hz_for_a_minute_grow_neither_memory_nor_latency():
     from geometry_msgs.msg import TwistStamped
     from nav_subgoal.ros import conversions as conv
     domain = rosutil.new_domain_id()
-    laser = _laser(domain, '-p', 'scan_rate_hz:=200.0', '-p', 'odom_rate_hz:=200.0',
-                   '-p', 'use_stamped_cmd_vel:=true')
+    laser = _laser(domain, 'scan_rate_hz:=200.0', 'odom_rate_hz:=200.0',
+                   'use_stamped_cmd_vel:=true')
     # a slow robot, so that the run lasts the minute: the planner plans on every scan
     planner = _planner(domain, 'use_stamped_cmd_vel:=true', 'max_linear_speed_mps:=0.01')
     try:

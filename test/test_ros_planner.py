@@ -36,7 +36,7 @@ def planner_session(*params, world=OPEN, feed=True):
     """Start planner_node (shipped YAML + overrides), a probe and a sensor feeder."""
     domain = rosutil.new_domain_id()
     proc = rosutil.NodeProcess.module('nav_subgoal.ros.planner_node', domain,
-                                      rosutil.planner_args(*params))
+                                      rosutil.node_args(*params))
     try:
         with rosutil.probe(domain) as probe:
             feeder = rosutil.SensorFeeder(probe, world, Pose2D()) if feed else None
@@ -159,7 +159,7 @@ def test_parameters_at_start_and_at_run_time_and_invalid_ones_refused():
 def test_invalid_parameter_at_start_is_one_clear_line():
     domain = rosutil.new_domain_id()
     proc = rosutil.NodeProcess.module('nav_subgoal.ros.planner_node', domain,
-                                      rosutil.planner_args('exit_clearance_m:=0.5'))
+                                      rosutil.node_args('exit_clearance_m:=0.5'))
     try:
         proc.proc.wait(20.0)
         assert proc.proc.returncode == 2

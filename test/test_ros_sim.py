@@ -132,10 +132,10 @@ def test_planner_killed_then_fake_laser_stops_the_robot():
     world = load_world(world_file)
     laser = rosutil.NodeProcess.module(
         'nav_subgoal.ros.fake_laser_node', domain,
-        ['--params-file', str(rosutil.CONFIG), '-p', f'world_file:={world_file}',
-         '-p', 'publish_goal:=true', '-p', 'cmd_vel_timeout_s:=0.5'])
+        rosutil.node_args(f'world_file:={world_file}', 'publish_goal:=true',
+                          'cmd_vel_timeout_s:=0.5'))
     planner = rosutil.NodeProcess.module('nav_subgoal.ros.planner_node', domain,
-                                         rosutil.planner_args(*planner_overrides(world)))
+                                         rosutil.node_args(*planner_overrides(world)))
     try:
         with rosutil.probe(domain) as probe:
             odom = probe.collect(Odometry, 'odom', 50)
@@ -163,7 +163,7 @@ def test_fake_laser_topics_qos_frames_stamps_world_markers_and_clock():
     domain = rosutil.new_domain_id()
     laser = rosutil.NodeProcess.module(
         'nav_subgoal.ros.fake_laser_node', domain,
-        ['--params-file', str(rosutil.CONFIG), '-p', 'beams:=1080', '-p', 'fov_deg:=270.0'])
+        rosutil.node_args('beams:=1080', 'fov_deg:=270.0'))
     try:
         with rosutil.probe(domain) as probe:
             scans = probe.collect(LaserScan, 'scan', qos_profile_sensor_data)
@@ -191,8 +191,8 @@ def test_fake_laser_topics_qos_frames_stamps_world_markers_and_clock():
     domain = rosutil.new_domain_id()
     laser = rosutil.NodeProcess.module(
         'nav_subgoal.ros.fake_laser_node', domain,
-        ['--params-file', str(rosutil.CONFIG), '-p', 'publish_clock:=true',
-         '-p', f'world_file:={rosutil.WORLDS / "maze.yaml"}'])        # a map_server map
+        rosutil.node_args('publish_clock:=true',
+                          f'world_file:={rosutil.WORLDS / "maze.yaml"}'))   # a map_server map
     try:
         with rosutil.probe(domain) as probe:
             clock = probe.collect(Clock, '/clock', 10)
@@ -213,7 +213,7 @@ def test_fake_laser_topics_qos_frames_stamps_world_markers_and_clock():
 def test_status_line_is_json_a_user_can_read():
     domain = rosutil.new_domain_id()
     planner = rosutil.NodeProcess.module('nav_subgoal.ros.planner_node', domain,
-                                         rosutil.planner_args())
+                                         rosutil.node_args())
     try:
         with rosutil.probe(domain) as probe:
             status = probe.collect(String, 'planner_node/status', 10)
@@ -230,10 +230,10 @@ def test_use_sim_time_with_the_fake_laser_clock():
     world_file = rosutil.WORLDS / 'default.yaml'
     laser = rosutil.NodeProcess.module(
         'nav_subgoal.ros.fake_laser_node', domain,
-        ['--params-file', str(rosutil.CONFIG), '-p', f'world_file:={world_file}',
-         '-p', 'publish_goal:=true', '-p', 'publish_clock:=true', '-p', 'use_sim_time:=true'])
+        rosutil.node_args(f'world_file:={world_file}', 'publish_goal:=true',
+                          'publish_clock:=true', 'use_sim_time:=true'))
     planner = rosutil.NodeProcess.module(
-        'nav_subgoal.ros.planner_node', domain, rosutil.planner_args('use_sim_time:=true'))
+        'nav_subgoal.ros.planner_node', domain, rosutil.node_args('use_sim_time:=true'))
     try:
         with rosutil.probe(domain) as probe:
             active, status = probe.spin_until_active(20.0)
@@ -250,10 +250,10 @@ def test_fake_laser_replay_mode_drives_the_planner_then_exits():
     bag = rosutil.REPO / 'bags' / 'default_world'
     laser = rosutil.NodeProcess.module(
         'nav_subgoal.ros.fake_laser_node', domain,
-        ['--params-file', str(rosutil.CONFIG), '-p', 'mode:=replay', '-p', f'bag:={bag}',
-         '-p', 'replay_rate:=4.0', '-p', "replay_topics:=['/scan', '/odom', '/goal_pose']"])
+        rosutil.node_args('mode:=replay', f'bag:={bag}', 'replay_rate:=4.0',
+                          "replay_topics:=['/scan', '/odom', '/goal_pose']"))
     planner = rosutil.NodeProcess.module('nav_subgoal.ros.planner_node', domain,
-                                         rosutil.planner_args())
+                                         rosutil.node_args())
     try:
         with rosutil.probe(domain) as probe:
             status = probe.collect(String, 'planner_node/status', 10)
@@ -283,11 +283,10 @@ def test_memory_mode_reaches_the_goal_over_dds_and_publishes_the_chain():
     world = load_world(world_file)
     laser = rosutil.NodeProcess.module(
         'nav_subgoal.ros.fake_laser_node', domain,
-        ['--params-file', str(rosutil.CONFIG), '-p', f'world_file:={world_file}',
-         '-p', 'publish_goal:=true', '-p', 'scan_rate_hz:=10.0'])
+        rosutil.node_args(f'world_file:={world_file}', 'publish_goal:=true', 'scan_rate_hz:=10.0'))
     planner = rosutil.NodeProcess.module(
         'nav_subgoal.ros.planner_node', domain,
-        rosutil.planner_args(*planner_overrides(world), 'memory:=true', 'scan_timeout_s:=0.5'))
+        rosutil.node_args(*planner_overrides(world), 'memory:=true', 'scan_timeout_s:=0.5'))
     try:
         with rosutil.probe(domain) as probe:
             status = probe.collect(String, 'planner_node/status', 100)

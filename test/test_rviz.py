@@ -101,9 +101,9 @@ def test_every_display_is_fed_by_the_nodes_and_the_goal_tool_reaches_the_planner
     goal_topic, goal_qos = topic_of(tool)
     domain = rosutil.new_domain_id()
     laser = rosutil.NodeProcess.module('nav_subgoal.ros.fake_laser_node', domain,
-                                       ['--params-file', str(rosutil.CONFIG)])
+                                       rosutil.node_args())
     planner = rosutil.NodeProcess.module('nav_subgoal.ros.planner_node', domain,
-                                         rosutil.planner_args())
+                                         rosutil.node_args())
     try:
         with rosutil.probe(domain) as probe:
             received = {topic: probe.collect(message_class(msgtype), topic, qos)
