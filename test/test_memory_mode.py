@@ -58,6 +58,48 @@ def test_memory_mode_passes_the_2_2_r_corridor_a_grid_planner_cannot():
     assert abs(crossing[1] - 3.0) < 0.143 - 0.1                   # through the corridor
 
 
+# Clutter:4 of the bench (clutter_d10), the obstacles within 1 m of the robot's way. The corners
+# (5.506, 4.767) and (5.72, 5.22) leave a gap of 0.501 m: open for 2 r = 0.5 m but closed for
+# 2 (r + u_i). The memory keeps one point per cell of r / 8, up to 0.18 r from the returns it
+# stands for, so it showed the gap open; the chain led into it, to subgoal nodes that lie within
+# r + u_i of returns the scan sees there. The lane [C S_1], checked against the scan, was then
+# safe or not as the beams sampled the corner, and the chain flipped between a node ahead and
+# one behind C: the robot turned in place at (5.5, 5.05) from t = 14 s to the 150 s timeout.
+CLUTTER_4 = [
+    [(2.187, 4.375), (2.414, 4.112), (2.555, 4.096), (2.71, 4.151), (3.303, 5.031),
+     (2.232, 4.677)],
+    [(2.047, 5.765), (2.289, 5.218), (2.252, 5.796), (2.23, 5.884)],
+    [(8.506, 5.817), (8.894, 5.414), (9.103, 6.036), (8.559, 5.922)],
+    [(6.986, 4.704), (7.114, 4.59), (7.696, 4.974), (7.57, 5.069)],
+    [(7.771, 5.01), (7.775, 4.968), (8.213, 4.921), (7.993, 5.575), (7.856, 5.521)],
+    [(7.243, 4.997), (7.256, 4.848), (7.537, 4.85), (7.403, 5.23), (7.371, 5.252)],
+    [(7.162, 5.786), (7.194, 5.562), (7.587, 5.621), (7.336, 5.971)],
+    [(3.491, 5.469), (3.517, 5.13), (3.553, 5.094), (3.553, 5.569)],
+    [(5.276, 4.504), (5.456, 4.435), (5.623, 4.728), (5.506, 4.767)],
+    [(4.44, 5.961), (4.518, 5.884), (5.098, 6.227), (4.693, 6.392)],
+    [(4.084, 6.536), (4.127, 6.274), (5.256, 6.078), (5.265, 6.34)],
+    [(5.9, 3.966), (6.081, 3.721), (6.509, 4.316), (6.345, 4.637), (6.262, 4.639), (6.067, 4.619)],
+    [(2.142, 5.051), (2.183, 4.704), (2.61, 4.91), (2.614, 5.07), (2.337, 5.128)],
+    [(5.631, 3.858), (5.643, 3.146), (5.947, 3.086), (6.188, 3.145), (5.852, 4.165)],
+    [(5.72, 5.22), (6.242, 5.203), (6.525, 5.802)],
+    [(3.858, 4.42), (4.354, 4.053), (4.639, 3.981), (4.758, 4.118), (4.738, 4.538),
+     (4.376, 4.968)],
+    [(5.349, 6.302), (5.552, 5.926), (6.004, 6.241), (5.852, 6.362), (5.505, 6.493)],
+]
+
+
+def test_memory_mode_does_not_stall_at_a_gap_that_only_the_thinned_memory_shows_open():
+    segments = np.concatenate([polyline(*p, closed=True) for p in CLUTTER_4]
+                              + [box(0.0, 0.0, 10.0, 7.0)])
+    nav = Navigator(MEMORY.with_changes(body_radius_m=0.2, safety_clearance_m=0.05,
+                                        goal_tolerance_m=0.1, max_linear_speed_mps=0.5))
+    nav.set_goal(9.3, 4.479)
+    r = drive(nav, segments, Pose2D(0.7, 5.794, -0.152), max_steps=600, beams=541,
+              fov_rad=math.radians(270.0), max_range_m=10.0)
+    assert r['final'] is Mode.GOAL_REACHED and not r['contact'], r['outputs'][-1].reason
+    assert r['min_clearance'] > nav.params.body_radius_m
+
+
 def test_the_chain_and_the_memory_are_in_the_output_and_the_memory_can_be_cleared():
     wall = polyline((1.5, -1.0), (1.5, 1.2))
     nav = Navigator(MEMORY)

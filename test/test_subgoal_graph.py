@@ -10,7 +10,13 @@ from nav_subgoal.planner.obstacle_memory import dilate_coarse, lane_sq_distances
 from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import segment_is_safe
-from nav_subgoal.planner.subgoal_graph import _Lanes, _Witnesses, SubgoalGraph, WITNESS_SLOTS
+from nav_subgoal.planner.subgoal_graph import (
+    _Lanes,
+    _own_returns,
+    _Witnesses,
+    SubgoalGraph,
+    WITNESS_SLOTS,
+)
 from nav_subgoal.planner.types import Pose2D
 
 P = PlannerParams()                 # r = 0.13, epsilon = 0.02
@@ -356,8 +362,9 @@ def test_new_points_drop_the_nodes_they_crowd_and_only_those():
     """The rule of _drop_stale against its definition, scan by scan.
 
     Nodes in or next to a coarse cell with inserted or removed points go exactly when the
-    remembered points (now) leave them without epsilon; each node's crowding bound stays at
-    or above its true value. A crate that moves makes points appear and be cleared.
+    remembered points (now) or the scan's own returns leave them without epsilon, the others
+    exactly when the returns do; each node's crowding bound stays at or above its true value.
+    A crate that moves makes points appear and be cleared.
     """
     memory = ObstacleMemory(P)
     graph = SubgoalGraph(memory, P)
@@ -380,8 +387,14 @@ def test_new_points_drop_the_nodes_they_crowd_and_only_those():
                        dilate_coarse(update.changed_coarse))
         kept = graph._alive[before]
         cleared = np.isin(graph._anchor[before], update.removed_keys)
+        o, angular = _own_returns(opf, P)
+        by_scan = graph._scan_intrusion(graph._xy[before], (o, angular), P, EPS) > 1e-9
+        brute = P.effective_radius_m + EPS + angular[None, :] - np.hypot(
+            *(graph._xy[before][:, None, :] - o[None, :, :]).transpose(2, 0, 1))
+        assert np.array_equal(by_scan, brute.max(axis=1) > 1e-9)
         crowded = true > 1e-9
-        assert np.array_equal(kept[near & ~cleared], ~crowded[near & ~cleared])
+        assert np.array_equal(kept[near & ~cleared], ~(crowded | by_scan)[near & ~cleared])
+        assert np.array_equal(kept[~near & ~cleared], ~by_scan[~near & ~cleared])
         assert np.all(graph._crowding[before[kept]] >= true[kept] - 1e-12)
         checked += int((near & ~cleared).sum())
         dropped += int((near & ~cleared & crowded).sum())

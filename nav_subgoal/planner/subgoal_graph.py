@@ -19,13 +19,18 @@ from every scan's boundaries (eq. 4-6) and kept:
   not look like turning. Memoryless exits from C are not enough in a maze, where every wall is
   one boundary: corners are what a chain through a maze needs.
 - A node is kept only if it lies outside every remembered point's circle (O_i, r + u_i); a node
-  nearer than r + u_i + epsilon to one is pushed out along its normal (``PUSH_OUT`` passes), and
-  dropped if it is still unsafe. There is one node per anchor cell (``ANCHOR_CELL_FACTOR`` r)
-  and normal direction (directions are whole multiples of the arc step), so that seeing a
-  corner again adds nothing and every arc stays whole: the chord between two neighbouring nodes
-  of an arc clears the corner, which a merge by position would break. A node is dropped when
-  the point it was built on is cleared from the memory, or when new points leave it without its
-  epsilon (the scans that see its corner again build it anew, pushed clear).
+  nearer than r + u_i + epsilon to one is pushed out along its normal (``PUSH_OUT`` passes),
+  and dropped if it is still unsafe. The remembered points stand for the returns up to 0.18 r
+  away (one per thinning cell), more than epsilon: each scan's own returns, at full resolution,
+  push its new nodes out and drop the live nodes they leave without epsilon (else a node inside
+  r + u_i of a seen return is an S_1 whose lane from C, checked against the scan, is safe or
+  not as the beams sample the surface). There is one node per anchor cell
+  (``ANCHOR_CELL_FACTOR`` r) and normal direction (directions are whole multiples of the arc
+  step), so that seeing a corner again adds nothing and every arc stays whole: the chord
+  between two neighbouring nodes of an arc clears the corner, which a merge by position would
+  break. A node is dropped when the point it was built on is cleared from the memory, or when
+  new points leave it without its epsilon (the scans that see its corner again build it anew,
+  pushed clear).
 
 Edges are segments whose lane is safe (Sec. 3) against the remembered points with r + u_i, u_i
 of eq. 2 seen from the current C (ObstacleMemory.uncertainty_from); edges from C are also
@@ -159,6 +164,8 @@ class SubgoalGraph:
         the end exits and corner nodes of the scan's boundaries.
         """
         self._drop_stale(update, params)
+        returns = _own_returns(opf, params)
+        self._drop_crowded_by_scan(returns, params)
         xy, normals, anchors, anchor_xy = self._candidates(opf, obf, params)
         if xy.shape[0] == 0:
             return 0
@@ -171,7 +178,7 @@ class SubgoalGraph:
         fresh = np.sort(first[~np.isin(unique, self._key[self._alive])])
         if fresh.size == 0:
             return 0
-        xy, keep, crowding = self._push_out(xy[fresh], normals[fresh], params)
+        xy, keep, crowding = self._push_out(xy[fresh], normals[fresh], params, returns)
         new = np.flatnonzero(keep)
         added = int(new.size)
         if added:
@@ -234,6 +241,45 @@ class SubgoalGraph:
         n = order[k]
         value = extra + angular[point] - np.hypot(self._xy[nodes[n], 0] - o[point, 0],
                                                   self._xy[nodes[n], 1] - o[point, 1])
+        np.maximum.at(out, n, value)
+        return out
+
+    def _drop_crowded_by_scan(self, returns: tuple[np.ndarray, np.ndarray],
+                              params: PlannerParams) -> None:
+        """Drop the live nodes that a return of this scan leaves without their epsilon.
+
+        The memory keeps one point per thinning cell, up to 0.18 r from the returns it stands
+        for, more than epsilon: a node clear of the remembered points by epsilon may lie inside
+        (O_i, r + u_i) of a return the scan sees. The lane [C S_1] is checked against the scan
+        at full resolution, so such a node is a first subgoal whose lane is safe or not as the
+        beams happen to sample the surface near it: the chain flips to a node on the other
+        side of C and back, and the robot turns in place for ever. Scans that see its corner
+        again build it anew, pushed clear of the returns as well.
+        """
+        alive = np.flatnonzero(self._alive)
+        if alive.size == 0 or returns[0].shape[0] == 0:
+            return
+        crowded = self._scan_intrusion(self._xy[alive], returns, params,
+                                       params.exit_clearance_m) > LANE_TOLERANCE_M
+        self._alive[alive[crowded]] = False
+
+    def _scan_intrusion(self, xy: np.ndarray, returns: tuple[np.ndarray, np.ndarray],
+                        params: PlannerParams, extra_m: float) -> np.ndarray:
+        """Return, per position, max(r + u_i + extra - |P O_i|) over a scan's own returns."""
+        o, angular = returns
+        out = np.full(xy.shape[0], -np.inf)
+        if xy.shape[0] == 0 or o.shape[0] == 0:
+            return out
+        memory = self.memory
+        extra = params.effective_radius_m + extra_m
+        keys = memory.cell_keys_of(xy)
+        order = np.argsort(keys, kind='stable')
+        point, k = pairs_near_keys(keys[order], memory.spacing_m, o, extra + float(angular.max()))
+        if k.size == 0:
+            return out
+        n = order[k]
+        value = extra + angular[point] - np.hypot(xy[n, 0] - o[point, 0],
+                                                  xy[n, 1] - o[point, 1])
         np.maximum.at(out, n, value)
         return out
 
@@ -327,23 +373,35 @@ class SubgoalGraph:
                 out[query[starts]] = np.maximum.reduceat(value, starts)
         return outs[0] if also_m is None else outs
 
-    def _push_out(self, xy: np.ndarray, normals: np.ndarray,
-                  params: PlannerParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _push_out(self, xy: np.ndarray, normals: np.ndarray, params: PlannerParams,
+                  returns: tuple[np.ndarray, np.ndarray] | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Move nodes that are too close out along their normal (up to PUSH_OUT passes).
 
-        Returns the positions, whether each lies outside every circle (O_i, r + u_i), and
+        Too close: nearer than r + u_i + epsilon to a remembered point or, with ``returns``
+        (the scan's own returns and their angular terms), to one of those. Returns the
+        positions, whether each lies outside every circle (O_i, r + u_i) of the memory and
+        clears the returns by epsilon (:meth:`_drop_crowded_by_scan` keeps no other), and
         its intrusion with epsilon (the crowding of a new node).
         """
         eps = params.exit_clearance_m
+
+        def measure(at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            intrusion, flat = self._intrusion(at, params, eps, also_m=0.0)
+            if returns is not None:
+                by_scan = self._scan_intrusion(at, returns, params, eps)
+                intrusion, flat = np.maximum(intrusion, by_scan), np.maximum(flat, by_scan)
+            return intrusion, flat
+
         xy = xy.copy()
-        intrusion, flat = self._intrusion(xy, params, eps, also_m=0.0)
+        intrusion, flat = measure(xy)
         for _ in range(PUSH_OUT):
             bad = np.flatnonzero(intrusion > LANE_TOLERANCE_M)
             if bad.size == 0:
                 break
             xy[bad] += normals[bad] * intrusion[bad, None]
             # only the moved nodes see other distances
-            intrusion[bad], flat[bad] = self._intrusion(xy[bad], params, eps, also_m=0.0)
+            intrusion[bad], flat[bad] = measure(xy[bad])
         return xy, flat <= LANE_TOLERANCE_M, intrusion
 
     def _max_angular(self) -> float:
@@ -789,6 +847,13 @@ class _Witnesses:
                 d2 = lane_sq_distances(cx, cy, ax[rows], ay[rows], bx, by)
                 hit[rows] |= (d2 < c2).any(axis=1)
         return hit
+
+
+def _own_returns(opf: ObstaclePointField, params: PlannerParams) -> tuple[np.ndarray, ...]:
+    """Return a scan's own returns (not those merged from a memory) and their angular terms."""
+    own = opf.size - opf.remembered_count
+    return (opf.points_xy[:own],
+            angular_term(opf.range_m[:own], opf.angular_resolution_rad, params))
 
 
 def _node_keys(near: np.ndarray, bins: np.ndarray) -> np.ndarray:
