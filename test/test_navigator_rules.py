@@ -128,6 +128,26 @@ def test_a_robot_that_cannot_move_is_a_stall_and_something_defined_happens():
     assert nav.mode in (Mode.FOLLOWING_LEFT, Mode.FOLLOWING_RIGHT)
 
 
+def test_in_memory_mode_a_stall_re_plans_the_chain_then_hands_over_to_alg_3():
+    # Re-planning the chain from where it stalled may give the same chain (clutter:4 turned in
+    # place by it for 130 s); a second stall at the same place hands over to Alg. 3's rule.
+    wall = polyline((1.5, -1.0), (1.5, 1.2))
+    nav = Navigator(PlannerParams(memory=True, stall_timeout_s=1.0))
+    nav.set_goal(3.0, 0.0)
+    pose = Pose2D()                                  # held in place: commands never move it
+    outputs = [nav.step(cast(pose, wall), pose, 0.1) for _ in range(30)]
+    reasons = [o.reason for o in outputs]
+    first = next(k for k, r in enumerate(reasons) if 'stalled' in r)
+    assert 're-planning the chain' in reasons[first]
+    again = next(k for k, r in enumerate(reasons) if 'stalled again' in r)
+    assert again > first and 'Alg. 3' in reasons[again]
+    assert outputs[again].mode in (Mode.FOLLOWING_LEFT, Mode.FOLLOWING_RIGHT)
+    assert outputs[again].chain_xy is None
+    # the hand-over is bounded (stall_timeout_s): then memory mode plans a chain again
+    later = [nav.step(cast(pose, wall), pose, 0.1) for _ in range(12)]
+    assert later[0].chain_xy is None and later[-1].chain_xy is not None
+
+
 # -- rule 1: moving toward the goal needs real progress ---------------------------------------
 
 @pytest.mark.parametrize('strategy', STRATEGIES)

@@ -19,6 +19,8 @@ Readings (../shared/paper-notes.md) and our rules (README, "Readings"):
   the goal back to where following began, never closer than d_min).
 - A stall (neither d(C, G) nor the position changing for ``stall_timeout_s``, or more than a
   full turn in place) makes the robot follow the other way, or re-plan from the last OPAS.
+  In memory mode a stall re-plans the chain; a second stall where that one was (within
+  ``STALL_PLACE_RADII`` r) hands over to Alg. 3 and its stall rule for ``stall_timeout_s``.
 - The current segment is re-checked against every new scan and re-planned when unsafe.
 - A scanner of less than 360 degrees, or a run of NaN beams: the robot drives only toward a
   direction it sees; otherwise it turns in place (always safe for a disc) to look first.
@@ -100,6 +102,9 @@ VIEW_PROOF_CELL_RADII = 0.125   # the views' proof: cells of body / 8 (discs of 
 # target this far round from its heading, at this fraction of the subgoal tolerance.
 LOOK_ROUND_RAD = 0.75 * math.pi
 LOOK_ROUND_FRACTION = 0.5
+# Memory mode, rule 6: a stall within this many r of where the last one re-planned the chain
+# is the same stall again (the chain leads back to it), and Alg. 3 takes over for a while.
+STALL_PLACE_RADII = 1.0
 # Parameters whose change invalidates the remembered field (its cells and circles).
 MEMORY_SHAPE = ('memory', 'memory_spacing_factor', 'body_radius_m', 'safety_clearance_m',
                 'memory_corner_step_rad')
@@ -222,6 +227,7 @@ class Navigator:
         self._chain_cells = np.zeros(0, dtype=np.int64)
         self._chain_time_s = -math.inf
         self._fallback_until_s = -math.inf
+        self._stalled_at: np.ndarray | None = None      # memory mode: C at the last stall
         self._walled_off = False
         self._verdict_scans, self._verdict_cycle = 0, -2
         self._views: list[tuple[np.ndarray, np.ndarray]] = []   # (C, its scan's points)
@@ -362,9 +368,21 @@ class Navigator:
         p, g, graph = self._params, self._goal, self._graph
         stall = self._watch.stalled(self._clock_s)
         if stall is not None:
-            self._say(f'stalled ({stall}): re-planning the chain')
             self._chain = None
             self._watch.restart(c, d, self._clock_s, pose.yaw_rad)
+            again = self._stalled_at is not None and math.hypot(*(c - self._stalled_at)) <= \
+                STALL_PLACE_RADII * p.effective_radius_m
+            self._stalled_at = None if again else c.copy()
+            if again:
+                # Rule 6 over memory: the re-planned chain led to the same stall. Alg. 3 takes
+                # over for a bounded time, its own stall rule first (follow the boundary).
+                self._fallback_until_s = self._clock_s + p.stall_timeout_s
+                self._force_follow, self._replan_needed = True, True
+                self._say(f'stalled again ({stall}) where the re-planned chain stalled: '
+                          f"following the boundary by the paper's Alg. 3 for "
+                          f'{p.stall_timeout_s:g} s')
+                return None
+            self._say(f'stalled ({stall}): re-planning the chain')
         chain = self._chain
         while chain is not None and len(chain) > 1 and \
                 math.hypot(*(chain[0] - c)) <= p.subgoal_tolerance_m:
