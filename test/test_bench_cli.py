@@ -95,6 +95,18 @@ def test_tell_noise_gives_the_variants_the_lasers_sigma_and_nothing_else():
                           tell_noise=True).range_noise_sigma_m == 0.0
 
 
+def test_the_command_line_passes_tell_noise_and_the_subsets_to_the_suite():
+    import argparse
+    from nav_subgoal.bench.cli import add_arguments, suite_config
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    cfg = suite_config(parser.parse_args(['--tell-noise', '--families', 'stress_noisy',
+                                          '--planners', 'nav_subgoal-memory', '--jobs', '1']))
+    assert cfg.tell_noise and cfg.families == ['stress_noisy'] and cfg.jobs == 1
+    assert cfg.planners == ['nav_subgoal-memory'] and cfg.progress and not cfg.quick
+    assert not suite_config(parser.parse_args([])).tell_noise
+
+
 def record(expected, outcome, path=10.0, optimum=5.0, contacts=0, ms=(1.0,)):
     return RunRecord(planner='p', family='f', case_id='c', expected=expected, outcome=outcome,
                      reason='', path_length_m=path, time_s=2.0 * path, optimum_m=optimum,

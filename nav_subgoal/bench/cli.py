@@ -9,6 +9,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 import sys
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:                      # the suite is imported when a bench runs, not at startup
+    from nav_subgoal.bench.suite import SuiteConfig
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -43,11 +47,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "noise sigma (default: 0, the paper's eq. 2)")
 
 
+def suite_config(args: argparse.Namespace, extra_cases: list | None = None,
+                 extra_families: dict | None = None) -> SuiteConfig:
+    """Return the SuiteConfig that the parsed options ask for."""
+    from nav_subgoal.bench.suite import SuiteConfig
+
+    return SuiteConfig(quick=args.quick, seed=args.seed, jobs=args.jobs, planners=args.planners,
+                       families=args.families,
+                       failures_dir=Path(args.failures) if args.failures else None,
+                       extra_cases=list(extra_cases or []),
+                       extra_families=dict(extra_families or {}),
+                       progress=not args.no_progress, tell_noise=args.tell_noise)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the bench and print its report."""
     from nav_subgoal.bench.report import families_table, markdown_table, plot_summary, rows, \
         write_json
-    from nav_subgoal.bench.suite import run_suite, SuiteConfig
+    from nav_subgoal.bench.suite import run_suite
     from nav_subgoal.bench.userworlds import load_user_cases
 
     if args.jobs < 0:
@@ -57,11 +74,7 @@ def run(args: argparse.Namespace) -> int:
         extra_cases, extra_families, skipped = load_user_cases(Path(args.worlds))
         for line in skipped:
             print(f'nav-subgoal bench: skipped {line}', file=sys.stderr)
-    cfg = SuiteConfig(quick=args.quick, seed=args.seed, jobs=args.jobs, planners=args.planners,
-                      families=args.families,
-                      failures_dir=Path(args.failures) if args.failures else None,
-                      extra_cases=extra_cases, extra_families=extra_families,
-                      progress=not args.no_progress, tell_noise=args.tell_noise)
+    cfg = suite_config(args, extra_cases, extra_families)
     result = run_suite(cfg)
     for line in result.skipped:
         print(f'nav-subgoal bench: skipped {line}', file=sys.stderr)
