@@ -388,7 +388,7 @@ def test_new_points_drop_the_nodes_they_crowd_and_only_those():
         kept = graph._alive[before]
         cleared = np.isin(graph._anchor[before], update.removed_keys)
         o, angular = _own_returns(opf, P)
-        by_scan = graph._scan_intrusion(graph._xy[before], (o, angular), P, EPS) > 1e-9
+        by_scan = graph._intrusion_of(graph._xy[before], (o, angular), P, EPS) > 1e-9
         brute = P.effective_radius_m + EPS + angular[None, :] - np.hypot(
             *(graph._xy[before][:, None, :] - o[None, :, :]).transpose(2, 0, 1))
         assert np.array_equal(by_scan, brute.max(axis=1) > 1e-9)

@@ -222,27 +222,14 @@ class SubgoalGraph:
     def _crowded_by(self, keys: np.ndarray, nodes: np.ndarray,
                     params: PlannerParams) -> np.ndarray:
         """Return, per node, max(r + u_i + epsilon - |node O_i|) over the points of ``keys``."""
-        out = np.full(nodes.size, -np.inf)
         memory = self.memory
         if keys.size == 0 or nodes.size == 0 or memory.size == 0:
-            return out
+            return np.full(nodes.size, -np.inf)
         pos = np.minimum(np.searchsorted(memory.keys, keys), memory.size - 1)
         pos = pos[memory.keys[pos] == keys]          # inserted and still remembered
-        if pos.size == 0:
-            return out
-        o, angular = memory.points_xy[pos], memory.angular_m[pos]
-        extra = params.effective_radius_m + params.exit_clearance_m
-        node_keys = memory.cell_keys_of(self._xy[nodes])
-        order = np.argsort(node_keys, kind='stable')
-        point, k = pairs_near_keys(node_keys[order], memory.spacing_m, o,
-                                   extra + float(angular.max()))
-        if k.size == 0:
-            return out
-        n = order[k]
-        value = extra + angular[point] - np.hypot(self._xy[nodes[n], 0] - o[point, 0],
-                                                  self._xy[nodes[n], 1] - o[point, 1])
-        np.maximum.at(out, n, value)
-        return out
+        return self._intrusion_of(self._xy[nodes], (memory.points_xy[pos],
+                                                    memory.angular_m[pos]),
+                                  params, params.exit_clearance_m)
 
     def _drop_crowded_by_scan(self, returns: tuple[np.ndarray, np.ndarray],
                               params: PlannerParams) -> None:
@@ -259,13 +246,17 @@ class SubgoalGraph:
         alive = np.flatnonzero(self._alive)
         if alive.size == 0 or returns[0].shape[0] == 0:
             return
-        crowded = self._scan_intrusion(self._xy[alive], returns, params,
+        crowded = self._intrusion_of(self._xy[alive], returns, params,
                                        params.exit_clearance_m) > LANE_TOLERANCE_M
         self._alive[alive[crowded]] = False
 
-    def _scan_intrusion(self, xy: np.ndarray, returns: tuple[np.ndarray, np.ndarray],
-                        params: PlannerParams, extra_m: float) -> np.ndarray:
-        """Return, per position, max(r + u_i + extra - |P O_i|) over a scan's own returns."""
+    def _intrusion_of(self, xy: np.ndarray, returns: tuple[np.ndarray, np.ndarray],
+                      params: PlannerParams, extra_m: float) -> np.ndarray:
+        """Return, per position, max(r + u_i + extra - |P O_i|) over some points (O_i, u_i).
+
+        The points are a scan's own returns or some remembered points, with their angular
+        terms as u_i; -inf where none is near.
+        """
         o, angular = returns
         out = np.full(xy.shape[0], -np.inf)
         if xy.shape[0] == 0 or o.shape[0] == 0:
@@ -389,7 +380,7 @@ class SubgoalGraph:
         def measure(at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             intrusion, flat = self._intrusion(at, params, eps, also_m=0.0)
             if returns is not None:
-                by_scan = self._scan_intrusion(at, returns, params, eps)
+                by_scan = self._intrusion_of(at, returns, params, eps)
                 intrusion, flat = np.maximum(intrusion, by_scan), np.maximum(flat, by_scan)
             return intrusion, flat
 
