@@ -128,3 +128,59 @@ def test_memory_mode_remembers_scans_without_a_goal_and_needs_the_scan():
     opf = build_obstacle_point_field(cast(Pose2D(), wall), Pose2D(), MEMORY)
     with pytest.raises(ValueError, match='needs the scan'):
         nav.step_fields(opf, None, Pose2D(), 0.1)
+
+
+def test_a_chain_planned_from_an_earlier_place_is_taken_up_only_where_it_still_holds():
+    from scenes import cast as cast_scan
+    from nav_subgoal.planner.boundaries import build_boundary_field
+    from nav_subgoal.planner.navigator import _joined
+    from nav_subgoal.planner.obstacle_memory import ObstacleMemory
+    from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
+    from nav_subgoal.planner.safety import segment_is_safe
+    from nav_subgoal.planner.subgoal_graph import SubgoalGraph
+    p = PlannerParams(memory=True)
+    wall = np.concatenate((polyline((0.0, -3.0), (0.0, 0.5)), polyline((0.0, 1.1), (0.0, 3.0))))
+    memory = ObstacleMemory(p)
+    graph = SubgoalGraph(memory, p)
+
+    def see(pose, segments):
+        scan = cast_scan(pose, segments)
+        opf = build_obstacle_point_field(scan, pose, p)
+        graph.add_scan(opf, build_boundary_field(opf, p), p, memory.update(scan, opf, p))
+        return opf
+
+    start, goal = np.array([-2.0, -1.0]), np.array([2.0, -1.0])
+    opf = see(Pose2D(*start), wall)
+    chain = graph.plan(start, goal, p, opf).waypoints_xy
+    assert len(chain) >= 2
+    # from a point on the way to S_1, with the same memory: the cheapest node that holds, a
+    # suffix of the chain whose lane from there is safe
+    c = start + 0.5 * (chain[0] - start)
+    rest = _joined(graph, p, c, opf, chain)
+    assert rest is not None
+    np.testing.assert_array_equal(rest, chain[len(chain) - len(rest):])
+    assert segment_is_safe(memory.field(c, p), p, c, rest[0])
+    # the door seen closed: no node of the chain holds from there (its lanes cross the wall)
+    closed = np.concatenate((wall, polyline((0.0, 0.5), (0.0, 1.1))))
+    assert _joined(graph, p, c, see(Pose2D(*c), closed), chain) is None
+
+
+def test_a_search_spread_over_cycles_lets_alg_3_drive_meanwhile_and_reaches_the_goal():
+    # a cup open to the west between the start and the goal: the chain runs round it
+    cup = polyline((1.0, -1.0), (2.0, -1.0), (2.0, 1.0), (1.0, 1.0))
+    nav = Navigator(MEMORY.with_changes(memory_search_steps=1))
+    budgets = []
+    advance = nav._graph.advance_search
+
+    def counted(max_steps):
+        budgets.append(max_steps)
+        return advance(max_steps)
+
+    nav._graph.advance_search = counted
+    nav.set_goal(3.5, 0.0)
+    r = drive(nav, cup, Pose2D(), max_steps=1500)
+    assert r['final'] is Mode.GOAL_REACHED and not r['contact'], r['outputs'][-1].reason
+    assert set(budgets) == {1}
+    waiting = [o for o in r['outputs'] if o.reason.startswith('searching for a chain')]
+    assert waiting and all(o.chain_xy is None for o in waiting)
+    assert any(o.reason.startswith('planning over memory') for o in r['outputs'])

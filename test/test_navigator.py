@@ -193,6 +193,9 @@ def test_params_change_at_run_time_and_invalid_values_are_refused():
         PlannerParams(body_radius_m=-0.1)
     with pytest.raises(ParameterError, match='nonsense'):
         nav.params.with_changes(nonsense=1.0)
+    for steps in (-1, 2.5, True):
+        with pytest.raises(ParameterError, match='memory_search_steps'):
+            PlannerParams(memory_search_steps=steps)
 
 
 def test_cancel_goal_stops_and_idles():

@@ -430,3 +430,55 @@ def test_cached_safe_lanes_never_outlive_the_points_that_spoil_them(seed):
                 assert plan.length_m == pytest.approx(expected, abs=1e-9)
                 compared += 1
     assert compared >= 4
+
+
+def door_scene():
+    """Return a wall with a door, seen from the start (a chain of a few nodes through it)."""
+    wall = np.concatenate((polyline((0.0, -3.0), (0.0, 0.5)), polyline((0.0, 1.1), (0.0, 3.0))))
+    start, goal = np.array([-2.0, -1.0]), np.array([2.0, -1.0])
+    memory, graph, opf = explore(wall, [Pose2D(*start)])
+    return wall, start, goal, memory, graph, opf
+
+
+def test_a_search_spread_over_cycles_ends_with_the_chain_of_the_whole_search():
+    _, start, goal, memory, graph, opf = door_scene()
+    whole = graph.plan(start, goal, P, opf)
+    assert whole.found and not graph.searching
+    graph.start_search(start, goal, P, opf)
+    calls = 1
+    while (plan := graph.advance_search(1)) is None:   # one step per call
+        assert graph.searching
+        calls += 1
+    assert calls >= 5 and not graph.searching
+    np.testing.assert_array_equal(plan.waypoints_xy, whole.waypoints_xy)
+    assert plan.length_m == whole.length_m
+    np.testing.assert_array_equal(plan.center_xy, start)
+    # 0 steps: the whole search in one call
+    graph.start_search(start, goal, P, opf)
+    assert graph.advance_search(0).found
+    with pytest.raises(RuntimeError):
+        graph.advance_search(1)
+    graph.start_search(start, goal, P, opf)
+    graph.cancel_search()
+    assert not graph.searching
+
+
+def test_a_search_over_cycles_plans_on_the_memory_it_began_with():
+    wall, start, goal, memory, graph, opf = door_scene()
+    graph.start_search(start, goal, P, opf)
+    assert graph.advance_search(1) is None
+    # the door is closed, and the scan from the start sees it before the search ends
+    closed = np.concatenate((wall, polyline((0.0, 0.5), (0.0, 1.1))))
+    scan = cast(Pose2D(*start), closed, beams=720)
+    opf2 = build_obstacle_point_field(scan, Pose2D(*start), P)
+    update = memory.update(scan, opf2, P)
+    graph.add_scan(opf2, build_boundary_field(opf2, P), P, update)
+    def crossing_y(plan):
+        pts = np.vstack((start, plan.waypoints_xy))
+        return [a[1] + (b[1] - a[1]) * (-a[0] / (b[0] - a[0]))
+                for a, b in zip(pts[:-1], pts[1:]) if a[0] < 0.0 <= b[0]]
+
+    plan = graph.advance_search(0)
+    assert plan.found and 0.5 < crossing_y(plan)[0] < 1.1   # through the door, as it was
+    # a new search knows the door closed: round the wall's lower end
+    assert crossing_y(graph.plan(start, goal, P, opf2))[0] < -3.0

@@ -30,7 +30,9 @@ Readings (../shared/paper-notes.md) and our rules (README, "Readings"):
   subgoal_graph.SubgoalGraph). No chain with the real u_i but one with u = 0: the way is looked
   at from closer (rule 4). No chain even with u = 0: unreachable only if the points seen wall
   the goal off (separation.separated); otherwise the memoryless Alg. 3 drives until a chain
-  appears.
+  appears. With ``memory_search_steps`` the search runs a bounded number of steps per cycle:
+  meanwhile the robot keeps to the part of its chain that still holds, else Alg. 3 drives, and
+  a chain from an earlier C is taken up only from a node whose lanes hold from C now.
 """
 from __future__ import annotations
 
@@ -223,6 +225,7 @@ class Navigator:
         self._looked_at_ways: list[tuple[np.ndarray, float]] = []
         self._recent_subgoals: list[np.ndarray] = []
         self._watch = ProgressWatch(p.progress_margin_m, p.stall_timeout_s)
+        self._graph.cancel_search()
         self._chain: np.ndarray | None = None          # memory mode: S_1 .. G
         self._chain_cells = np.zeros(0, dtype=np.int64)
         self._chain_time_s = -math.inf
@@ -363,7 +366,8 @@ class Navigator:
 
         The chain is re-planned when there is none, when its first segment [C S_1] is no
         longer safe for the memory and the scan, when new or cleared points near it spoil it,
-        after a stall, and every ``memory_replan_s`` (a shorter chain may have appeared).
+        after a stall, and every ``memory_replan_s`` (a shorter chain may have appeared). A
+        search longer than ``memory_search_steps`` goes on over the next cycles.
         """
         p, g, graph = self._params, self._goal, self._graph
         stall = self._watch.stalled(self._clock_s)
@@ -390,15 +394,26 @@ class Navigator:
         if chain is not None and not np.array_equal(chain[-1], g) and \
                 math.hypot(*(chain[0] - c)) <= p.subgoal_tolerance_m:
             chain = None                                        # a closer look ended there
-        replanned = chain is None or self._replan_needed or \
+        drivable = chain is not None and graph.segment_is_safe(c, chain[0], p, c, opf)
+        due = not drivable or self._replan_needed or \
             self._clock_s - self._chain_time_s >= p.memory_replan_s or \
-            not graph.segment_is_safe(c, chain[0], p, c, opf) or \
             (bool(np.isin(update.changed_coarse, self._chain_cells).any())
              and not graph.chain_is_safe(c, chain, p, opf))
+        plan = self._search_chain(c, opf) if due or graph.searching else None
+        replanned = plan is not None
+        if plan is None and not drivable:
+            # The search goes on over the next cycles (memory_search_steps). Meanwhile the
+            # robot drives on along the rest of its chain where that still holds from here;
+            # else the memoryless Alg. 3 drives, as when there is no chain.
+            chain = _joined(graph, p, c, opf, chain[1:]) \
+                if chain is not None and len(chain) > 1 else None
+            if chain is None:
+                self._chain = None
+                self._say("searching for a chain over memory; the paper's Alg. 3 drives "
+                          'meanwhile')
+                return None
+            self._chain_cells = graph.chain_cells(c, chain, p)
         if replanned:
-            self._replan_needed = False
-            self._chain_time_s = self._clock_s
-            plan = graph.plan(c, g, p, opf)
             if plan.goal_inside:
                 self._chain = None
                 return self._verdict("the goal lies inside a remembered obstacle point's "
@@ -434,6 +449,31 @@ class Navigator:
                                                                HEADING_VIEW_MARGIN_RAD),
                                 lateral_slack_m=slack, brake_at_target=brake)
         return self._output(command, opf, obf, d, replanned)
+
+    def _search_chain(self, c: np.ndarray, opf: ObstaclePointField) -> ChainPlan | None:
+        """Run the chain search for this cycle's steps; its plan when it ends, else None.
+
+        A search is started when none runs. One that began at an earlier C, on the memory of
+        then, hands over a chain only if it still holds from here: the lane from C to one of
+        its nodes and every lane after that node are safe now (the cheapest such node is
+        taken); otherwise a new search starts from C.
+        """
+        p, graph = self._params, self._graph
+        fresh = not graph.searching
+        if fresh:
+            self._replan_needed = False
+            self._chain_time_s = self._clock_s
+            graph.start_search(c, self._goal, p, opf)
+        plan = graph.advance_search(p.memory_search_steps)
+        if plan is None or fresh or not plan.found:
+            return plan
+        rest = _joined(graph, p, c, opf, plan.waypoints_xy)
+        if rest is not None:
+            length = float(np.hypot(*np.diff(np.vstack((c, rest)), axis=0).T).sum())
+            return replace(plan, waypoints_xy=rest, length_m=length, center_xy=c)
+        self._chain_time_s = self._clock_s
+        graph.start_search(c, self._goal, p, opf)      # the next cycles run it
+        return None
 
     def _no_chain(self, plan: ChainPlan, opf: ObstaclePointField,
                   c: np.ndarray) -> np.ndarray | None:
@@ -977,6 +1017,24 @@ def _farthest_along(is_safe: Callable[[np.ndarray, np.ndarray], bool], c: np.nda
             return c + max(1.0 - back_off_m / max(length, 1e-9), 0.0) * (q - c)
         start = w
     return np.array(start, dtype=float)
+
+
+def _joined(graph: SubgoalGraph, params: PlannerParams, c: np.ndarray,
+            opf: ObstaclePointField, chain: np.ndarray) -> np.ndarray | None:
+    """Return the part S_k .. G of a chain planned from an earlier C that holds from C now.
+
+    The cheapest node S_k (|C S_k| plus the chain after it) whose lane from C is safe for the
+    memory and the scan, and whose later lanes are all safe for the memory now; None if none.
+    """
+    later_safe = [graph.segment_is_safe(a, b, params, c)
+                  for a, b in zip(chain[:-1], chain[1:])] + [True]
+    holds = np.logical_and.accumulate(np.array(later_safe)[::-1])[::-1]
+    after = np.concatenate((np.cumsum(np.hypot(*np.diff(chain, axis=0).T)[::-1])[::-1], [0.0]))
+    cost = np.hypot(chain[:, 0] - c[0], chain[:, 1] - c[1]) + after
+    for k in np.argsort(cost, kind='stable'):
+        if holds[k] and graph.segment_is_safe(c, chain[k], params, c, opf):
+            return chain[k:]
+    return None
 
 
 def _check_pose(pose: Pose2D, dt_s: float) -> None:

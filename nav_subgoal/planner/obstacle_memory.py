@@ -32,6 +32,7 @@ returns of every scan as an obstacle point field of its own, so that the subgoal
 """
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 import math
 
@@ -219,6 +220,17 @@ class ObstacleMemory:
     def update_index(self) -> int:
         """Return the number of updates so far (the stamp of the latest change)."""
         return self._updates
+
+    def snapshot(self) -> ObstacleMemory:
+        """Return a copy that later updates leave as it is (a search over several cycles).
+
+        Updates replace the arrays, except a sharper angular term, which is written in place:
+        that one array is copied, the others are shared.
+        """
+        frozen = copy.copy(self)
+        frozen._angular = self._angular.copy()
+        frozen._stamps = dict(self._stamps)
+        return frozen
 
     def clear(self) -> None:
         """Forget every remembered point (every coarse cell counts as changed)."""

@@ -78,6 +78,9 @@ class PlannerParams:
     # around corners and round obstacles).
     memory_corner_step_rad: float = 0.35
     memory_edge_max_m: float = 8.0         # longest node-to-node edge tried first by the search
+    # At most this many search steps per cycle (0: the whole search at once); a longer search
+    # goes on over the next cycles, and the robot holds still if its chain is not safe meanwhile.
+    memory_search_steps: int = 0
     # Mounting pose of the laser on the robot (base_link), as in Sec. 8 (off-centre sensor).
     laser_x_m: float = 0.0
     laser_y_m: float = 0.0
@@ -169,6 +172,9 @@ class PlannerParams:
         if int(self.max_reversals) != self.max_reversals:
             raise ParameterError('max_reversals', f'must be a whole number, got '
                                                   f'{self.max_reversals!r}')
+        if not isinstance(self.memory_search_steps, int) or self.memory_search_steps < 0:
+            raise ParameterError('memory_search_steps',
+                                 f'must be an integer >= 0, got {self.memory_search_steps!r}')
         if not isinstance(self.memory_max_points, int) or self.memory_max_points < 1:
             raise ParameterError('memory_max_points',
                                  f'must be an integer >= 1, got {self.memory_max_points!r}')

@@ -50,6 +50,11 @@ tried, so a verdict never rests on the length limit. When no chain exists, the s
 with every u_i = 0 (pure r) tells whether only the uncertainty closes the way (issue 10: such
 a gap must be looked at from closer), and the first edge of that relaxed chain that u closes
 names the gap: the nearest blocking point on each side of it.
+
+A search can be spread over several cycles (start_search, advance_search: at most so many
+steps per call). It keeps its C, C's scan and a snapshot of the memory, so that it ends with
+the chain a whole search from C would have given then; the caller checks that chain against
+what was seen since (navigator._joined).
 """
 from __future__ import annotations
 
@@ -112,6 +117,7 @@ class ChainPlan:
     gap: Gap | None = None               # where u closes it (the first such edge from C)
     expansions: int = 0                  # nodes taken off the open list (all searches)
     edge_checks: int = 0                 # lanes evaluated (not answered by the cache)
+    center_xy: np.ndarray | None = None  # the C the search started from
 
     @property
     def subgoal_xy(self) -> np.ndarray | None:
@@ -134,6 +140,7 @@ class SubgoalGraph:
         self._crowding = np.zeros(0)
         self._cache: dict[tuple, tuple[bool, int, np.ndarray]] = {}
         self._goal_key: tuple[float, float] | None = None
+        self._search = None                 # the search in progress (start_search)
         self.edge_checks = 0
 
     # ----------------------------------------------------------------- nodes
@@ -155,6 +162,7 @@ class SubgoalGraph:
         self._key = np.zeros(0, dtype=np.int64)
         self._crowding = np.zeros(0)
         self._cache.clear()
+        self._search = None
 
     def add_scan(self, opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
                  update: MemoryUpdate) -> int:
@@ -429,19 +437,66 @@ class SubgoalGraph:
         """Return the shortest safe chain from C to G over the nodes (see the module docstring).
 
         ``opf`` is the current scan's field: the first segment [C S_1] is also checked
-        against it at full resolution.
+        against it at full resolution. The whole search runs now; see :meth:`start_search`
+        for one spread over several cycles.
         """
-        c = np.asarray(center_xy, dtype=float)
-        g = np.asarray(goal_xy, dtype=float)
+        self.start_search(center_xy, goal_xy, params, opf)
+        return self.advance_search(0)
+
+    @property
+    def searching(self) -> bool:
+        """Return True while a search started by :meth:`start_search` has not finished."""
+        return self._search is not None
+
+    def start_search(self, center_xy: np.ndarray, goal_xy: np.ndarray, params: PlannerParams,
+                     opf: ObstaclePointField | None = None) -> None:
+        """Begin the search of :meth:`plan` from C; :meth:`advance_search` runs it.
+
+        The search keeps C, its scan and a snapshot of the memory as they are now, so its
+        result is the one :meth:`plan` would give now, whatever the memory learns meanwhile
+        (ChainPlan.center_xy says from where; the caller checks it against what came since).
+        A search still running is dropped.
+        """
+        self._search = self._search_steps(np.array(center_xy, dtype=float),
+                                          np.array(goal_xy, dtype=float), params, opf)
+
+    def advance_search(self, max_steps: int) -> ChainPlan | None:
+        """Run the search for up to ``max_steps`` steps (0: to its end); None if unfinished.
+
+        A step is one node taken off the open list (expanded, or its edge tested and found
+        unsafe) or one of the few tests around the searches; its cost grows with the number
+        of nodes (each step is vectorised over them).
+        """
+        if self._search is None:
+            raise RuntimeError('no search was started')
+        try:
+            for _ in (range(max_steps) if max_steps > 0 else iter(int, 1)):
+                next(self._search)
+        except StopIteration as done:
+            self._search = None
+            return done.value
+        return None
+
+    def cancel_search(self) -> None:
+        """Drop the search in progress, if any."""
+        self._search = None
+
+    def _search_steps(self, c: np.ndarray, g: np.ndarray, params: PlannerParams,
+                      opf: ObstaclePointField | None):
+        """Run the search of :meth:`plan` as a generator that yields after each step."""
+        memory = self.memory.snapshot()
         goal_key = (float(g[0]), float(g[1]))
         if goal_key != self._goal_key:         # edges to G were cached for another goal
             self._cache = {k: v for k, v in self._cache.items() if _GOAL not in k}
             self._goal_key = goal_key
+
         if len(self._cache) > CACHE_MAX_EDGES:
             self._cache.clear()
         checks0 = self.edge_checks
-        start_inside = self._inside(c, params, c, with_u=False, opf=opf)
-        goal_inside = self._inside(g, params, c, with_u=True, opf=None)
+        lanes = _Lanes(memory, c, params, opf, True)
+        flat = _Lanes(memory, c, params, opf, False)
+        start_inside = flat.blocker(c, c, with_opf=True) is not None
+        goal_inside = lanes.blocker(g, g, with_opf=False) is not None
         expansions = 0
         ids = np.flatnonzero(self._alive)
         # a node the robot stands on is not a subgoal (it is reached)
@@ -450,34 +505,31 @@ class SubgoalGraph:
         xy = np.vstack((self._xy[ids], c, g))
         px, py = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
         # one set of witnesses for both passes: the lanes are the same, only longer edges
-        search = _Witnesses(_Lanes(self.memory, c, params, opf, True), px, py,
-                            self._anchor[ids], ids.size)
+        search = _Witnesses(lanes, px, py, self._anchor[ids], ids.size)
+        yield
         for limit in (params.memory_edge_max_m, math.inf):
-            chain, n = self._astar(ids, xy, search, limit)
+            chain, n = yield from self._astar(ids, xy, search, limit)
             expansions += n
             if chain is not None or params.memory_edge_max_m == math.inf:
                 break
         if chain is not None:
             length = float(np.hypot(*np.diff(np.vstack((c, chain)), axis=0).T).sum())
             return ChainPlan(True, chain, length, goal_inside, start_inside,
-                             expansions=expansions, edge_checks=self.edge_checks - checks0)
-        relaxed, n = self._astar(ids, xy, search.relaxed(
-            _Lanes(self.memory, c, params, opf, False)), math.inf)
+                             expansions=expansions, edge_checks=self.edge_checks - checks0,
+                             center_xy=c)
+        relaxed, n = yield from self._astar(ids, xy, search.relaxed(flat), math.inf)
         expansions += n
-        gap = self._gap(c, relaxed, params, opf) if relaxed is not None else None
+        yield
+        gap = self._gap(c, relaxed, params, opf, memory) if relaxed is not None else None
         return ChainPlan(False, np.zeros((0, 2)), math.inf, goal_inside, start_inside,
                          chain_without_uncertainty=relaxed is not None,
                          relaxed_waypoints_xy=relaxed, gap=gap, expansions=expansions,
-                         edge_checks=self.edge_checks - checks0)
-
-    def _inside(self, xy, params, center_xy, with_u: bool, opf) -> bool:
-        """Return True if a position lies inside some circle (O_i, r + u_i) (or r)."""
-        xy = np.asarray(xy, dtype=float)
-        return not self.segment_is_safe(xy, xy, params, center_xy, opf, with_u) \
-            if self.memory.size or opf is not None else False
+                         edge_checks=self.edge_checks - checks0, center_xy=c)
 
     def _astar(self, ids: np.ndarray, xy: np.ndarray, search: _Witnesses, edge_max: float):
-        """Lazy A*: an edge is checked when its far node is taken off the open list.
+        """Lazy A* (a generator: it yields once per step and returns (chain, expansions)).
+
+        An edge is checked when its far node is taken off the open list.
 
         Each open node holds its best tentative parent among the closed nodes; when that edge
         turns out unsafe, the next best closed parent is found (vectorised) and the node goes
@@ -502,6 +554,7 @@ class SubgoalGraph:
             f, n = heapq.heappop(heap)
             if closed[n] or not abs(f - (best[n] + h[n])) <= 1e-9 * (1.0 + f):
                 continue                       # closed already, or a stale entry
+            yield                              # one step: this node's edge, or its expansion
             par = int(parent[n])
             if par >= 0 and not self._edge_ok(par, n, cache_id, search, start):
                 bad = search.bad(n)
@@ -576,9 +629,10 @@ class SubgoalGraph:
         w = lanes.blocker(a, b, with_opf=par == start, robust=par != start)
         if w is None:
             if par != start and lanes.robust:
-                reach = lanes.r + self.memory.angular_max_m + CACHE_REACH_SLACK * lanes.r
-                self._cache[key] = (lanes.with_u, self.memory.update_index, reach,
-                                    self.memory.lane_cells(a, b, reach))
+                memory = lanes.memory
+                reach = lanes.r + memory.angular_max_m + CACHE_REACH_SLACK * lanes.r
+                self._cache[key] = (lanes.with_u, memory.update_index, reach,
+                                    memory.lane_cells(a, b, reach))
             return True
         search.add(par, w)
         if w[3] >= 0:                  # a scan point is a witness for lanes from C only
@@ -594,18 +648,20 @@ class SubgoalGraph:
         farther, when a larger angular term than any so far widens the reach.
         """
         with_u, stamp, reach, cells = cached
+        memory = lanes.memory
         return (with_u or not lanes.with_u) and \
-            lanes.r + self.memory.angular_max_m <= reach and \
-            not self.memory.changed_since(cells, stamp, inserted=True, removed=False)
+            lanes.r + memory.angular_max_m <= reach and \
+            not memory.changed_since(cells, stamp, inserted=True, removed=False)
 
-    def _gap(self, c, relaxed: np.ndarray, params, opf) -> Gap | None:
+    @staticmethod
+    def _gap(c, relaxed: np.ndarray, params, opf, memory: ObstacleMemory) -> Gap | None:
         """Name the gap: the first edge of the relaxed chain that u closes, and its jaws."""
         r = params.effective_radius_m
         pts = np.vstack((c, relaxed))
         for a, b in zip(pts[:-1], pts[1:]):
-            idx = self.memory.indices_near_segment(a, b, r + self._max_angular())
-            o = self.memory.points_xy[idx]
-            u = self.memory.uncertainty_from(c, idx, params)
+            idx = memory.indices_near_segment(a, b, r + memory.angular_max_m)
+            o = memory.points_xy[idx]
+            u = memory.uncertainty_from(c, idx, params)
             if opf is not None and opf.size and a is pts[0]:
                 o = np.vstack((o, opf.points_xy))
                 u = np.concatenate((u, opf.uncertainty_m))

@@ -76,6 +76,9 @@ FIELD_DOCS: dict[str, tuple[str, tuple[float, float] | None]] = {
                                'boundary, rad.', (0.01, math.pi / 2)),
     'memory_edge_max_m': ('Subgoal graph: longest node-to-node edge tried first (all are tried '
                           'before a goal is called unreachable), m.', (0.1, 1.0e6)),
+    'memory_search_steps': ('Subgoal graph: at most this many search steps per scan (0: the '
+                            'whole search at once); the robot holds still while a search '
+                            'without a safe chain goes on.', (0, 1_000_000_000)),
     'laser_x_m': ('Laser mount: x of the laser frame in base_link, m.', (-10.0, 10.0)),
     'laser_y_m': ('Laser mount: y of the laser frame in base_link, m.', (-10.0, 10.0)),
     'laser_yaw_rad': ('Laser mount: yaw of the laser frame in base_link, rad.',
