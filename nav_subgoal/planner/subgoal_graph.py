@@ -879,11 +879,11 @@ class _Witnesses:
         ax, ay = self.px[cand][:, None], self.py[cand][:, None]
         bx, by = float(self.px[n]), float(self.py[n])
         k = cand.size
-        qx = np.concatenate((self.wx[cand], np.broadcast_to(self.wx[n], (k, WITNESS_SLOTS))), 1)
-        qy = np.concatenate((self.wy[cand], np.broadcast_to(self.wy[n], (k, WITNESS_SLOTS))), 1)
-        q2 = np.concatenate((self.wl2[cand], np.broadcast_to(self.wl2[n], (k, WITNESS_SLOTS))),
-                            1)
-        hit = (lane_sq_distances(qx, qy, ax, ay, bx, by) < q2).any(axis=1)
+        # the candidates' own witnesses, then n's (one row, broadcast over the candidates)
+        hit = (lane_sq_distances(self.wx[cand], self.wy[cand], ax, ay, bx, by)
+               < self.wl2[cand]).any(axis=1)
+        hit |= (lane_sq_distances(self.wx[n][None, :], self.wy[n][None, :], ax, ay, bx, by)
+                < self.wl2[n][None, :]).any(axis=1)
         if self._from_c:
             rows = np.arange(k) if n == self.start else np.flatnonzero(cand == self.start)
             if rows.size:
