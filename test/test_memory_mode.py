@@ -165,7 +165,7 @@ def test_a_chain_planned_from_an_earlier_place_is_taken_up_only_where_it_still_h
     assert _joined(graph, p, c, see(Pose2D(*c), closed), chain) is None
 
 
-def test_a_search_spread_over_cycles_lets_alg_3_drive_meanwhile_and_reaches_the_goal():
+def test_a_search_spread_over_cycles_holds_the_robot_still_meanwhile_and_reaches_the_goal():
     # a cup open to the west between the start and the goal: the chain runs round it
     cup = polyline((1.0, -1.0), (2.0, -1.0), (2.0, 1.0), (1.0, 1.0))
     nav = Navigator(MEMORY.with_changes(memory_search_steps=1))
@@ -182,5 +182,5 @@ def test_a_search_spread_over_cycles_lets_alg_3_drive_meanwhile_and_reaches_the_
     assert r['final'] is Mode.GOAL_REACHED and not r['contact'], r['outputs'][-1].reason
     assert set(budgets) == {1}
     waiting = [o for o in r['outputs'] if o.reason.startswith('searching for a chain')]
-    assert waiting and all(o.chain_xy is None for o in waiting)
+    assert waiting and all(o.chain_xy is None and o.command.is_zero for o in waiting)
     assert any(o.reason.startswith('planning over memory') for o in r['outputs'])

@@ -31,8 +31,8 @@ Readings (../shared/paper-notes.md) and our rules (README, "Readings"):
   at from closer (rule 4). No chain even with u = 0: unreachable only if the points seen wall
   the goal off (separation.separated); otherwise the memoryless Alg. 3 drives until a chain
   appears. With ``memory_search_steps`` the search runs a bounded number of steps per cycle:
-  meanwhile the robot keeps to the part of its chain that still holds, else Alg. 3 drives, and
-  a chain from an earlier C is taken up only from a node whose lanes hold from C now.
+  meanwhile the robot keeps to the part of its chain that still holds, else it holds still,
+  and a chain from an earlier C is taken up only from a node whose lanes hold from C now.
 """
 from __future__ import annotations
 
@@ -403,15 +403,16 @@ class Navigator:
         replanned = plan is not None
         if plan is None and not drivable:
             # The search goes on over the next cycles (memory_search_steps). Meanwhile the
-            # robot drives on along the rest of its chain where that still holds from here;
-            # else the memoryless Alg. 3 drives, as when there is no chain.
+            # robot drives on along the rest of its chain where that still holds from here,
+            # else it holds still (Alg. 3 would drive it toward the goal, often back into the
+            # dead end the chain leads out of), and the stall rule waits with it.
             chain = _joined(graph, p, c, opf, chain[1:]) \
                 if chain is not None and len(chain) > 1 else None
             if chain is None:
-                self._chain = None
-                self._say("searching for a chain over memory; the paper's Alg. 3 drives "
-                          'meanwhile')
-                return None
+                self._chain, self._plan = None, None
+                self._watch.restart(c, d, self._clock_s, pose.yaw_rad)
+                self._say('searching for a chain over memory: holding still until it ends')
+                return self._output(STOP, opf, obf, d, False)
             self._chain_cells = graph.chain_cells(c, chain, p)
         if replanned:
             if plan.goal_inside:
