@@ -452,10 +452,11 @@ class SubgoalGraph:
                      opf: ObstaclePointField | None = None) -> None:
         """Begin the search of :meth:`plan` from C; :meth:`advance_search` runs it.
 
-        The search keeps C, its scan and a snapshot of the memory as they are now, so its
-        result is the one :meth:`plan` would give now, whatever the memory learns meanwhile
-        (ChainPlan.center_xy says from where; the caller checks it against what came since).
-        A search still running is dropped.
+        The search keeps C, its scan and a snapshot of the memory as it is at the search's
+        first step (the first :meth:`advance_search`), so its result is the one :meth:`plan`
+        would give then, whatever the memory learns meanwhile (ChainPlan.center_xy says from
+        where; the caller checks it against what came since). A search still running is
+        dropped.
         """
         self._search = self._search_steps(np.array(center_xy, dtype=float),
                                           np.array(goal_xy, dtype=float), params, opf)
@@ -489,7 +490,6 @@ class SubgoalGraph:
         if goal_key != self._goal_key:         # edges to G were cached for another goal
             self._cache = {k: v for k, v in self._cache.items() if _GOAL not in k}
             self._goal_key = goal_key
-
         if len(self._cache) > CACHE_MAX_EDGES:
             self._cache.clear()
         checks0 = self.edge_checks
