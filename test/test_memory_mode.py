@@ -160,9 +160,15 @@ def test_a_chain_planned_from_an_earlier_place_is_taken_up_only_where_it_still_h
     assert rest is not None
     np.testing.assert_array_equal(rest, chain[len(chain) - len(rest):])
     assert segment_is_safe(memory.field(c, p), p, c, rest[0])
-    # the door seen closed: no node of the chain holds from there (its lanes cross the wall)
+    # the door seen closed: only a node this side of the wall can be driven to
     closed = np.concatenate((wall, polyline((0.0, 0.5), (0.0, 1.1))))
-    assert _joined(graph, p, c, see(Pose2D(*c), closed), chain) is None
+    opf = see(Pose2D(*c), closed)
+    rest = _joined(graph, p, c, opf, chain)
+    assert rest is None or (rest[0][0] < 0.0 and segment_is_safe(memory.field(c, p), p, c,
+                                                                 rest[0]))
+    # walled in: no lane from C to any node is safe
+    cell = box(c[0] - 0.4, c[1] - 0.4, c[0] + 0.4, c[1] + 0.4)
+    assert _joined(graph, p, c, see(Pose2D(*c), np.concatenate((closed, cell))), chain) is None
 
 
 def test_a_search_spread_over_cycles_holds_the_robot_still_meanwhile_and_reaches_the_goal():

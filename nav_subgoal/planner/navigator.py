@@ -408,6 +408,8 @@ class Navigator:
             # dead end the chain leads out of), and the stall rule waits with it.
             chain = _joined(graph, p, c, opf, chain[1:]) \
                 if chain is not None and len(chain) > 1 else None
+            if chain is not None and not graph.chain_is_safe(c, chain, p, opf):
+                chain = None                       # the rest of this chain does not hold
             if chain is None:
                 self._chain, self._plan = None, None
                 self._watch.restart(c, d, self._clock_s, pose.yaw_rad)
@@ -455,9 +457,9 @@ class Navigator:
         """Run the chain search for this cycle's steps; its plan when it ends, else None.
 
         A search is started when none runs. One that began at an earlier C, on the memory of
-        then, hands over a chain only if it still holds from here: the lane from C to one of
-        its nodes and every lane after that node are safe now (the cheapest such node is
-        taken); otherwise a new search starts from C.
+        then, hands over its chain from the cheapest node whose lane from C is safe now, and
+        the chain's cells are checked against each scan's changes as always; if no lane from
+        C is safe, a new search starts from C.
         """
         p, graph = self._params, self._graph
         fresh = not graph.searching
@@ -1022,18 +1024,17 @@ def _farthest_along(is_safe: Callable[[np.ndarray, np.ndarray], bool], c: np.nda
 
 def _joined(graph: SubgoalGraph, params: PlannerParams, c: np.ndarray,
             opf: ObstaclePointField, chain: np.ndarray) -> np.ndarray | None:
-    """Return the part S_k .. G of a chain planned from an earlier C that holds from C now.
+    """Return the part S_k .. G of a chain planned from an earlier C to drive from C now.
 
     The cheapest node S_k (|C S_k| plus the chain after it) whose lane from C is safe for the
-    memory and the scan, and whose later lanes are all safe for the memory now; None if none.
+    memory and the scan; None if none. Only [C S_k] is driven: the later lanes are checked
+    again as every chain's are, when new points near them come in (a chain whose later lanes
+    had to hold too was refused for ever in noise, which adds points every scan).
     """
-    later_safe = [graph.segment_is_safe(a, b, params, c)
-                  for a, b in zip(chain[:-1], chain[1:])] + [True]
-    holds = np.logical_and.accumulate(np.array(later_safe)[::-1])[::-1]
     after = np.concatenate((np.cumsum(np.hypot(*np.diff(chain, axis=0).T)[::-1])[::-1], [0.0]))
     cost = np.hypot(chain[:, 0] - c[0], chain[:, 1] - c[1]) + after
     for k in np.argsort(cost, kind='stable'):
-        if holds[k] and graph.segment_is_safe(c, chain[k], params, c, opf):
+        if graph.segment_is_safe(c, chain[k], params, c, opf):
             return chain[k:]
     return None
 
