@@ -130,7 +130,7 @@ def test_memory_mode_remembers_scans_without_a_goal_and_needs_the_scan():
         nav.step_fields(opf, None, Pose2D(), 0.1)
 
 
-def test_a_chain_planned_from_an_earlier_place_is_taken_up_only_where_it_still_holds():
+def test_a_chain_planned_from_an_earlier_place_is_taken_up_only_from_a_node_c_reaches_safely():
     from scenes import cast as cast_scan
     from nav_subgoal.planner.boundaries import build_boundary_field
     from nav_subgoal.planner.navigator import _joined

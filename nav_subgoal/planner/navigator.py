@@ -63,7 +63,7 @@ from nav_subgoal.planner.safety import (
 )
 from nav_subgoal.planner.scan_memory import ScanMemory
 from nav_subgoal.planner.separation import separated
-from nav_subgoal.planner.subgoal_graph import ChainPlan, SubgoalGraph
+from nav_subgoal.planner.subgoal_graph import chain_length_m, ChainPlan, SubgoalGraph
 from nav_subgoal.planner.subgoals import ExitCache, SubgoalPair, subgoal_pair
 from nav_subgoal.planner.types import (
     LaserScan,
@@ -472,8 +472,8 @@ class Navigator:
             return plan
         rest = _joined(graph, p, c, opf, plan.waypoints_xy)
         if rest is not None:
-            length = float(np.hypot(*np.diff(np.vstack((c, rest)), axis=0).T).sum())
-            return replace(plan, waypoints_xy=rest, length_m=length, center_xy=c)
+            return replace(plan, waypoints_xy=rest, length_m=chain_length_m(c, rest),
+                           center_xy=c)
         self._chain_time_s = self._clock_s
         graph.start_search(c, self._goal, p, opf)      # the next cycles run it
         return None

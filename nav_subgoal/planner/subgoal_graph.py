@@ -513,7 +513,7 @@ class SubgoalGraph:
             if chain is not None or params.memory_edge_max_m == math.inf:
                 break
         if chain is not None:
-            length = float(np.hypot(*np.diff(np.vstack((c, chain)), axis=0).T).sum())
+            length = chain_length_m(c, chain)
             return ChainPlan(True, chain, length, goal_inside, start_inside,
                              expansions=expansions, edge_checks=self.edge_checks - checks0,
                              center_xy=c)
@@ -894,6 +894,12 @@ class _Witnesses:
                 d2 = lane_sq_distances(cx, cy, ax[rows], ay[rows], bx, by)
                 hit[rows] |= (d2 < c2).any(axis=1)
         return hit
+
+
+def chain_length_m(center_xy: np.ndarray, waypoints_xy: np.ndarray) -> float:
+    """Return |C S_1| + |S_1 S_2| + ... of a chain from C."""
+    pts = np.vstack((center_xy, waypoints_xy))
+    return float(np.hypot(*np.diff(pts, axis=0).T).sum())
 
 
 def _own_returns(opf: ObstaclePointField, params: PlannerParams) -> tuple[np.ndarray, ...]:
