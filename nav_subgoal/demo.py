@@ -20,6 +20,7 @@ import random
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 PACKAGE = 'nav_subgoal'
@@ -182,7 +183,11 @@ def run(args: argparse.Namespace) -> int:
     print(f'demo: world {world_path} (goal {list(world.goal)}), ROS domain {domain_id}, '
           f'logs in {log_dir}/demo_*.log', flush=True)
 
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    # Ctrl-C and SIGTERM only set a flag, checked between spin slices: raised inside an rclpy
+    # call (a message being converted), KeyboardInterrupt comes out as pybind11's RuntimeError.
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda signum, frame: stop.set())
+                for sig in (signal.SIGINT, signal.SIGTERM)}
     children = _Children(env, log_dir, args.verbose)
     try:
         # With --bag the run is stamped with the fake laser's simulated clock.
@@ -193,20 +198,18 @@ def run(args: argparse.Namespace) -> int:
         overrides = planner_overrides(world) + list(args.param) + sim_time[1:]
         children.start('planner_node', ['--params-file', str(config),
                                         *[a for p in overrides for a in ('-p', p)]])
-        return _drive(world, world_path, domain_id, children, args)
+        return _drive(world, world_path, domain_id, children, args, stop)
     except RuntimeError as error:   # a node died: its last log lines are in the message
         print(f'nav-subgoal demo: error: {error}', file=sys.stderr)
         return 2
     finally:
         children.close()
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
-def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
-def _drive(world, world_path: Path, domain_id: int, children: _Children, args) -> int:
+def _drive(world, world_path: Path, domain_id: int, children: _Children, args,
+           stop: threading.Event) -> int:
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Odometry
     import rclpy
@@ -250,6 +253,8 @@ def _drive(world, world_path: Path, domain_id: int, children: _Children, args) -
         goal_accepted = False
         while True:
             executor.spin_once(timeout_sec=0.05)
+            if stop.is_set():
+                raise KeyboardInterrupt
             children.check()
             t = time.monotonic() - t0
             if t > args.timeout:
