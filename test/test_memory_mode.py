@@ -12,7 +12,7 @@ from scenes import box, cast, drive, polyline
 
 from nav_subgoal.bench.suite import run_case
 from nav_subgoal.bench.worlds import FAMILIES, generate_case
-from nav_subgoal.planner.navigator import Navigator
+from nav_subgoal.planner.navigator import Navigator, VERDICT_SCANS
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.types import Mode, Pose2D
 
@@ -190,3 +190,20 @@ def test_a_search_spread_over_cycles_holds_the_robot_still_meanwhile_and_reaches
     waiting = [o for o in r['outputs'] if o.reason.startswith('searching for a chain')]
     assert waiting and all(o.chain_xy is None and o.command.is_zero for o in waiting)
     assert any(o.reason.startswith('planning over memory') for o in r['outputs'])
+
+
+def test_a_search_spread_over_cycles_still_proves_a_walled_off_goal_unreachable():
+    # Each search spans several scans: the verdict counts agreeing searches, and the scans
+    # a search spans in between neither break the streak of VERDICT_SCANS nor add to it.
+    nav = Navigator(MEMORY.with_changes(memory_search_steps=1))
+    nav.set_goal(5.0, 0.0)
+    r = drive(nav, box(-1.5, -1.0, 1.5, 1.0), Pose2D(), max_steps=1500)
+    assert r['final'] is Mode.UNREACHABLE and not r['contact'], r['outputs'][-1].reason
+    assert 'wall it off' in r['outputs'][-1].reason
+    looks = [o.reason for o in r['outputs'] if 'looking again' in o.reason]
+    counts = [int(s.split('(')[-1].split(' of ')[0]) for s in looks]
+    assert counts == list(range(1, VERDICT_SCANS)), counts
+    first = next(i for i, o in enumerate(r['outputs']) if 'looking again' in o.reason)
+    between = r['outputs'][first:-1]
+    assert any(o.reason.startswith('searching for a chain') for o in between)
+    assert all(o.command.is_zero for o in between)

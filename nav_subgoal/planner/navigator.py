@@ -85,7 +85,9 @@ BACK_AND_FORTH_RADII = 2.0
 APPROACH_BISECTIONS = 20    # resolution of the farthest safe point on an approach segment
 # An unreachable verdict drawn from what the scans show (a closed set, the goal inside a
 # circle, a wall of remembered points) must hold on this many scans in a row, the robot
-# standing still meanwhile: a phantom return of one scan is no proof.
+# standing still meanwhile: a phantom return of one scan is no proof. A chain search spread
+# over several scans (memory_search_steps) gives one answer for them: the scans it spans
+# keep the streak and do not add to it, so each of the verdicts is a search of its own.
 VERDICT_SCANS = 5
 # The separation proof gathers the points into cells of this many r (its discs shrink by half
 # a cell's diagonal: 0.82 r at 1/4).
@@ -413,6 +415,8 @@ class Navigator:
             if chain is None:
                 self._chain, self._plan = None, None
                 self._watch.restart(c, d, self._clock_s, pose.yaw_rad)
+                if self._verdict_cycle == self._cycle - 1:
+                    self._verdict_cycle = self._cycle    # rule 4: the streak waits for it
                 self._say('searching for a chain over memory: holding still until it ends')
                 return self._output(STOP, opf, obf, d, False)
             self._chain_cells = graph.chain_cells(c, chain, p)
@@ -951,7 +955,8 @@ class Navigator:
     def _verdict(self, reason: str, opf, obf, d: float) -> NavigatorOutput:
         """Rule 4: end the run as unreachable once VERDICT_SCANS scans in a row agree.
 
-        Until then the robot stands still and looks again, and the status says so.
+        Until then the robot stands still and looks again, and the status says so. Over
+        memory, the scans a bounded search spans in between carry the streak over.
         """
         agreed = self._verdict_scans + 1 if self._verdict_cycle == self._cycle - 1 else 1
         self._verdict_scans, self._verdict_cycle = agreed, self._cycle
