@@ -33,7 +33,7 @@ planner_node:
     memory_max_points: 200000     # an integer
     memory_corner_step_rad: 0.35
     memory_edge_max_m: 8.0
-    memory_search_steps: 0    # search steps per scan, an integer (0: the whole search at once)
+    memory_search_steps: 400  # search steps per scan, an integer (0: the whole search at once)
     # Laser mount: pose of the scan's frame in base_link.
     laser_x_m: 0.0
     laser_y_m: 0.0

@@ -80,7 +80,7 @@ class PlannerParams:
     memory_edge_max_m: float = 8.0         # longest node-to-node edge tried first by the search
     # At most this many search steps per cycle (0: the whole search at once); a longer search
     # goes on over the next cycles, and the robot holds still if its chain is not safe meanwhile.
-    memory_search_steps: int = 0
+    memory_search_steps: int = 400
     # Mounting pose of the laser on the robot (base_link), as in Sec. 8 (off-centre sensor).
     laser_x_m: float = 0.0
     laser_y_m: float = 0.0
