@@ -160,12 +160,10 @@ def test_a_chain_planned_from_an_earlier_place_is_taken_up_only_from_a_node_c_re
     assert rest is not None
     np.testing.assert_array_equal(rest, chain[len(chain) - len(rest):])
     assert segment_is_safe(memory.field(c, p), p, c, rest[0])
-    # the door seen closed: only a node this side of the wall can be driven to
+    # the door seen closed: the chain's nodes lie in the doorway, within r + u_i of its new
+    # points, and G lies behind the wall, so no lane from C to any of them is safe
     closed = np.concatenate((wall, polyline((0.0, 0.5), (0.0, 1.1))))
-    opf = see(Pose2D(*c), closed)
-    rest = _joined(graph, p, c, opf, chain)
-    assert rest is None or (rest[0][0] < 0.0 and segment_is_safe(memory.field(c, p), p, c,
-                                                                 rest[0]))
+    assert _joined(graph, p, c, see(Pose2D(*c), closed), chain) is None
     # walled in: no lane from C to any node is safe
     cell = box(c[0] - 0.4, c[1] - 0.4, c[0] + 0.4, c[1] + 0.4)
     assert _joined(graph, p, c, see(Pose2D(*c), np.concatenate((closed, cell))), chain) is None
