@@ -290,7 +290,9 @@ def test_laser_node_killed_and_restarted_mid_run_stops_then_resumes():
             pub = _goal_pub(probe)
             assert rosutil.publish_until(probe, pub, rosutil.goal_msg(*GOAL_XY),
                                          lambda: moving(cmds[-1:]), 20.0), planner.output()
-            assert probe.spin_until(lambda: odom and _speed(odom[-1][1]) > 0.05, 10.0)
+            # moving, and the probe has scans of its own (best effort: under load the first
+            # ones can be lost) before the scanner dies
+            assert probe.spin_until(lambda: scans and odom and _speed(odom[-1][1]) > 0.05, 10.0)
             laser.kill()                            # SIGKILL: the scanner (and the sim) die
             t_kill = time.monotonic()
             probe.spin_for(1.0)
