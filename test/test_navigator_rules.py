@@ -9,7 +9,7 @@ import re
 
 import numpy as np
 import pytest
-from scenes import cast, drive, polyline
+from scenes import cast, drive, opf_from_points, polyline
 
 from nav_subgoal.bench.suite import case_laser, case_params
 from nav_subgoal.bench.worlds import FAMILIES, generate_case
@@ -298,6 +298,44 @@ def test_stress_worlds_end_right(name, expected, strategy):
     assert result.outcome == expected and result.contacts == 0, result.summary_line()
     if expected == 'unreachable':
         assert PROVEN.search(result.reason), result.reason
+
+
+@pytest.mark.parametrize('family,index', [('stress', 5), ('traps', 2)])
+@pytest.mark.parametrize('strategy', STRATEGIES)
+def test_following_goes_into_the_pocket_at_the_centre_of_a_spiral(family, index, strategy):
+    # Rule 5: at the mouth of the last pocket the followed boundary's extreme exits lie out of
+    # the pocket, across its mouth; the robot used to wind back out, round the goal, and call it
+    # unreachable by the lap test. Now it goes round the tip of the mouth toward the goal.
+    fam = FAMILIES[family]
+    case = generate_case(family, index)
+    assert 'spiral' in case.case_id
+    params = case_params(case, fam).with_changes(strategy=strategy)
+    result = run_closed_loop(case.world, params, case_laser(case, fam), max_time_s=fam.max_time_s,
+                             seed=case.noise_seed, control_period_s=fam.control_period_s)
+    assert result.outcome == 'reached' and result.contacts == 0, result.summary_line()
+
+
+def test_following_ends_for_a_way_to_the_goal_only_with_the_exit_margin_to_spare():
+    # Rule 5's leave: [CG] ends following when it clears every r + u_i by epsilon, as exits do;
+    # a lane that grazes a point (slack below epsilon) is unsafe again on the next scan.
+    nav = Navigator(PlannerParams())
+    nav.set_goal(1.0, 0.0)
+    p = nav.params
+    r, eps = p.effective_radius_m, p.exit_margin_m
+    for slack, clear in ((0.5 * eps, False), (1.5 * eps, True), (0.0, False)):
+        opf = opf_from_points([(0.5, r + slack), (0.5, -1.0)], 0.0)
+        assert nav._clear_by_margin(opf, opf.center_xy) is clear, slack
+    # a goal nearer than epsilon to a point: its own nearness is all the slack asked for
+    opf = opf_from_points([(1.05, r + 0.5 * eps)], 0.0)
+    assert nav._clear_by_margin(opf, opf.center_xy)
+
+
+def test_the_shipped_spiral_is_entered_by_following_left_at_the_bench_rate():
+    # At 10 Hz (the bench's rate) following left reached the last pocket's mouth, where [CG]
+    # grazed the tip of its wall: following and moving toward the goal took turns every cycle
+    # for the last 120 s. With the leave margin and the way into the pocket it is reached.
+    result = run_world('stress_spiral', 'left', period_s=0.1, max_time_s=300.0)
+    assert result.outcome == 'reached' and result.contacts == 0, result.summary_line()
 
 
 def test_a_verdict_needs_scans_that_agree_a_phantom_return_is_no_proof():

@@ -5,7 +5,8 @@ import numpy as np
 from scenes import cast, opf_from_points, polyline
 
 from nav_subgoal.planner.boundaries import build_boundary_field
-from nav_subgoal.planner.exits import LEFT, RIGHT, boundary_exits
+from nav_subgoal.planner.exits import (boundary_exits, goal_in_pocket, LEFT, point_exit_toward,
+                                      point_exits, RIGHT)
 from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import blocking_boundary, hit_obstacle, segment_is_safe
@@ -138,3 +139,66 @@ def test_each_pass_joins_a_new_boundary_so_the_loops_end_within_n_b_passes():
             assert pair.blocking_set[0] == blocked[0]
             if not pair.closed:
                 assert segment_is_safe(opf, P, C.xy, pair.subgoal_xy)
+
+
+
+# -- rule 5: following goes into a pocket of the followed wall that holds the goal ------------
+# The mouth of a pocket, as at the centre of a square spiral: C stands below the tip of a short
+# wall (W1); behind it the pocket's walls (W2, W3, the floor W4) and the outer wall W5 are one
+# boundary wrapped round C, so its extreme exits lie out of the pocket, away from the goal.
+POCKET = polyline((0.1, 0.15), (0.1, 0.8), (-0.4, 0.8), (-0.4, -0.35), (0.7, -0.35), (0.7, 1.5))
+POCKET_GOAL = np.array([-0.15, 0.5])
+BEHIND_W2 = np.array([-0.15, 1.2])
+TIP = np.array([0.1, 0.15])
+
+
+def pocket_field():
+    opf, obf = field(POCKET)
+    return opf, obf, int(obf.labels[np.argmin(np.hypot(*(opf.points_xy - TIP).T))])
+
+
+def test_a_goal_is_in_the_pocket_the_extreme_exits_cut_off_on_either_side():
+    opf, obf, k = pocket_field()
+    for side in (LEFT, RIGHT):
+        assert goal_in_pocket(opf, obf, P, C.xy, k, side, POCKET_GOAL)
+        assert not goal_in_pocket(opf, obf, P, C.xy, k, side, BEHIND_W2)
+    # a goal behind a lone wall or a disc is in no pocket
+    a = np.linspace(0.0, 2 * math.pi, 60)
+    disc = polyline(*zip(1.5 + 0.4 * np.cos(a), 0.4 * np.sin(a)))
+    for scene, goal in ((WALL, GOAL), (disc, GOAL), (polyline((0.3, -2.0), (0.3, 2.0)), GOAL)):
+        opf, obf = field(scene)
+        for j in range(obf.count):
+            for side in (LEFT, RIGHT):
+                assert not goal_in_pocket(opf, obf, P, C.xy, j, side, goal)
+
+
+def test_a_point_exit_toward_a_bearing_is_the_tangent_on_that_side():
+    opf, obf, k = pocket_field()
+    tip = int(np.argmin(np.hypot(*(opf.points_xy - TIP).T)))
+    radius = np.array([opf.expanded_radius_m(P)[tip]])
+    for side, bearing in ((LEFT, math.pi / 2), (RIGHT, 0.0)):
+        got = point_exit_toward(opf, P, C.xy, tip, bearing)
+        want, phi = point_exits(C.xy, opf.points_xy[[tip]], radius, P.exit_margin_m, side)
+        np.testing.assert_allclose(got.exit_xy, want[0], atol=1e-12)
+        assert got.obstacle_index == tip and math.isclose(got.bearing_rad, float(phi[0]))
+
+
+def test_step_3_goes_into_the_pocket_only_when_following_toward_a_goal_in_it():
+    # C a little east, so that the tip is in the way of [CG]
+    c = Pose2D(0.05, 0.02, 0.0)
+    opf, obf = field(POCKET, pose=c)
+    k = int(obf.labels[np.argmin(np.hypot(*(opf.points_xy - TIP).T))])
+    assert not segment_is_safe(opf, P, c.xy, POCKET_GOAL)
+    for side in (LEFT, RIGHT):
+        paper = subgoal_pair(opf, obf, P, c.xy, k, side)
+        outside = subgoal_pair(opf, obf, P, c.xy, k, side, track_toward_xy=BEHIND_W2)
+        tracked = subgoal_pair(opf, obf, P, c.xy, k, side, track_toward_xy=POCKET_GOAL)
+        # Alg. 1 / 2 as written go east of the tip, out of the pocket (for a goal outside the
+        # pocket the same); following toward the goal in it goes round the tip's west side
+        assert paper.subgoal_xy[0] > c.x_m
+        np.testing.assert_allclose(outside.subgoal_xy, paper.subgoal_xy)
+        assert not tracked.closed and tracked.subgoal_xy[0] < c.x_m
+        assert np.hypot(*(opf.points_xy[tracked.obstacle_index] - TIP)) < 0.01
+        assert np.hypot(*(tracked.subgoal_xy - POCKET_GOAL)) < \
+            np.hypot(*(paper.subgoal_xy - POCKET_GOAL))
+        assert segment_is_safe(opf, P, c.xy, tracked.subgoal_xy)

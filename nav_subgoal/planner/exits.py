@@ -109,3 +109,45 @@ def boundary_exits(opf: ObstaclePointField, obf: BoundaryField, params: PlannerP
                   params.exit_margin_m)
         out.append(Exit(e, int(idx[j]), float(phi[j])))
     return out[0], out[1]
+
+
+def point_exit_toward(opf: ObstaclePointField, params: PlannerParams, center_xy: np.ndarray,
+                      i: int, bearing_rad: float) -> Exit:
+    """Return point O_i's exit (Sec. 5) on the side whose tangent bearing is nearer bearing_rad."""
+    bearing, half, tangent = _tangents_from(opf, params, center_xy, np.array([i]))
+    radius = float(opf.expanded_radius_m(params)[i])
+    phis = (float(bearing[0] + half[0]), float(bearing[0] - half[0]))
+    phi = min(phis, key=lambda a: abs(math.remainder(a - bearing_rad, 2.0 * math.pi)))
+    e = _exit(center_xy, opf.points_xy[i], radius, float(tangent[0]), phi, params.exit_margin_m)
+    return Exit(e, int(i), phi)
+
+
+def inside_polygon(point_xy: np.ndarray, polygon_xy: np.ndarray) -> bool:
+    """Return True if the point lies inside the closed polygon (crossing number, vectorised)."""
+    x, y = float(point_xy[0]), float(point_xy[1])
+    a = polygon_xy
+    b = np.roll(polygon_xy, -1, axis=0)
+    straddle = (a[:, 1] > y) != (b[:, 1] > y)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        cross_x = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+    return bool(np.count_nonzero(straddle & (cross_x > x)) % 2)
+
+
+def goal_in_pocket(opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
+                   center_xy: np.ndarray, k: int, side: int, goal_xy: np.ndarray) -> bool:
+    """Return True if the goal lies in the pocket that boundary k's side exit cuts off (rule 5).
+
+    Walking boundary k toward ``side`` to its extreme point (the one that gives the side's
+    exit, boundary_exits), the walk and C enclose a region: the lane [C, extreme exit] cuts
+    across its mouth. A goal inside it is in a pocket of the wall on that side.
+    """
+    idx = obf.members(k)
+    if idx.size < 3:
+        return False
+    bearing, half, _ = _tangents_from(opf, params, center_xy, idx)
+    phi = unwrap(bearing) + side * half
+    extreme = int(np.argmax(side * phi))
+    walk = idx[:extreme + 1] if side == LEFT else idx[extreme:][::-1]
+    if walk.size < 3:
+        return False
+    return inside_polygon(goal_xy, np.vstack((center_xy, opf.points_xy[walk])))

@@ -56,6 +56,7 @@ from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import (
     blocking_boundary,
     hit_obstacle,
+    LANE_TOLERANCE_M,
     lane_distances,
     lane_slack_m,
     match_boundary,
@@ -622,7 +623,7 @@ class Navigator:
         p = self._params
         blocked = blocking_boundary(opf, obf, p, c, self._goal)
         if blocked is None:
-            return True
+            return self._clear_by_margin(opf, c)
         target = self._episode.followed_m - p.progress_margin_m
         if target <= 0.0:
             return False
@@ -634,6 +635,23 @@ class Navigator:
         chosen = self._choose(pairs)       # the subgoal Step 1 would take
         return float(np.hypot(*(chosen.subgoal_xy - self._goal))) < \
             min(target, d - p.progress_margin_m)
+
+    def _clear_by_margin(self, opf: ObstaclePointField, c: np.ndarray) -> bool:
+        """Return True if [CG] clears every r + u_i by the exit margin epsilon (rule 5's leave).
+
+        A safe [CG] ends following only with the slack that exits keep (Sec. 5's epsilon): a
+        lane that grazes a point, as [CG] from beside the tip of a pocket's mouth does, is
+        unsafe again on the next scan, and following and moving toward the goal took turns
+        every cycle. Where C or G itself is nearer than epsilon to a point, that nearness is
+        the slack asked for.
+        """
+        p, g = self._params, self._goal
+        radius = opf.expanded_radius_m(p)
+        ends = [p.exit_margin_m]
+        for xy in (c, g):
+            if opf.size:
+                ends.append(float(np.min(np.hypot(*(opf.points_xy - xy).T) - radius)))
+        return lane_slack_m(opf, p, c, g) >= min(ends) - LANE_TOLERANCE_M
 
     # -- planning ------------------------------------------------------------------------
     def _replan(self, opf: ObstaclePointField, obf: BoundaryField, c: np.ndarray, d: float,
@@ -664,6 +682,11 @@ class Navigator:
                     return closer
                 # Step 2: start following. When forced (no real progress), d_min is also what
                 # moving toward the goal offered, so that only a better way ends the episode.
+                # Following keeps the wall on its side from the first subgoal on (rule 5).
+                tracked = subgoal_pair(opf, obf, p, c, blocked[0], chosen.side,
+                                       track_toward_xy=self._goal)
+                if not tracked.closed:
+                    pairs, chosen = (tracked,), tracked
                 self._start_following(c, d, chosen.side, chosen.subgoal_xy, yaw_rad,
                                       d_min=min(d, to_goal) if force_follow else None)
                 if force_follow and self._reason_time_s != self._clock_s:   # not a stall
@@ -693,7 +716,7 @@ class Navigator:
                     return self._plan
                 hit = blocked[1]
             b_star = int(obf.labels[hit])
-        pairs = self._pairs(opf, obf, c, b_star, (self._side,))            # Step 3
+        pairs = self._pairs(opf, obf, c, b_star, (self._side,), track=True)  # Step 3
         if not isinstance(pairs, tuple):
             return self._closed(pairs)
         if self._back_and_forth(pairs[0].subgoal_xy):
@@ -753,10 +776,17 @@ class Navigator:
         return {'left': (LEFT,), 'right': (RIGHT,), 'closer': (LEFT, RIGHT)}[
             self._params.strategy]
 
-    def _pairs(self, opf, obf, c, b_star: int, sides) -> tuple[SubgoalPair, ...] | _Closed:
-        """Alg. 1/2 for each side from b*; a _Closed when no side is open."""
+    def _pairs(self, opf, obf, c, b_star: int, sides,
+               track: bool = False) -> tuple[SubgoalPair, ...] | _Closed:
+        """Alg. 1/2 for each side from b*; a _Closed when no side is open.
+
+        ``track``: boundary following (rule 5), Step 3 may go into a pocket of b* that holds
+        the goal.
+        """
         exits = ExitCache(opf, obf, self._params, c)
-        pairs = tuple(subgoal_pair(opf, obf, self._params, c, b_star, side, exits)
+        toward = self._goal if track else None
+        pairs = tuple(subgoal_pair(opf, obf, self._params, c, b_star, side, exits,
+                                   track_toward_xy=toward)
                       for side in sides)
         open_pairs = tuple(q for q in pairs if not q.closed)
         return open_pairs if open_pairs else self._closed_verdict(opf, c)

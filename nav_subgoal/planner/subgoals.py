@@ -11,14 +11,19 @@ boundary twice in one pass (a repeat means the gap cannot be threaded and is han
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 
 import numpy as np
 
 from nav_subgoal.planner.boundaries import BoundaryField
-from nav_subgoal.planner.exits import boundary_exits, Exit, LEFT, RIGHT
+from nav_subgoal.planner.exits import (boundary_exits, Exit, goal_in_pocket, LEFT,
+                                       point_exit_toward, RIGHT)
 from nav_subgoal.planner.obstacle_points import ObstaclePointField
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import first_hit, unsafe_indices, unsafe_mask
+
+
+POCKET_DETOURS = 3      # rule 5: the way into a pocket rounds at most this many points of B
 
 
 @dataclass(frozen=True)
@@ -53,8 +58,14 @@ class ExitCache:
 
 def subgoal_pair(opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
                  center_xy: np.ndarray, blocking: int, side: int,
-                 exits: ExitCache | None = None) -> SubgoalPair:
-    """Generate a LEFT (Alg. 1) or RIGHT (Alg. 2) subgoal-obstacle pair from b* = blocking."""
+                 exits: ExitCache | None = None,
+                 track_toward_xy: np.ndarray | None = None) -> SubgoalPair:
+    """Generate a LEFT (Alg. 1) or RIGHT (Alg. 2) subgoal-obstacle pair from b* = blocking.
+
+    ``track_toward_xy`` (boundary following, rule 5: the goal): when it lies in the pocket of
+    b* that Step 3's extreme exit cuts off, Step 3's first exit is the way into the pocket
+    (:func:`_tracked`), where the extreme exits lie across the pocket's mouth.
+    """
     c = np.asarray(center_xy, dtype=float)
     exits = exits or ExitCache(opf, obf, params, c)
     other = RIGHT if side == LEFT else LEFT
@@ -66,6 +77,9 @@ def subgoal_pair(opf: ObstaclePointField, obf: BoundaryField, params: PlannerPar
     current = blocking
     for iteration in range(1, obf.count + 1):
         first = exits.get(current, side)                          # Step 3
+        if track_toward_xy is not None and iteration == 1:      # rule 5
+            first = _tracked(opf, obf, params, c, blocking, side, first, in_b,
+                             track_toward_xy)
         s, obstacle = first.exit_xy, first.obstacle_index
         unsafe = unsafe_mask(opf, params, c, s)
         if (unsafe & in_b).any():                                 # Step 4
@@ -103,3 +117,33 @@ def subgoal_pair(opf: ObstaclePointField, obf: BoundaryField, params: PlannerPar
         current = marked                                          # Step 11
     # Every boundary joined B without a safe subgoal: the blocking set is closed.
     return SubgoalPair(side, True, None, None, view_ahead, tuple(b_set), candidate, obf.count)
+
+
+def _tracked(opf, obf, params, c, blocking: int, side: int, extreme: Exit, in_b: np.ndarray,
+             goal_xy: np.ndarray) -> Exit:
+    """Return the exit into b*'s pocket that holds the goal, else the extreme exit (rule 5).
+
+    When the goal lies in the pocket whose mouth the extreme exit's lane cuts across
+    (exits.goal_in_pocket), the way in is toward the goal: round the first point of B that
+    the lane meets (eq. 8), by that point's exit (Sec. 5) on the side nearer the lane's
+    bearing, up to POCKET_DETOURS times. It is taken when its lane is safe for B and it is
+    closer to the goal than the extreme exit.
+    """
+    if not goal_in_pocket(opf, obf, params, c, blocking, side, goal_xy):
+        return extreme
+    members = np.flatnonzero(in_b)
+    target_xy = np.asarray(goal_xy, dtype=float)
+    bearing = math.atan2(target_xy[1] - c[1], target_xy[0] - c[0])
+    way = None
+    for _ in range(POCKET_DETOURS + 1):
+        hit = first_hit(opf, c, target_xy, unsafe_indices(opf, params, c, target_xy, members))
+        if hit is None:
+            break
+        way = point_exit_toward(opf, params, c, hit, bearing)
+        target_xy, bearing = way.exit_xy, way.bearing_rad
+    else:
+        return extreme                       # still blocked after the last detour
+    if way is None:                          # [CG] is safe for B: Step 7 handles the rest
+        return extreme
+    closer = np.hypot(*(way.exit_xy - goal_xy)) < np.hypot(*(extreme.exit_xy - goal_xy))
+    return way if closer else extreme
