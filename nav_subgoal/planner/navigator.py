@@ -639,11 +639,11 @@ class Navigator:
     def _clear_by_margin(self, opf: ObstaclePointField, c: np.ndarray) -> bool:
         """Return True if [CG] clears every r + u_i by the exit margin epsilon (rule 5's leave).
 
-        A safe [CG] ends following only with the slack that exits keep (Sec. 5's epsilon): a
-        lane that grazes a point, as [CG] from beside the tip of a pocket's mouth does, is
-        unsafe again on the next scan, and following and moving toward the goal took turns
-        every cycle. Where C or G itself is nearer than epsilon to a point, that nearness is
-        the slack asked for.
+        A safe [CG] ends following only with the slack exits keep (``exit_margin_m``: Sec. 5's
+        epsilon, plus the noise term when range_noise_sigma_m is set). A lane that grazes a
+        point, as [CG] from beside the tip of a pocket's mouth does, is unsafe again on the
+        next scan, and following and moving toward the goal took turns every cycle. Where C
+        or G itself is nearer than that to a point, that nearness is the slack asked for.
         """
         p, g = self._params, self._goal
         radius = opf.expanded_radius_m(p)

@@ -143,7 +143,7 @@ def _tracked(opf, obf, params, c, blocking: int, side: int, extreme: Exit, in_b:
         target_xy, bearing = way.exit_xy, way.bearing_rad
     else:
         return extreme                       # still blocked after the last detour
-    if way is None:                          # [CG] is safe for B: Step 7 handles the rest
+    if way is None:                          # [CG] is clear of B: Step 3 as written
         return extreme
     closer = np.hypot(*(way.exit_xy - goal_xy)) < np.hypot(*(extreme.exit_xy - goal_xy))
     return way if closer else extreme
