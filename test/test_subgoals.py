@@ -202,3 +202,12 @@ def test_step_3_goes_into_the_pocket_only_when_following_toward_a_goal_in_it():
         assert np.hypot(*(tracked.subgoal_xy - POCKET_GOAL)) < \
             np.hypot(*(paper.subgoal_xy - POCKET_GOAL))
         assert segment_is_safe(opf, P, c.xy, tracked.subgoal_xy)
+
+
+def test_inside_polygon_is_the_even_odd_rule_of_a_concave_polygon():
+    from nav_subgoal.planner.geometry import inside_polygon
+    u_shape = np.array([(0, 0), (3, 0), (3, 3), (2, 3), (2, 1), (1, 1), (1, 3), (0, 3)], float)
+    assert inside_polygon((0.5, 2.0), u_shape) and inside_polygon((2.5, 0.5), u_shape)
+    assert not inside_polygon((1.5, 2.0), u_shape)          # in the notch
+    assert not inside_polygon((4.0, 1.0), u_shape) and not inside_polygon((-1.0, 0.5), u_shape)
+    assert inside_polygon((1.5, 0.5), u_shape[::-1])        # either orientation

@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from nav_subgoal.planner.boundaries import BoundaryField
+from nav_subgoal.planner.geometry import inside_polygon
 from nav_subgoal.planner.obstacle_points import ObstaclePointField
 from nav_subgoal.planner.params import PlannerParams
 
@@ -120,17 +121,6 @@ def point_exit_toward(opf: ObstaclePointField, params: PlannerParams, center_xy:
     phi = min(phis, key=lambda a: abs(math.remainder(a - bearing_rad, 2.0 * math.pi)))
     e = _exit(center_xy, opf.points_xy[i], radius, float(tangent[0]), phi, params.exit_margin_m)
     return Exit(e, int(i), phi)
-
-
-def inside_polygon(point_xy: np.ndarray, polygon_xy: np.ndarray) -> bool:
-    """Return True if the point lies inside the closed polygon (crossing number, vectorised)."""
-    x, y = float(point_xy[0]), float(point_xy[1])
-    a = polygon_xy
-    b = np.roll(polygon_xy, -1, axis=0)
-    straddle = (a[:, 1] > y) != (b[:, 1] > y)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        cross_x = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
-    return bool(np.count_nonzero(straddle & (cross_x > x)) % 2)
 
 
 def goal_in_pocket(opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from nav_subgoal.planner.geometry import ray_crossings
 from nav_subgoal.planner.params import BOOLEAN_FIELDS, PlannerParams
 from nav_subgoal.planner.types import Pose2D
 from nav_subgoal.sim.laser_settings import LaserSettings
@@ -403,13 +404,7 @@ def _point_segment_distance(xy: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.
 def _inside_polygons(xy: np.ndarray, p: np.ndarray, q: np.ndarray,
                      first: np.ndarray) -> np.ndarray:
     """Return, per point, whether it lies inside any polygon (even-odd rule, all edges at once)."""
-    px = xy[:, 0:1]
-    py = xy[:, 1:2]
-    y1, y2 = p[None, :, 1], q[None, :, 1]
-    straddle = (y1 > py) != (y2 > py)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        x_cross = p[None, :, 0] + (py - y1) * (q[None, :, 0] - p[None, :, 0]) / (y2 - y1)
-    crossings = (straddle & (px < x_cross)).astype(np.int64)
+    crossings = ray_crossings(xy, p, q).astype(np.int64)
     per_polygon = np.add.reduceat(crossings, first, axis=1)
     return np.any(per_polygon % 2 == 1, axis=1)
 
