@@ -23,6 +23,8 @@ Readings (the same choices the notes and the core's docstrings state):
   a boundary's left exit is the point exit with the most counter-clockwise bearing, bearings
   unwrapped along the boundary's counter-clockwise points (right: most clockwise). A point
   inside its own circle (d <= R, contact) takes the limit d -> R: half-angle pi / 2, T = C.
+  Our narrow-gap rule moves a boundary's exit back toward its circle when it lies inside
+  another circle (``ref_gap_margin``).
 """
 from __future__ import annotations
 
@@ -52,6 +54,8 @@ class RefOPF:
         self.delta = 0.0
         self.full_circle = False
         self.radius = 0.0    # r
+        self.gap_margins = {}  # (point, side, eps) -> the narrow-gap margin of its exit
+        self.cells = None      # (eps, cell size, {cell: point indices}) for ref_gap_margin
 
     def __len__(self):
         return len(self.xs)
@@ -297,9 +301,54 @@ def ref_boundary_exit(opf, boundary, eps, side):
         phi = unwrapped + side * half
         if best_i is None or side * phi > side * best_phi:
             best_i, best_phi = i, phi
-    ex, ey, _ = ref_point_exit(opf.cx, opf.cy, opf.xs[best_i], opf.ys[best_i],
-                               opf.expanded(best_i), eps, side)
+    ox, oy, big_r = opf.xs[best_i], opf.ys[best_i], opf.expanded(best_i)
+    key = (best_i, side, eps)         # Alg. 1/2 ask for the same exits again: computed once
+    if key not in opf.gap_margins:
+        tx, ty, _ = ref_point_exit(opf.cx, opf.cy, ox, oy, big_r, 0.0, side)
+        opf.gap_margins[key] = ref_gap_margin(opf, tx, ty, (tx - ox) / big_r,
+                                              (ty - oy) / big_r, eps)
+    margin = opf.gap_margins[key]
+    ex, ey, _ = ref_point_exit(opf.cx, opf.cy, ox, oy, big_r, margin, side)
     return ex, ey, best_i, best_phi
+
+
+def ref_gap_margin(opf, tx, ty, nx, ny, eps, steps=16):
+    """Our narrow-gap rule: the margin t of E = T + t n, t in eps / steps .. eps.
+
+    The paper's eps stands unless its exit lies inside another circle, or when no t gives
+    a positive clearance. Otherwise t is the first that makes min(t, clearance) largest, E
+    being t from its own circle and min_j |E O_j| - (r + u_j) from every circle.
+    """
+    ex, ey = tx + eps * nx, ty + eps * ny
+    # the circles nearer than eps to the paper's exit (the others are at least t from E at
+    # every t <= eps) lie in the 3 x 3 cells round E of a grid as wide as the largest R + eps
+    if opf.cells is None or opf.cells[0] != eps:
+        size = max(opf.expanded(j) for j in range(len(opf))) + eps
+        cells = {}
+        for j in range(len(opf)):
+            cells.setdefault((math.floor(opf.xs[j] / size), math.floor(opf.ys[j] / size)),
+                             []).append(j)
+        opf.cells = (eps, size, cells)
+    _, size, cells = opf.cells
+    ix, iy = math.floor(ex / size), math.floor(ey / size)
+    near = {j: math.hypot(ex - opf.xs[j], ey - opf.ys[j]) - opf.expanded(j)
+            for dx in (-1, 0, 1) for dy in (-1, 0, 1)
+            for j in cells.get((ix + dx, iy + dy), ())}
+    near = [j for j, clearance in near.items() if clearance < eps - 1e-6]
+    if not near or min(math.hypot(ex - opf.xs[j], ey - opf.ys[j]) - opf.expanded(j)
+                       for j in near) >= 0.0:
+        return eps
+    best_t, best = None, -math.inf
+    for k in range(1, steps + 1):
+        t = eps * k / steps
+        ex, ey = tx + t * nx, ty + t * ny
+        clearance = t
+        for j in near:
+            clearance = min(clearance, math.hypot(ex - opf.xs[j], ey - opf.ys[j])
+                            - opf.expanded(j))
+        if clearance > best:
+            best_t, best = t, clearance
+    return eps if best <= 0.0 else best_t
 
 
 # -- Alg. 1 and 2: subgoal-obstacle pairs ------------------------------------------------

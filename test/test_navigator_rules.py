@@ -285,6 +285,23 @@ def test_a_passage_2_2_r_wide_seen_from_3_m_is_the_way_not_a_verdict(name, strat
     assert result.outcome == 'reached' and result.contacts == 0, result.summary_line()
 
 
+def run_case(family, index, strategy):
+    fam = FAMILIES[family]
+    case = generate_case(family, index)
+    params = case_params(case, fam).with_changes(strategy=strategy)
+    return run_closed_loop(case.world, params, case_laser(case, fam), max_time_s=fam.max_time_s,
+                           seed=case.noise_seed, control_period_s=fam.control_period_s)
+
+
+def test_a_2_2_r_corridor_is_entered_by_an_exit_midway_across_its_mouth():
+    # Our narrow-gap exit: the exit of the mouth's corner lay epsilon outside its circle, and so
+    # 0.2 mm inside the far wall's circles (the corridor leaves 2 cm over 2 r): every Step 3 and
+    # 8 found the other wall in the way, and following went back and forth at the mouth until
+    # the time limit. The exit now lies midway across the free band.
+    result = run_case('corridor', 8, 'left')
+    assert result.outcome == 'reached' and result.contacts == 0, result.summary_line()
+
+
 # -- rule 5 and the other stress worlds, all strategies ---------------------------------------
 
 @pytest.mark.parametrize('name,expected', [('stress_disc', 'unreachable'),
@@ -306,12 +323,8 @@ def test_following_goes_into_the_pocket_at_the_centre_of_a_spiral(family, index,
     # Rule 5: at the mouth of the last pocket the followed boundary's extreme exits lie out of
     # the pocket, across its mouth; the robot used to wind back out, round the goal, and call it
     # unreachable by the lap test. Now it goes round the tip of the mouth toward the goal.
-    fam = FAMILIES[family]
-    case = generate_case(family, index)
-    assert 'spiral' in case.case_id
-    params = case_params(case, fam).with_changes(strategy=strategy)
-    result = run_closed_loop(case.world, params, case_laser(case, fam), max_time_s=fam.max_time_s,
-                             seed=case.noise_seed, control_period_s=fam.control_period_s)
+    assert 'spiral' in generate_case(family, index).case_id
+    result = run_case(family, index, strategy)
     assert result.outcome == 'reached' and result.contacts == 0, result.summary_line()
 
 

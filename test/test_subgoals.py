@@ -2,11 +2,12 @@
 import math
 
 import numpy as np
+import pytest
 from scenes import cast, opf_from_points, polyline
 
 from nav_subgoal.planner.boundaries import build_boundary_field
-from nav_subgoal.planner.exits import (boundary_exits, goal_in_pocket, LEFT, point_exit_toward,
-                                      point_exits, RIGHT)
+from nav_subgoal.planner.exits import (boundary_exits, GAP_MARGIN_STEPS, goal_in_pocket, LEFT,
+                                      point_exit_toward, point_exits, RIGHT)
 from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import blocking_boundary, hit_obstacle, segment_is_safe
@@ -211,3 +212,65 @@ def test_inside_polygon_is_the_even_odd_rule_of_a_concave_polygon():
     assert not inside_polygon((1.5, 2.0), u_shape)          # in the notch
     assert not inside_polygon((4.0, 1.0), u_shape) and not inside_polygon((-1.0, 0.5), u_shape)
     assert inside_polygon((1.5, 0.5), u_shape[::-1])        # either orientation
+
+
+# -- our rule: an exit in a narrow gap shares the margin ----------------------------------------
+
+def slot_field(band_m):
+    """Return a wall at x = 1 with a slot whose width less 2 r is band_m, C at (0, 0.3)."""
+    r = P.effective_radius_m
+    half = r + 0.5 * band_m
+    lower = [(1.0, y) for y in np.arange(-1.0, -half + 1e-9, 0.005)]
+    upper = [(1.0, y) for y in np.arange(half, 1.0 + 1e-9, 0.005)]
+    lower[-1], upper[0] = (1.0, -half), (1.0, half)       # the slot's edges exactly
+    opf = opf_from_points(lower + upper, 0.0, center_xy=(0.0, 0.3))
+    obf = build_boundary_field(opf, P)
+    assert obf.count == 2
+    return opf, obf, int(obf.labels[len(lower)])           # the upper wall
+
+
+def clearances(opf, obf, k, exit_xy):
+    """(from the exit's own wall, from the other) less r + u_i."""
+    gap = np.hypot(*(opf.points_xy - exit_xy).T) - opf.expanded_radius_m(P)
+    return gap[obf.labels == k].min(), gap[obf.labels != k].min()
+
+
+def test_an_exit_in_a_gap_narrower_than_the_margin_lies_midway_across_its_free_band():
+    eps, c = P.exit_margin_m, np.array([0.0, 0.3])
+    opf, obf, upper = slot_field(0.2 * eps)
+    edge = opf.points_xy[obf.labels == upper][0]         # the slot's upper edge
+    right = boundary_exits(opf, obf, P, c, upper)[1]
+    assert np.allclose(opf.points_xy[right.obstacle_index], edge)
+    # the paper's exit, epsilon outside the edge's circle, lies in the lower wall's lane
+    radius = opf.expanded_radius_m(P)[right.obstacle_index]
+    tangent = edge + (right.exit_xy - edge) * radius / np.hypot(*(right.exit_xy - edge))
+    paper = tangent + (tangent - edge) * eps / radius
+    assert clearances(opf, obf, upper, paper)[1] < 0.0
+    assert not segment_is_safe(opf, P, c, paper)
+    # ours: as far from both walls, within a step of the margin, and the way through the slot
+    own, other = clearances(opf, obf, upper, right.exit_xy)
+    assert 0.0 < own < eps and abs(own - other) <= eps / GAP_MARGIN_STEPS
+    assert segment_is_safe(opf, P, c, right.exit_xy)
+    pair = subgoal_pair(opf, obf, P, c, upper, RIGHT)
+    assert pair.blocking_set == (upper,) and not pair.view_ahead
+    np.testing.assert_allclose(pair.subgoal_xy, right.exit_xy)
+
+
+def test_an_exit_keeps_the_paper_margin_where_it_is_free_and_in_a_closed_gap():
+    eps, c = P.exit_margin_m, np.array([0.0, 0.3])
+    # wider than 2 epsilon; narrower, but the paper's exit clear of the far side (the lane
+    # slants); narrower than 2 r: no free band
+    for band in (2.5 * eps, 0.5 * eps, -0.01):
+        r = P.effective_radius_m
+        half = r + 0.5 * band
+        pts = [(1.0, y) for y in np.arange(-1.0, -half + 1e-9, 0.005)] + \
+            [(1.0, -half), (1.0, half)] + [(1.0, y) for y in np.arange(half + 0.005, 1.0, 0.005)]
+        opf = opf_from_points(pts, 0.0, center_xy=(0.0, 0.3))
+        obf = build_boundary_field(opf, P)
+        k = int(obf.labels[np.argmin(np.hypot(*(opf.points_xy - (1.0, half)).T))])
+        right = boundary_exits(opf, obf, P, c, k)[1]
+        own = np.hypot(*(right.exit_xy - opf.points_xy[right.obstacle_index])) - \
+            opf.expanded_radius_m(P)[right.obstacle_index]
+        assert own == pytest.approx(eps), band
+        if band > 0.0:
+            assert clearances(opf, obf, k, right.exit_xy)[1] >= 0.0

@@ -10,6 +10,9 @@ The left exit of a boundary is the point exit with the most counter-clockwise be
 bearings are unwrapped along the boundary's counter-clockwise points, so that a boundary
 spanning more than half a turn around C still has a well-defined left-most exit.
 LeftObst / RightObst are the points that produce them, not necessarily the end points.
+
+Our rule (narrow gaps): where the exit would lie inside another point's circle, it moves back
+toward its own circle to the middle of the gap's free band (``gap_exit_margin``).
 """
 from __future__ import annotations
 
@@ -25,6 +28,8 @@ from nav_subgoal.planner.params import PlannerParams
 
 LEFT = 1
 RIGHT = -1
+GAP_MARGIN_STEPS = 16   # a narrow gap's exit margin is chosen in steps of epsilon / 16
+GAP_TOLERANCE_M = 1e-6  # nearer than epsilon by less (its own circle, rounding): no count
 
 
 @dataclass(frozen=True)
@@ -73,13 +78,41 @@ def point_exits(center_xy: np.ndarray, points_xy: np.ndarray, radii_m: np.ndarra
     return t + clearance_m * outward, phi
 
 
-def _exit(center_xy, point_xy, radius_m: float, tangent_m: float, phi: float,
-          clearance_m: float) -> np.ndarray:
-    """One point exit from its tangent bearing and length (the scalar form of point_exits)."""
-    tx = center_xy[0] + tangent_m * math.cos(phi)
-    ty = center_xy[1] + tangent_m * math.sin(phi)
-    k = clearance_m / max(radius_m, 1e-12)
-    return np.array([tx + k * (tx - point_xy[0]), ty + k * (ty - point_xy[1])])
+def _exit(opf: ObstaclePointField, params: PlannerParams, center_xy, point_xy,
+          radius_m: float, tangent_m: float, phi: float) -> np.ndarray:
+    """One point exit from its tangent bearing and length, the margin shared in a narrow gap."""
+    t = np.array([center_xy[0] + tangent_m * math.cos(phi),
+                  center_xy[1] + tangent_m * math.sin(phi)])
+    outward = (t - point_xy) / max(radius_m, 1e-12)
+    return t + gap_exit_margin(opf, params, t, outward, params.exit_margin_m) * outward
+
+
+def gap_exit_margin(opf: ObstaclePointField, params: PlannerParams, tangent_xy: np.ndarray,
+                    outward: np.ndarray, margin_m: float) -> float:
+    """Return the margin t <= epsilon of the exit E = T + t n in a narrow gap (our rule).
+
+    An exit must be a place the robot can be: the paper's exit (t = epsilon) stands unless it
+    lies inside another point's circle, in a gap narrower than 2 (r + u) + epsilon. Then E
+    keeps t from its own circle and f(t) = min_j |E O_j| - (r + u_j) from the others, and t (in
+    steps of epsilon / GAP_MARGIN_STEPS, the first best) maximises min(t, f(t)): midway across
+    the gap's free band. A gap with no free band (f(t) <= 0 for every t) keeps epsilon: Steps
+    7-8 find the far side in the way.
+    """
+    radii = opf.expanded_radius_m(params)
+    paper_exit = tangent_xy + margin_m * outward
+    clearance = np.hypot(*(opf.points_xy - paper_exit).T) - radii
+    if clearance.min() >= 0.0:
+        return margin_m
+    # A circle at least epsilon from the paper's exit is at least t from T + t n for every
+    # t <= epsilon (E moves by epsilon - t): only the nearer ones can decide.
+    near = clearance < margin_m - GAP_TOLERANCE_M
+    t = margin_m * np.arange(1, GAP_MARGIN_STEPS + 1) / GAP_MARGIN_STEPS
+    e = tangent_xy + t[:, None] * outward
+    gap = np.hypot(e[:, None, 0] - opf.points_xy[near, 0],
+                   e[:, None, 1] - opf.points_xy[near, 1]) - radii[near]
+    balanced = np.minimum(t, gap.min(axis=1))
+    best = int(np.argmax(balanced))
+    return margin_m if balanced[best] <= 0.0 else float(t[best])
 
 
 def _tangents_from(opf: ObstaclePointField, params: PlannerParams, center_xy: np.ndarray,
@@ -106,8 +139,8 @@ def boundary_exits(opf: ObstaclePointField, obf: BoundaryField, params: PlannerP
     for side in (LEFT, RIGHT):
         phi = base + side * half
         j = int(np.argmax(phi) if side == LEFT else np.argmin(phi))
-        e = _exit(center_xy, p[j], float(radii[j]), float(tangent[j]), float(phi[j]),
-                  params.exit_margin_m)
+        e = _exit(opf, params, center_xy, p[j], float(radii[j]), float(tangent[j]),
+                  float(phi[j]))
         out.append(Exit(e, int(idx[j]), float(phi[j])))
     return out[0], out[1]
 
@@ -119,7 +152,7 @@ def point_exit_toward(opf: ObstaclePointField, params: PlannerParams, center_xy:
     radius = float(opf.expanded_radius_m(params)[i])
     phis = (float(bearing[0] + half[0]), float(bearing[0] - half[0]))
     phi = min(phis, key=lambda a: abs(math.remainder(a - bearing_rad, 2.0 * math.pi)))
-    e = _exit(center_xy, opf.points_xy[i], radius, float(tangent[0]), phi, params.exit_margin_m)
+    e = _exit(opf, params, center_xy, opf.points_xy[i], radius, float(tangent[0]), phi)
     return Exit(e, int(i), phi)
 
 
