@@ -302,6 +302,16 @@ def test_a_2_2_r_corridor_is_entered_by_an_exit_midway_across_its_mouth():
     assert result.outcome == 'reached' and result.contacts == 0, result.summary_line()
 
 
+@pytest.mark.parametrize('index', [3, 5, 9, 11])
+def test_following_looks_closer_along_a_2_2_r_corridor_its_far_returns_close(index):
+    # Rule 4 while following: inside the mouth, the corridor's far end looks closed by the far
+    # returns' u_i = r_i delta, so Step 10 joins the far wall to B and following right turned
+    # back out (timeouts). With u = 0, Step 3 goes along the corridor: the robot drives along
+    # it as far as is safe and looks again.
+    result = run_case('corridor', index, 'right')
+    assert result.outcome == 'reached' and result.contacts == 0, result.summary_line()
+
+
 # -- rule 5 and the other stress worlds, all strategies ---------------------------------------
 
 @pytest.mark.parametrize('name,expected', [('stress_disc', 'unreachable'),

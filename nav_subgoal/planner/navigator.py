@@ -45,7 +45,7 @@ import numpy as np
 from nav_subgoal.planner.boundaries import BoundaryField, build_boundary_field
 from nav_subgoal.planner.controller import limit, STOP, stopping_distance_m, track_segment
 from nav_subgoal.planner.episode import FollowingEpisode, ProgressWatch
-from nav_subgoal.planner.exits import LEFT, RIGHT
+from nav_subgoal.planner.exits import boundary_exits, LEFT, RIGHT
 from nav_subgoal.planner.obstacle_memory import MemoryUpdate, ObstacleMemory
 from nav_subgoal.planner.obstacle_points import (
     build_obstacle_point_field,
@@ -719,6 +719,12 @@ class Navigator:
         pairs = self._pairs(opf, obf, c, b_star, (self._side,), track=True)  # Step 3
         if not isinstance(pairs, tuple):
             return self._closed(pairs)
+        closer = self._follow_closer(opf, obf, c, b_star, pairs[0])
+        if closer is not None:
+            self._say('following: the way on along the boundary is closed only by the '
+                      'uncertainty of far returns: approaching to look again')
+            self._plan = closer
+            return closer
         if self._back_and_forth(pairs[0].subgoal_xy):
             # The subgoals go back and forth between two places (a pocket that occlusion
             # splits into boundaries whose extreme exits face each other): follow the other
@@ -886,8 +892,7 @@ class Navigator:
         The subgoal is the goal itself when [CG] is safe for r alone (its OPAS is then None).
         """
         p, g = self._params, self._goal
-        exact = replace(opf, uncertainty_m=np.zeros_like(opf.uncertainty_m), _derived={})
-        exact_obf = build_boundary_field(exact, p)
+        exact, exact_obf = _without_uncertainty(opf, p)
         blocked = blocking_boundary(exact, exact_obf, p, c, g)
         if blocked is None:
             return g.copy(), None
@@ -898,6 +903,38 @@ class Navigator:
             return None
         q = self._choose(tuple(pairs))
         return q.subgoal_xy, exact.points_xy[q.obstacle_index].copy()
+
+    def _follow_closer(self, opf: ObstaclePointField, obf: BoundaryField, c: np.ndarray,
+                       b_star: int, pair: SubgoalPair) -> _Plan | None:
+        """Rule 4 while following: Step 3's way on, closed only by the uncertainty of far returns.
+
+        A boundary that joins B (Step 10) only because far returns' u_i = r_i delta close its
+        gap to b* turns following back the way it came: a corridor seen along its length looks
+        closed at its far end. When Step 3 with every u_i = 0, from the same extreme point of
+        b*, keeps that boundary out of B, the robot drives along [C S0] as far as the lane
+        with the real u_i is safe and looks again from there (each look nearer by the
+        progress margin than the last, as for Step 1's way: :meth:`_closer_look`).
+        """
+        if len(pair.blocking_set) < 2:
+            return None
+        p, side = self._params, self._side
+        exact, exact_obf = _without_uncertainty(opf, p)
+        start = boundary_exits(opf, obf, p, c, b_star)[0 if side == LEFT else 1].obstacle_index
+        q = subgoal_pair(exact, exact_obf, p, c, int(exact_obf.labels[start]), side,
+                         track_toward_xy=self._goal)
+        if q.closed or segment_is_safe(opf, p, c, q.subgoal_xy):
+            return None
+        joined = np.isin(obf.labels, pair.blocking_set) & ~np.isin(exact_obf.labels,
+                                                                   q.blocking_set)
+        if not joined.any():
+            return None
+        anchor = exact.points_xy[q.obstacle_index].copy()
+        reach = _farthest_safe(lambda a, b: segment_is_safe(opf, p, a, b), c, q.subgoal_xy,
+                               back_off_m=p.effective_radius_m)
+        if float(np.hypot(*(reach - c))) <= p.subgoal_tolerance_m or not self._closer_look(
+                anchor, float(np.hypot(*(c - anchor))), float(np.hypot(*(reach - anchor)))):
+            return None
+        return _Plan(reach, anchor, 0.0, c.copy())
 
     def _look_closer(self, opf: ObstaclePointField, c: np.ndarray, bound_m: float,
                      exact=None) -> _Plan | None:
@@ -1031,6 +1068,13 @@ class Navigator:
             chain_xy=None if self._chain is None or self._mode is not Mode.MOVING_TO_GOAL
             else np.vstack((opf.center_xy, self._chain)),
             memory_xy=self._remembered.points_xy if self._params.memory else None)
+
+
+def _without_uncertainty(opf: ObstaclePointField,
+                         params: PlannerParams) -> tuple[ObstaclePointField, BoundaryField]:
+    """Return the same points with every u_i = 0, and their boundaries (rule 4's view)."""
+    exact = replace(opf, uncertainty_m=np.zeros_like(opf.uncertainty_m), _derived={})
+    return exact, build_boundary_field(exact, params)
 
 
 def _farthest_along(is_safe: Callable[[np.ndarray, np.ndarray], bool], c: np.ndarray,
