@@ -117,6 +117,34 @@ def test_a_stall_is_no_motion_and_no_change_of_d_or_a_full_turn_in_place():
     assert watch.stalled(5.0) is None                # it moved: the watch starts again
 
 
+def test_circling_a_small_loop_without_getting_closer_is_a_stall():
+    # Rule 6: the distance travelled grows, but the place does not (bench forest 13, left: a
+    # 0.3 m loop at a dead-end wedge between a pillar and the wall, for 100 s).
+    def loop(watch, d_of_k, first, last):
+        for k in range(first, last):
+            a = 0.4 * k                               # 0.4 m/s round a circle of 0.1 m
+            watch.update(np.array([0.1 * math.cos(a), 0.1 * math.sin(a)]), d_of_k(k), 0.1 * k,
+                         math.remainder(a + math.pi / 2, 2 * math.pi))
+
+    def swing(k):                                     # d(C, G) swings by more than the margin
+        return 2.0 + 0.04 * math.sin(0.4 * k)
+    watch = ProgressWatch(margin_m=0.05, stall_s=3.0, confined_m=0.5)
+    watch.restart(np.array([0.1, 0.0]), 2.0, 0.0, 0.0)
+    loop(watch, swing, 1, 30)
+    assert watch.stalled(2.9) is None
+    loop(watch, swing, 30, 32)
+    assert 'within 0.50 m of one place for 3.1 s' in watch.stalled(3.1)
+    # the same loop while d(C, G) drops by the margin every 2 s is no stall
+    watch.restart(np.array([0.1, 0.0]), 2.0, 0.0, 0.0)
+    loop(watch, lambda k: 2.0 - 0.03 * k, 1, 40)
+    assert watch.stalled(3.9) is None
+    # nor is a path that leaves the place
+    watch.restart(np.zeros(2), 2.0, 0.0, 0.0)
+    for k in range(1, 40):
+        watch.update(np.array([0.04 * k, 0.0]), 2.0, 0.1 * k, 0.0)
+    assert watch.stalled(3.9) is None
+
+
 def test_a_robot_that_cannot_move_is_a_stall_and_something_defined_happens():
     wall = polyline((1.5, -1.0), (1.5, 1.2))
     nav = Navigator(PlannerParams(stall_timeout_s=1.0))

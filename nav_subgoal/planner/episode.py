@@ -11,7 +11,8 @@ one control cycle at a time:
   boundary then encloses the goal (the goal is inside the obstacle, or walled in).
 - :class:`ProgressWatch`: whether d(C, G) really decreases (by a margin, within a bounded
   time) and whether the robot stalls (neither d(C, G) nor its position changes for a bounded
-  time, or it turns in place through more than a full turn).
+  time, it stays near one place that long without getting closer to the goal, or it turns
+  in place through more than a full turn).
 """
 from __future__ import annotations
 
@@ -96,12 +97,15 @@ class ProgressWatch:
 
     ``best_m`` is the smallest d(C, G) since :meth:`restart`; it counts as improved only when
     it drops by ``margin_m``. The robot is stalled when neither d(C, G) nor its position has
-    changed by ``margin_m`` for ``stall_s``, or when it has turned in place through more than a
+    changed by ``margin_m`` for ``stall_s``; when it has stayed within ``confined_m`` of one
+    place for ``stall_s`` without d(C, G) improving (it circles a small loop: the distance it
+    travels grows, its place does not); or when it has turned in place through more than a
     full turn since it last moved.
     """
 
     margin_m: float
     stall_s: float
+    confined_m: float = math.inf
     best_m: float = math.inf
     best_time_s: float = 0.0
     _still_xy: np.ndarray | None = field(default=None, repr=False)
@@ -109,12 +113,15 @@ class ProgressWatch:
     _still_time_s: float = 0.0
     _turned_rad: float = 0.0
     _last_yaw_rad: float = math.nan
+    _place_xy: np.ndarray | None = field(default=None, repr=False)
+    _place_time_s: float = 0.0
 
     def restart(self, c_xy: np.ndarray, d_m: float, time_s: float, yaw_rad: float) -> None:
         """Begin watching from here (a new goal, a new mode or after a stall recovery)."""
         self.best_m, self.best_time_s = d_m, time_s
         self._still_xy, self._still_d_m, self._still_time_s = np.array(c_xy, float), d_m, time_s
         self._turned_rad, self._last_yaw_rad = 0.0, yaw_rad
+        self._place_xy, self._place_time_s = np.array(c_xy, float), time_s
 
     def update(self, c_xy: np.ndarray, d_m: float, time_s: float, yaw_rad: float) -> None:
         """Feed one cycle's position, distance to the goal and heading."""
@@ -131,6 +138,9 @@ class ProgressWatch:
         else:
             self._turned_rad += abs(math.remainder(yaw_rad - self._last_yaw_rad, FULL_TURN_RAD))
         self._last_yaw_rad = yaw_rad
+        if math.hypot(c_xy[0] - self._place_xy[0], c_xy[1] - self._place_xy[1]) > \
+                self.confined_m:
+            self._place_xy, self._place_time_s = np.array(c_xy, float), time_s
 
     def no_progress_for_s(self, time_s: float) -> float:
         """Return how long d(C, G) has not dropped by the margin."""
@@ -146,4 +156,8 @@ class ProgressWatch:
         still = time_s - self._still_time_s
         if still > self.stall_s:
             return f'neither d(C, G) nor the position changed for {still:.1f} s'
+        confined = time_s - max(self._place_time_s, self.best_time_s)
+        if confined > self.stall_s:
+            return (f'stayed within {self.confined_m:.2f} m of one place for {confined:.1f} s '
+                    'without getting closer to the goal')
         return None

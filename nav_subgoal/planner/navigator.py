@@ -17,8 +17,9 @@ Readings (../shared/paper-notes.md) and our rules (README, "Readings"):
   closed only by the uncertainty of far returns is approached and looked at again), the goal
   inside an obstacle's expanded circle, or a lap of the followed boundary (a full turn around
   the goal back to where following began, never closer than d_min).
-- A stall (neither d(C, G) nor the position changing for ``stall_timeout_s``, or more than a
-  full turn in place) makes the robot follow the other way, or re-plan from the last OPAS.
+- A stall (neither d(C, G) nor the position changing for ``stall_timeout_s``, staying within
+  ``CONFINED_RADII`` r of one place that long without getting closer, or more than a full
+  turn in place) makes the robot follow the other way, or re-plan from the last OPAS.
   In memory mode a stall re-plans the chain; a second stall where that one was (within
   ``STALL_PLACE_RADII`` r) hands over to Alg. 3 and its stall rule for ``stall_timeout_s``.
 - The current segment is re-checked against every new scan and re-planned when unsafe.
@@ -107,6 +108,9 @@ VIEW_PROOF_CELL_RADII = 0.125   # the views' proof: cells of body / 8 (discs of 
 # target this far round from its heading, at this fraction of the subgoal tolerance.
 LOOK_ROUND_RAD = 0.75 * math.pi
 LOOK_ROUND_FRACTION = 0.5
+# Rule 6: staying within this many r of one place for stall_timeout_s without getting closer
+# to the goal is a stall (a small loop: a lap round a pillar of radius r takes 2 pi 2 r).
+CONFINED_RADII = 2.0
 # Memory mode, rule 6: a stall within this many r of where the last one re-planned the chain
 # is the same stall again (the chain leads back to it), and Alg. 3 takes over for a while.
 STALL_PLACE_RADII = 1.0
@@ -184,6 +188,7 @@ class Navigator:
         self._params = params
         self._watch.margin_m, self._watch.stall_s = (params.progress_margin_m,
                                                      params.stall_timeout_s)
+        self._watch.confined_m = CONFINED_RADII * params.effective_radius_m
         self._replan_needed = True
 
     def set_goal(self, x_m: float, y_m: float) -> None:
@@ -227,7 +232,8 @@ class Navigator:
         self._force_follow = False
         self._looked_at_ways: list[tuple[np.ndarray, float]] = []
         self._recent_subgoals: list[np.ndarray] = []
-        self._watch = ProgressWatch(p.progress_margin_m, p.stall_timeout_s)
+        self._watch = ProgressWatch(p.progress_margin_m, p.stall_timeout_s,
+                                    CONFINED_RADII * p.effective_radius_m)
         self._graph.cancel_search()
         self._chain: np.ndarray | None = None          # memory mode: S_1 .. G
         self._chain_cells = np.zeros(0, dtype=np.int64)
