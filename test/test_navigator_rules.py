@@ -134,7 +134,7 @@ def test_circling_a_small_loop_without_getting_closer_is_a_stall():
     assert watch.stalled(2.9) is None
     loop(watch, swing, 30, 32)
     assert 'within 0.50 m of one place for 3.1 s' in watch.stalled(3.1)
-    # the same loop while d(C, G) drops by the margin every 2 s is no stall
+    # the same loop while d(C, G) keeps dropping (3 cm a cycle) is no stall
     watch.restart(np.array([0.1, 0.0]), 2.0, 0.0, 0.0)
     loop(watch, lambda k: 2.0 - 0.03 * k, 1, 40)
     assert watch.stalled(3.9) is None
@@ -323,9 +323,9 @@ def run_case(family, index, strategy):
 
 def test_a_2_2_r_corridor_is_entered_by_an_exit_midway_across_its_mouth():
     # Our narrow-gap exit: the exit of the mouth's corner lay epsilon outside its circle, and so
-    # 0.2 mm inside the far wall's circles (the corridor leaves 2 cm over 2 r): every Step 3 and
-    # 8 found the other wall in the way, and following went back and forth at the mouth until
-    # the time limit. The exit now lies midway across the free band.
+    # 0.2 mm inside the far wall's circles (the corridor leaves 2.6 cm over 2 r, less its walls'
+    # u_i): every Step 3 and 8 found the other wall in the way, and following went back and
+    # forth at the mouth until the time limit. The exit now lies midway across the free band.
     result = run_case('corridor', 8, 'left')
     assert result.outcome == 'reached' and result.contacts == 0, result.summary_line()
 
