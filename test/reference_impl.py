@@ -331,12 +331,11 @@ def ref_gap_margin(opf, tx, ty, nx, ny, eps, steps=16):
         opf.cells = (eps, size, cells)
     _, size, cells = opf.cells
     ix, iy = math.floor(ex / size), math.floor(ey / size)
-    near = {j: math.hypot(ex - opf.xs[j], ey - opf.ys[j]) - opf.expanded(j)
-            for dx in (-1, 0, 1) for dy in (-1, 0, 1)
-            for j in cells.get((ix + dx, iy + dy), ())}
-    near = [j for j, clearance in near.items() if clearance < eps - 1e-6]
-    if not near or min(math.hypot(ex - opf.xs[j], ey - opf.ys[j]) - opf.expanded(j)
-                       for j in near) >= 0.0:
+    clearances = {j: math.hypot(ex - opf.xs[j], ey - opf.ys[j]) - opf.expanded(j)
+                  for dx in (-1, 0, 1) for dy in (-1, 0, 1)
+                  for j in cells.get((ix + dx, iy + dy), ())}
+    near = [j for j, clearance in clearances.items() if clearance < eps - 1e-6]
+    if not near or min(clearances[j] for j in near) >= 0.0:
         return eps
     best_t, best = None, -math.inf
     for k in range(1, steps + 1):
