@@ -225,7 +225,6 @@ def slot_field(band_m):
     lower[-1], upper[0] = (1.0, -half), (1.0, half)       # the slot's edges exactly
     opf = opf_from_points(lower + upper, 0.0, center_xy=(0.0, 0.3))
     obf = build_boundary_field(opf, P)
-    assert obf.count == 2
     return opf, obf, int(obf.labels[len(lower)])           # the upper wall
 
 
@@ -238,6 +237,7 @@ def clearances(opf, obf, k, exit_xy):
 def test_an_exit_in_a_gap_narrower_than_the_margin_lies_midway_across_its_free_band():
     eps, c = P.exit_margin_m, np.array([0.0, 0.3])
     opf, obf, upper = slot_field(0.2 * eps)
+    assert obf.count == 2
     edge = opf.points_xy[obf.labels == upper][0]         # the slot's upper edge
     right = boundary_exits(opf, obf, P, c, upper)[1]
     assert np.allclose(opf.points_xy[right.obstacle_index], edge)
@@ -261,13 +261,7 @@ def test_an_exit_keeps_the_paper_margin_where_it_is_free_and_in_a_closed_gap():
     # wider than 2 epsilon; narrower, but the paper's exit clear of the far side (the lane
     # slants); narrower than 2 r: no free band
     for band in (2.5 * eps, 0.5 * eps, -0.01):
-        r = P.effective_radius_m
-        half = r + 0.5 * band
-        pts = [(1.0, y) for y in np.arange(-1.0, -half + 1e-9, 0.005)] + \
-            [(1.0, -half), (1.0, half)] + [(1.0, y) for y in np.arange(half + 0.005, 1.0, 0.005)]
-        opf = opf_from_points(pts, 0.0, center_xy=(0.0, 0.3))
-        obf = build_boundary_field(opf, P)
-        k = int(obf.labels[np.argmin(np.hypot(*(opf.points_xy - (1.0, half)).T))])
+        opf, obf, k = slot_field(band)
         right = boundary_exits(opf, obf, P, c, k)[1]
         own = np.hypot(*(right.exit_xy - opf.points_xy[right.obstacle_index])) - \
             opf.expanded_radius_m(P)[right.obstacle_index]

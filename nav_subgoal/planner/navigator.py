@@ -1078,9 +1078,14 @@ class Navigator:
 
 def _without_uncertainty(opf: ObstaclePointField,
                          params: PlannerParams) -> tuple[ObstaclePointField, BoundaryField]:
-    """Return the same points with every u_i = 0, and their boundaries (rule 4's view)."""
-    exact = replace(opf, uncertainty_m=np.zeros_like(opf.uncertainty_m), _derived={})
-    return exact, build_boundary_field(exact, params)
+    """Return the same points with every u_i = 0, and their boundaries (rule 4's view).
+
+    Built once per field: a following cycle asks for it in Step 4(b) and again in Step 3.
+    """
+    def compute():
+        exact = replace(opf, uncertainty_m=np.zeros_like(opf.uncertainty_m), _derived={})
+        return exact, build_boundary_field(exact, params)
+    return opf.derived(('without_uncertainty', params.rho_m), compute)
 
 
 def _farthest_along(is_safe: Callable[[np.ndarray, np.ndarray], bool], c: np.ndarray,
