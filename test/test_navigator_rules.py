@@ -13,7 +13,8 @@ from scenes import cast, drive, opf_from_points, polyline
 
 from nav_subgoal.bench.suite import case_laser, case_params
 from nav_subgoal.bench.worlds import FAMILIES, generate_case
-from nav_subgoal.planner.episode import FollowingEpisode, FULL_TURN_RAD, ProgressWatch
+from nav_subgoal.planner.episode import (FollowingEpisode, FULL_TURN_RAD, ProgressWatch,
+                                         VisitedPlaces)
 from nav_subgoal.planner.exits import LEFT
 from nav_subgoal.planner.navigator import Navigator, VERDICT_SCANS
 from nav_subgoal.planner.params import PlannerParams
@@ -337,6 +338,48 @@ def test_following_looks_closer_along_a_2_2_r_corridor_its_far_returns_close(ind
     # back out (timeouts). With u = 0, Step 3 goes along the corridor: the robot drives along
     # it as far as is safe and looks again.
     result = run_case('corridor', index, 'right')
+    assert result.outcome == 'reached' and result.contacts == 0, result.summary_line()
+
+
+
+def test_a_way_is_approached_again_only_from_nearer_than_the_robot_has_been_to_it():
+    # Rule 4's bound on looking closer: the places the robot has been count as looks. Before,
+    # only the places a look was asked from counted, so the robot could follow back out of a
+    # deep U and approach the same way again, for ever, or turn back along a spiral's corridor
+    # to look at a wall it had just passed.
+    p = PlannerParams()
+    key = np.array([5.0, 0.0])
+    nav = Navigator(p)
+    assert nav._closer_look(key, 2.4, 1.0)              # the first look: approach to 1 m
+    nav._visited.add(np.array([4.0, 0.0]))              # the approach got there
+    assert not nav._closer_look(key + 0.05, 2.5, 1.02)  # from 2.5 m again: no second approach
+    assert nav._closer_look(key, 1.0, 0.5)              # a nearer look is still granted
+    interrupted = Navigator(p)
+    assert interrupted._closer_look(key, 2.4, 1.0)
+    interrupted._visited.add(np.array([3.4, 0.0]))      # stopped 1.6 m away
+    assert interrupted._closer_look(key, 2.5, 1.02)     # so it may be approached again
+    passed = Navigator(p)
+    passed._visited.add(np.array([5.0, -0.2]))          # it went by 0.2 m from the way
+    assert not passed._closer_look(key, 2.0, 0.5)       # before it ever looked at it
+
+
+def test_the_places_visited_are_thinned_to_the_progress_margin():
+    places = VisitedPlaces(0.05)
+    assert places.nearest_m(np.zeros(2)) == math.inf
+    for x in np.arange(0.0, 2.0, 0.01):                 # 1 cm steps along x
+        places.add(np.array([x, 0.0]))
+    kept = places._xy[:places._count, 0]
+    assert np.all(np.diff(kept) >= 0.05 - 1e-9) and np.all(np.diff(kept) <= 0.06 + 1e-9)
+    assert places.nearest_m(np.array([1.0, 0.3])) == pytest.approx(0.3, abs=0.005)
+    assert places.nearest_m(np.array([3.0, 0.0])) == pytest.approx(3.0 - kept[-1])
+
+
+@pytest.mark.parametrize('strategy', STRATEGIES)
+def test_a_deep_u_is_not_approached_again_after_following_back_out(strategy):
+    # Bench stress 2 (a deep U across the way): inside the U the way past its end looks
+    # closed only by far returns' u_i. The robot approached it, followed back to the U's
+    # mouth, and, without the record above, approached it again until the time limit.
+    result = run_case('stress', 2, strategy)
     assert result.outcome == 'reached' and result.contacts == 0, result.summary_line()
 
 

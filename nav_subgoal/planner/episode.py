@@ -13,6 +13,8 @@ one control cycle at a time:
   time) and whether the robot stalls (neither d(C, G) nor its position changes for a bounded
   time, it stays near one place that long without getting closer to the goal, or it turns
   in place through more than a full turn).
+- :class:`VisitedPlaces`: where the robot has been in the run, thinned; rule 4 approaches a
+  way to look at it again only from nearer than the robot has been to it.
 """
 from __future__ import annotations
 
@@ -161,3 +163,30 @@ class ProgressWatch:
             return (f'stayed within {self.confined_m:.2f} m of one place for {confined:.1f} s '
                     'without getting closer to the goal')
         return None
+
+
+class VisitedPlaces:
+    """The robot's positions in a run, one per ``spacing_m`` of travel (rule 4's record).
+
+    ``nearest_m`` overestimates the true nearest distance by at most ``spacing_m`` / 2.
+    """
+
+    def __init__(self, spacing_m: float):
+        self._spacing_m = float(spacing_m)
+        self._xy = np.zeros((64, 2))
+        self._count = 0
+
+    def add(self, c_xy: np.ndarray) -> None:
+        """Record C when it is at least the spacing from the last place recorded."""
+        if self._count and math.hypot(*(c_xy - self._xy[self._count - 1])) < self._spacing_m:
+            return
+        if self._count == len(self._xy):
+            self._xy = np.vstack((self._xy, np.zeros_like(self._xy)))
+        self._xy[self._count] = c_xy
+        self._count += 1
+
+    def nearest_m(self, xy: np.ndarray) -> float:
+        """Return the distance from xy to the nearest place recorded (inf before any)."""
+        if not self._count:
+            return math.inf
+        return float(np.min(np.hypot(*(self._xy[:self._count] - xy).T)))

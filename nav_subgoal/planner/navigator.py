@@ -45,7 +45,7 @@ import numpy as np
 
 from nav_subgoal.planner.boundaries import BoundaryField, build_boundary_field
 from nav_subgoal.planner.controller import limit, STOP, stopping_distance_m, track_segment
-from nav_subgoal.planner.episode import FollowingEpisode, ProgressWatch
+from nav_subgoal.planner.episode import FollowingEpisode, ProgressWatch, VisitedPlaces
 from nav_subgoal.planner.exits import boundary_exits, LEFT, RIGHT
 from nav_subgoal.planner.obstacle_memory import MemoryUpdate, ObstacleMemory
 from nav_subgoal.planner.obstacle_points import (
@@ -231,6 +231,7 @@ class Navigator:
         self._held_side: int | None = None
         self._force_follow = False
         self._looked_at_ways: list[tuple[np.ndarray, float]] = []
+        self._visited = VisitedPlaces(p.progress_margin_m)
         self._recent_subgoals: list[np.ndarray] = []
         self._watch = ProgressWatch(p.progress_margin_m, p.stall_timeout_s,
                                     CONFINED_RADII * p.effective_radius_m)
@@ -301,6 +302,7 @@ class Navigator:
             build_boundary_field(opf, p)
         c, g = opf.center_xy, self._goal          # C is base_link's position, as pose.xy
         self._yaw_rad = pose.yaw_rad
+        self._visited.add(c)
         d = math.hypot(g[0] - c[0], g[1] - c[1])
         if d <= p.goal_tolerance_m:                                   # Alg. 3 Step 1(a)
             return self._finish(Mode.GOAL_REACHED, 'goal reached', opf, obf, d)
@@ -974,17 +976,20 @@ class Navigator:
 
         ``seen_m`` is the distance it is seen from now, ``target_m`` the distance an approach
         would see it from. Return True only if that is nearer, by progress_margin_m, than every
-        look at the same way so far: each way is approached while that makes progress, so
-        looking closer cannot go on for ever (each run keeps its own record).
+        look at the same way so far and than the robot has been to it in this run (the places
+        visited, ``VisitedPlaces``: an approach that got there, or a pass by it, was a look
+        from there). Each way is approached while that makes progress, so looking closer
+        cannot go on for ever (each run keeps its own record).
         """
         p = self._params
-        for k, (xy, best) in enumerate(self._looked_at_ways):
+        best = min(seen_m, self._visited.nearest_m(key))
+        for k, (xy, looked_m) in enumerate(self._looked_at_ways):
             if float(np.hypot(*(key - xy))) < p.rho_m:
-                best = min(best, seen_m)
+                best = min(best, looked_m)
                 self._looked_at_ways[k] = (xy, best)
                 return target_m < best - p.progress_margin_m
-        self._looked_at_ways.append((key, seen_m))
-        return target_m < seen_m - p.progress_margin_m
+        self._looked_at_ways.append((key, best))
+        return target_m < best - p.progress_margin_m
 
     def _set_plan(self, opf: ObstaclePointField, obf: BoundaryField, c: np.ndarray, pairs,
                   chosen: SubgoalPair) -> _Plan:
