@@ -59,7 +59,9 @@ def test_shipped_bags_replay_to_the_goal(name):
     longer the current planner's, bit for bit.
     """
     summary = replay(BAGS / name)
-    assert summary.scans_rejected == 0 and summary.scans_processed > 200
+    scans = sum(1 for _ in read_messages(BAGS / name, ['/scan'], decode=False))
+    assert scans > 100                                    # a whole run, not a few scans
+    assert summary.scans_rejected == 0 and summary.scans_processed == scans
     assert summary.final_mode == 'goal_reached'
     assert abs(summary.commands - len(commands(BAGS / name))) <= 5
 

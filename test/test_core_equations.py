@@ -11,7 +11,7 @@ from nav_subgoal.planner.obstacle_points import (ScanError, build_obstacle_point
                                          uncertainty)
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import (hit_obstacle, lane_distances, match_boundary,
-                                segment_is_safe, unsafe_mask)
+                                path_is_safe, segment_is_safe, unsafe_mask)
 from nav_subgoal.planner.types import LaserScan, Pose2D
 
 P = PlannerParams(body_radius_m=0.10, safety_clearance_m=0.03)  # r = 0.13, rho = 0.26
@@ -209,6 +209,26 @@ def test_path_safety_for_a_boundary_set_is_safety_for_each_point_in_it():
     assert not segment_is_safe(opf, P, np.zeros(2), np.array([2.0, 0.0]))
     assert segment_is_safe(opf, P, np.zeros(2), np.array([2.0, 0.0]),
                            subset=np.array([False, True]))
+
+
+
+def test_a_bent_path_is_safe_only_if_each_of_its_pieces_is():
+    # Rule 7 checks a turn while driving along its predicted path: Sec. 3's lane, piece by
+    # piece. The path bends at (1, 0) toward (1, 1); r + u = 0.15.
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    at = opf_from_points([(1.0 + math.sqrt(0.5) * 0.15, -math.sqrt(0.5) * 0.15)], 0.02)
+    assert path_is_safe(at, P, path)                      # 0.15 from the elbow: on the edge
+    assert not path_is_safe(at, P, path, margin_m=0.001)  # the margin widens the lane
+    # 0.14 from the second piece only: the straight [C S] of the first piece is safe for it
+    inner = opf_from_points([(1.14, 0.6)], 0.02)
+    assert segment_is_safe(inner, P, path[0], path[1])
+    assert not path_is_safe(inner, P, path)
+    # inside the bend's corner, 0.16 from both pieces: safe, as each lane says
+    corner = opf_from_points([(0.84, 0.16)], 0.02)
+    assert path_is_safe(corner, P, path) == (segment_is_safe(corner, P, path[0], path[1]) and
+                                             segment_is_safe(corner, P, path[1], path[2]))
+    assert path_is_safe(corner, P, path)
+    assert path_is_safe(opf_from_points([(5.0, 5.0)], 0.0), P, path[:1])   # a path of one pose
 
 
 # -- eq. 7-9: first hit and match ------------------------------------------------------------

@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 import pytest
-from scenes import box, cast, clearance, drive, integrate, polyline
+from scenes import box, cast, clearance, drive, integrate, opf_from_points, polyline
 
 from nav_subgoal.planner.navigator import BLIND_REASON, Navigator, VERDICT_SCANS
 from nav_subgoal.planner.obstacle_points import ScanError
@@ -433,6 +433,61 @@ def test_drives_while_turning_only_as_far_as_the_lanes_slack_allows():
     wide = track_segment(Pose2D(0.0, 0.0, 0.2), start, target, p, moving, 0.1,
                          lateral_slack_m=1.0)
     assert wide.linear_mps == pytest.approx(p.max_linear_speed_mps)
+
+
+
+def test_a_turn_while_driving_takes_the_fastest_speed_whose_predicted_path_is_safe():
+    # Rule 7: with no slack in the lane, the robot still drives while it turns if the path
+    # the same law predicts (top speed first, then half, then a quarter) is safe.
+    from nav_subgoal.planner.controller import predict_path, track_segment, TURN_SPEED_SHARES
+    from nav_subgoal.planner.safety import path_is_safe
+    p = PlannerParams()
+    v_max = p.max_linear_speed_mps
+    moving = VelocityCommand(v_max, 0.0)
+    start, target, pose = np.zeros(2), np.array([2.0, 0.0]), Pose2D(0.0, 0.0, 0.5)
+    assert TURN_SPEED_SHARES[:2] == (1.0, 0.5)
+
+    def turn(check):
+        return track_segment(pose, start, target, p, moving, 0.1, lateral_slack_m=0.0,
+                             path_is_safe=check)
+    assert turn(lambda path, margin: True).linear_mps == pytest.approx(v_max)
+    blocked = turn(lambda path, margin: False)
+    assert blocked.linear_mps == 0.0 and blocked.angular_radps < 0.0
+    # The first predicted step is the command issued now, for one control period.
+    cmd = turn(lambda path, margin: True)
+    path, sagitta = predict_path(pose, start, target, p, moving, 0.1, v_max)
+    heading = pose.yaw_rad + 0.5 * cmd.angular_radps * 0.1
+    np.testing.assert_allclose(path[1], 0.1 * cmd.linear_mps * np.array(
+        [math.cos(heading), math.sin(heading)]), atol=1e-12)
+    assert 0.0 < sagitta < 1e-3
+    assert abs(path[-1, 1]) < 0.02 and path[-1, 0] > 1.0      # back on the lane, 3 s ahead
+    # A point just inside r + u of the top-speed path's bulge (left of [C S]) but clear of
+    # the half-speed path: the robot takes half speed.
+    peak = path[np.argmax(path[:, 1])]
+    u = 0.02
+    point = opf_from_points([(peak[0], peak[1] + p.effective_radius_m + u - 0.005)], u)
+    half, half_sagitta = predict_path(pose, start, target, p, moving, 0.1, 0.5 * v_max)
+    assert not path_is_safe(point, p, path, sagitta)
+    assert path_is_safe(point, p, half, half_sagitta)
+    chosen = turn(lambda path, margin: path_is_safe(point, p, path, margin))
+    assert chosen.linear_mps == pytest.approx(0.5 * v_max)
+
+
+
+def test_rounds_the_corners_of_a_box_at_speed_where_the_arc_is_safe():
+    # Rule 7 closed loop: round a box between start and goal, the robot turns at each exit
+    # while it drives. With the lane's slack alone (2 cm at an exit) it slowed to 1 cm/s at
+    # both corners and turned almost in place.
+    walls = np.concatenate([box(1.5, -0.6, 2.5, 0.4), box(-1.0, -2.0, 5.0, 2.0)])
+    p = PlannerParams(strategy='closer')
+    nav = Navigator(p)
+    nav.set_goal(4.0, 0.0)
+    run = drive(nav, walls, Pose2D(), max_steps=400, beams=720)
+    assert run['final'] is Mode.GOAL_REACHED
+    assert run['min_clearance'] >= p.effective_radius_m
+    speeds = np.hypot(*np.diff(run['path'], axis=0).T) / 0.1
+    cruising = speeds[int(np.argmax(speeds >= 0.99 * p.max_linear_speed_mps)):-10]
+    assert cruising.size > 50 and cruising.min() >= 0.5 * p.max_linear_speed_mps
 
 
 def test_passes_a_subgoal_at_speed_only_when_told_the_lane_beyond_it_is_safe():

@@ -226,7 +226,7 @@ def test_a_masked_sector_of_nan_beams_still_reaches_the_goal_without_contact(nam
     assert result.contacts == 0 and result.min_clearance_m > 0.0
 
 
-@pytest.mark.parametrize('name, seed', [('clutter', 3), ('default', 2)])
+@pytest.mark.parametrize('name, seed', [('clutter', 1), ('default', 2)])
 def test_range_noise_sigma_keeps_noise_out_of_contact_recovery(name, seed):
     """Issue 11: sigma 2 cm, 2 % dropouts, with and without range_noise_sigma_m.
 

@@ -3,22 +3,26 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data:
     nav_subgoal.planner.params: '{"body_radius_m": 0.1, "exit_clearance_m": 0.02,
-      "extra_range_uncertainty_m": 0.0, "goal_tolerance_m": 0.05, "heading_tolerance_rad":
-      0.05, "laser_x_m": 0.0, "laser_y_m": 0.0, "laser_yaw_rad": 0.0, "max_angular_accel_radps2":
-      4.0, "max_angular_speed_radps": 1.5, "max_linear_accel_mps2": 1.0, "max_linear_speed_mps":
-      0.4, "max_reversals": 2, "progress_margin_m": 0.05, "progress_timeout_s": 10.0,
-      "rho_factor": 2.0, "safety_clearance_m": 0.03, "scan_memory_s": 10.0, "side_hysteresis_m":
-      0.2, "stall_timeout_s": 15.0, "strategy": "left", "subgoal_tolerance_m": 0.03}'
+      "goal_tolerance_m": 0.05, "heading_tolerance_rad": 0.05, "laser_x_m": 0.0, "laser_y_m":
+      0.0, "laser_yaw_rad": 0.0, "max_angular_accel_radps2": 4.0, "max_angular_speed_radps":
+      1.5, "max_linear_accel_mps2": 1.0, "max_linear_speed_mps": 0.4, "max_reversals":
+      2, "memory": false, "memory_corner_step_rad": 0.35, "memory_edge_max_m": 8.0,
+      "memory_max_points": 200000, "memory_radius_m": 50.0, "memory_replan_s": 2.0,
+      "memory_search_steps": 400, "memory_spacing_factor": 0.125, "progress_margin_m":
+      0.05, "progress_timeout_s": 10.0, "range_noise_sigma_m": 0.0, "rho_factor":
+      2.0, "safety_clearance_m": 0.03, "scan_memory_s": 10.0, "side_hysteresis_m":
+      0.2, "speckle_filter": false, "stall_timeout_s": 15.0, "strategy": "left", "subgoal_tolerance_m":
+      0.03}'
   duration:
-    nanoseconds: 20901000000
+    nanoseconds: 19301000000
   files:
   - duration:
-      nanoseconds: 20901000000
-    message_count: 884
+      nanoseconds: 19301000000
+    message_count: 817
     path: default_world_0.mcap
     starting_time:
       nanoseconds_since_epoch: 0
-  message_count: 884
+  message_count: 817
   relative_file_paths:
   - default_world_0.mcap
   ros_distro: jazzy
@@ -26,7 +30,7 @@ rosbag2_bagfile_information:
     nanoseconds_since_epoch: 0
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 210
+  - message_count: 194
     topic_metadata:
       name: /scan
       offered_qos_profiles:
@@ -48,7 +52,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: sensor_msgs/msg/LaserScan
       type_description_hash: RIHS01_64c191398013af96509d518dac71d5164f9382553fce5c1f8cca5be7924bd828
-  - message_count: 210
+  - message_count: 194
     topic_metadata:
       name: /odom
       offered_qos_profiles:
@@ -70,7 +74,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: nav_msgs/msg/Odometry
       type_description_hash: RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
-  - message_count: 210
+  - message_count: 194
     topic_metadata:
       name: /cmd_vel
       offered_qos_profiles:
@@ -114,7 +118,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 210
+  - message_count: 194
     topic_metadata:
       name: /planner_node/status
       offered_qos_profiles:
@@ -136,7 +140,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: std_msgs/msg/String
       type_description_hash: RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
-  - message_count: 42
+  - message_count: 39
     topic_metadata:
       name: /planner_node/markers
       offered_qos_profiles:

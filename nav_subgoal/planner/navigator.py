@@ -61,6 +61,7 @@ from nav_subgoal.planner.safety import (
     lane_distances,
     lane_slack_m,
     match_boundary,
+    path_is_safe,
     segment_is_safe,
 )
 from nav_subgoal.planner.scan_memory import ScanMemory
@@ -366,7 +367,9 @@ class Navigator:
                                                                HEADING_VIEW_MARGIN_RAD),
                                 lateral_slack_m=lane_slack_m(
                                     opf, p, c, plan.subgoal_xy),
-                                brake_at_target=self._brake_at(opf, c, plan.subgoal_xy))
+                                brake_at_target=self._brake_at(opf, c, plan.subgoal_xy),
+                                path_is_safe=lambda path, margin: path_is_safe(
+                                    opf, p, path, margin))
         return self._output(command, opf, obf, d, replanned)
 
     # -- memory mode (issue 12) -----------------------------------------------------------
@@ -463,7 +466,9 @@ class Navigator:
         command = track_segment(pose, self._plan.start_xy, s, p, self._command, dt_s,
                                 may_drive=seen and opf.in_view(pose.yaw_rad,
                                                                HEADING_VIEW_MARGIN_RAD),
-                                lateral_slack_m=slack, brake_at_target=brake)
+                                lateral_slack_m=slack, brake_at_target=brake,
+                                path_is_safe=lambda path, margin: path_is_safe(
+                                    opf, p, path, margin) and path_is_safe(near, p, path, margin))
         return self._output(command, opf, obf, d, replanned)
 
     def _search_chain(self, c: np.ndarray, opf: ObstaclePointField) -> ChainPlan | None:

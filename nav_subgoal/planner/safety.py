@@ -144,3 +144,35 @@ def match_boundary(opf: ObstaclePointField, obf: BoundaryField, params: PlannerP
     slack = d - (params.rho_m + opf.uncertainty_m + point_uncertainty_m)
     k = int(np.argmin(np.where(slack <= 0.0, d, np.inf)))
     return int(obf.labels[k]) if slack[k] <= 0.0 else None
+
+
+def path_is_safe(opf: ObstaclePointField, params: PlannerParams, path_xy: np.ndarray,
+                 margin_m: float = 0.0) -> bool:
+    """Return True if the disc swept along the polyline path_xy is safe for every point.
+
+    Sec. 3's lane for a bent path (rule 7, a turn while driving): every O_i keeps at least
+    r + u_i + margin_m from each of the polyline's pieces (a lane's edge, as in
+    ``segment_is_safe``, is not in it). Only the points within reach of the path are compared.
+    """
+    path_xy = np.asarray(path_xy, dtype=float).reshape(-1, 2)
+    if opf.size == 0 or path_xy.shape[0] == 0:
+        return True
+    radius = opf.expanded_radius_m(params) + margin_m
+    reach = float(np.max(radius))
+    lo, hi = path_xy.min(axis=0) - reach, path_xy.max(axis=0) + reach
+    pts = opf.points_xy
+    near = np.flatnonzero(np.all((pts >= lo) & (pts <= hi), axis=1))
+    if near.size == 0:
+        return True
+    a = path_xy[:-1] if path_xy.shape[0] > 1 else path_xy
+    b = path_xy[1:] if path_xy.shape[0] > 1 else path_xy
+    ab = b - a                                                    # (K, 2)
+    ap = pts[near, None, :] - a[None, :, :]                        # (M, K, 2)
+    length2 = np.einsum('kd,kd->k', ab, ab)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        t = np.clip(np.einsum('mkd,kd->mk', ap, ab) / length2, 0.0, 1.0)
+    t = np.where(length2 > 0.0, t, 0.0)
+    gap = ap - t[:, :, None] * ab[None, :, :]
+    d2 = np.einsum('mkd,mkd->mk', gap, gap).min(axis=1)
+    limit = np.maximum(radius[near] - LANE_TOLERANCE_M, 0.0)
+    return bool(np.all(d2 >= limit * limit))
