@@ -372,6 +372,12 @@ def test_the_places_visited_are_thinned_to_the_progress_margin():
     assert np.all(np.diff(kept) >= 0.05 - 1e-9) and np.all(np.diff(kept) <= 0.06 + 1e-9)
     assert places.nearest_m(np.array([1.0, 0.3])) == pytest.approx(0.3, abs=0.005)
     assert places.nearest_m(np.array([3.0, 0.0])) == pytest.approx(3.0 - kept[-1])
+    bounded = VisitedPlaces(0.05, max_places=8)         # a long run: the record stays bounded
+    for x in np.arange(0.0, 10.0, 0.05):
+        bounded.add(np.array([x, 0.0]))
+    assert bounded._count <= 8 and bounded.spacing_m > 0.05
+    for x in np.arange(0.0, 10.0, 0.05):                # every place passed is still near one
+        assert bounded.nearest_m(np.array([x, 0.0])) <= bounded.spacing_m + 1e-9
 
 
 @pytest.mark.parametrize('strategy', STRATEGIES)

@@ -86,8 +86,8 @@ def track_segment(pose: Pose2D, start_xy: np.ndarray, target_xy: np.ndarray,
                 if path_is_safe(path_xy, sagitta_m):
                     turn_speed = speed
                     break
-    return _steer(pose, start_xy, target_xy, params, previous, dt_s,
-                  turn_speed if may_drive else 0.0, may_drive, brake_at_target)
+    return _steer(pose, start_xy, target_xy, params, previous, dt_s, turn_speed, may_drive,
+                  brake_at_target)
 
 
 def _steer(pose: Pose2D, start_xy: np.ndarray, target_xy: np.ndarray, params: PlannerParams,

@@ -165,23 +165,39 @@ class ProgressWatch:
         return None
 
 
+MAX_VISITED_PLACES = 65536   # rule 4's record of places: at most this many (1 MB)
+
+
 class VisitedPlaces:
     """The robot's positions in a run, one per ``spacing_m`` of travel (rule 4's record).
 
-    ``nearest_m`` overestimates the true nearest distance by at most ``spacing_m`` / 2.
+    ``nearest_m`` overestimates the true nearest distance by at most ``spacing_m`` / 2. At
+    ``max_places`` every second place is dropped and the spacing doubles, so the record stays
+    bounded over a run of any length (about 3 km at 5 cm before the first doubling).
     """
 
-    def __init__(self, spacing_m: float):
+    def __init__(self, spacing_m: float, max_places: int = MAX_VISITED_PLACES):
         self._spacing_m = float(spacing_m)
-        self._xy = np.zeros((64, 2))
+        self._xy = np.zeros((min(64, max_places), 2))
         self._count = 0
+        self._max = int(max_places)
+
+    @property
+    def spacing_m(self) -> float:
+        return self._spacing_m
 
     def add(self, c_xy: np.ndarray) -> None:
         """Record C when it is at least the spacing from the last place recorded."""
         if self._count and math.hypot(*(c_xy - self._xy[self._count - 1])) < self._spacing_m:
             return
-        if self._count == len(self._xy):
-            self._xy = np.vstack((self._xy, np.zeros_like(self._xy)))
+        if self._count == self._max:
+            kept = self._xy[:self._count:2].copy()
+            self._count = len(kept)
+            self._xy[:self._count] = kept
+            self._spacing_m *= 2.0
+        elif self._count == len(self._xy):
+            grow = min(len(self._xy), self._max - self._count)
+            self._xy = np.vstack((self._xy, np.zeros((grow, 2))))
         self._xy[self._count] = c_xy
         self._count += 1
 
