@@ -359,19 +359,21 @@ def test_range_noise_a_return_inside_r_by_less_than_the_noise_is_no_contact():
 
     With sigma = 1 cm, a wall 0.115 m from C (inside r = 0.13, outside r - 3 sigma = 0.10) is
     no contact; its circles pass through C, so the robot drives on but never toward it. Without
-    noise the same wall is a contact (recovery).
+    noise the same wall is a contact (recovery). Rule 9 off: each reading has its full 3 sigma
+    (averaged, the wall is known better and is a contact: test_range_average.py).
     """
     wall = polyline((-1.0, 0.115), (1.0, 0.115))
     paper = Navigator(PlannerParams())
     paper.set_goal(3.0, 0.0)
     assert paper.step(cast(Pose2D(), wall), Pose2D(), 0.1).mode is Mode.CONTACT
-    nav = Navigator(PlannerParams(range_noise_sigma_m=0.01))
+    single = PlannerParams(range_noise_sigma_m=0.01, range_average_s=0.0)
+    nav = Navigator(single)
     nav.set_goal(3.0, 0.0)
     r = drive(nav, wall, Pose2D(), max_steps=600)
     assert r['final'] is Mode.GOAL_REACHED and not r['contact']
     assert np.all(np.diff(np.abs(r['path'][:40, 1] - 0.115)) >= -1e-9)  # never toward the wall
     closer = polyline((-1.0, 0.095), (1.0, 0.095))     # inside r - 3 sigma: a contact
-    nav = Navigator(PlannerParams(range_noise_sigma_m=0.01))
+    nav = Navigator(single)
     nav.set_goal(3.0, 0.0)
     assert nav.step(cast(Pose2D(), closer), Pose2D(), 0.1).mode is Mode.CONTACT
 

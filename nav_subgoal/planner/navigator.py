@@ -54,6 +54,7 @@ from nav_subgoal.planner.obstacle_points import (
     ObstaclePointField,
 )
 from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.range_average import RangeAverager
 from nav_subgoal.planner.safety import (
     blocking_boundary,
     hit_obstacle,
@@ -153,6 +154,7 @@ class Navigator:
         self._params = params
         self._goal: np.ndarray | None = None
         self._memory = ScanMemory()
+        self._averager = RangeAverager()                 # rule 9 (with range noise)
         self._remembered = ObstacleMemory(params)
         self._graph = SubgoalGraph(self._remembered, params)
         self._clock_s = 0.0
@@ -297,8 +299,10 @@ class Navigator:
                 pose: Pose2D, dt_s: float, update: MemoryUpdate | None) -> NavigatorOutput:
         """Alg. 3 on one scan's fields (the scan memory fills a partial scan's blind sector)."""
         p = self._params
-        # The short scan memory fills a partial scan's blind sector; memory mode remembers all.
-        opf = scan_opf if p.memory else self._memory.merge(scan_opf, self._clock_s, p)
+        # Rule 9 averages each beam's readings (range noise); the short scan memory fills a
+        # partial scan's blind sector; memory mode remembers all.
+        opf = scan_opf if p.memory else self._memory.merge(
+            self._averager.average(scan_opf, self._clock_s, p), self._clock_s, p)
         obf = scan_obf if scan_obf is not None and opf is scan_opf else \
             build_boundary_field(opf, p)
         c, g = opf.center_xy, self._goal          # C is base_link's position, as pose.xy

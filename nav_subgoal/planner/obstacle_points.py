@@ -69,6 +69,9 @@ class ObstaclePointField:
     unknown_count: int = 0      # REP 117 invalid readings: NaN, or finite below range_min
     remembered_count: int = 0   # points from the scan memory, appended after the scan's own
     blind_beams: np.ndarray | None = None  # (beam_count,) ccw: in a run of invalid beams (or None)
+    # (N,) each point's noise term k sigma (eq. 2 extended), smaller where rule 9 averaged
+    # readings; None: params.range_noise_margin_m for every point.
+    noise_margin_m: np.ndarray | None = None
     # Arrays derived from the fields above (lane radii, O_i - C, tangents), computed once per
     # field by whoever needs them first; read and filled only through derived().
     _derived: dict = field(default_factory=dict, compare=False, repr=False)
@@ -89,6 +92,12 @@ class ObstaclePointField:
         if value is None:
             value = self._derived[key] = compute()
         return value
+
+    def noise_margins_m(self, params: PlannerParams) -> np.ndarray:
+        """Return every point's noise term: ``noise_margin_m``, or k sigma where that is None."""
+        if self.noise_margin_m is not None:
+            return self.noise_margin_m
+        return np.full(self.size, params.range_noise_margin_m)
 
     def expanded_radius_m(self, params: PlannerParams) -> np.ndarray:
         """Return r + u_i for every point: the radius of its lane (Sec. 3)."""
@@ -135,7 +144,7 @@ class ObstaclePointField:
 
 
 def uncertainty(range_m: np.ndarray, distance_m: np.ndarray, delta_rad: float,
-                params: PlannerParams) -> np.ndarray:
+                params: PlannerParams, noise_m: np.ndarray | None = None) -> np.ndarray:
     """Eq. 2 extended: u_i = min(r_i * delta + k sigma, |C O_i| - r), at least c - r.
 
     r_i * delta is the paper's term (where a return may lie between two beams); k sigma
@@ -144,11 +153,20 @@ def uncertainty(range_m: np.ndarray, distance_m: np.ndarray, delta_rad: float,
     noise the floor c - r is 0 (c = r: a point closer than r to C gives 0, contact, never a
     negative radius); with noise, c is ``params.contact_radius_m`` and a point between c and r
     gets u_i = |C O_i| - r < 0, its circle through C, so that noise inside the safety
-    clearance does not stop the robot from moving away.
+    clearance does not stop the robot from moving away. ``noise_m``: each point's own noise
+    term (rule 9's averaged readings) in place of k sigma, with its own c.
     """
     r = params.effective_radius_m
-    return uncertainty_from_term(range_m * delta_rad + params.range_noise_margin_m, distance_m,
-                                 r, params.contact_radius_m - r)
+    if noise_m is None:
+        return uncertainty_from_term(range_m * delta_rad + params.range_noise_margin_m,
+                                     distance_m, r, params.contact_radius_m - r)
+    return uncertainty_from_term(range_m * delta_rad + noise_m, distance_m, r,
+                                 contact_radii_m(noise_m, params) - r)
+
+
+def contact_radii_m(noise_m: np.ndarray, params: PlannerParams) -> np.ndarray:
+    """Return ``params.contact_radius_m`` for each point's own noise term: r - noise, >= body."""
+    return np.maximum(params.effective_radius_m - noise_m, params.body_radius_m)
 
 
 def uncertainty_from_term(first_term_m: np.ndarray, distance_m: np.ndarray, radius_m: float,
@@ -171,8 +189,9 @@ def contact_points(opf: ObstaclePointField, params: PlannerParams) -> np.ndarray
     """
     if opf.size == 0:
         return None
-    c = params.contact_radius_m
-    if opf.distance_m.min() >= c:
+    c = params.contact_radius_m if opf.noise_margin_m is None else \
+        contact_radii_m(opf.noise_margin_m, params)
+    if np.all(opf.distance_m >= c):
         return None
     close = opf.distance_m < c
     # A return this near is corroborated by a neighbouring beam's (eq. 4 joins them): at

@@ -39,6 +39,9 @@ class PlannerParams:
     exit_clearance_m: float = 0.02          # epsilon of Sec. 5
     rho_factor: float = 2.0                 # rho = rho_factor * r (eq. 5)
     range_noise_sigma_m: float = 0.0        # 1-sigma random range error; 0 = paper-faithful
+    # Rule 9 (with range_noise_sigma_m > 0): each beam's return is averaged with the agreeing
+    # returns along it of this many past seconds, its noise term k sigma / sqrt(n) (0 = off).
+    range_average_s: float = 1.0
     goal_tolerance_m: float = 0.05
     subgoal_tolerance_m: float = 0.03
     max_linear_speed_mps: float = 0.4
@@ -165,8 +168,8 @@ class PlannerParams:
         for name in positive:
             if getattr(self, name) <= 0.0:
                 raise ParameterError(name, f'must be > 0, got {getattr(self, name)!r}')
-        for name in ('safety_clearance_m', 'range_noise_sigma_m', 'scan_memory_s',
-                     'side_hysteresis_m', 'max_reversals'):
+        for name in ('safety_clearance_m', 'range_noise_sigma_m', 'range_average_s',
+                     'scan_memory_s', 'side_hysteresis_m', 'max_reversals'):
             if getattr(self, name) < 0.0:
                 raise ParameterError(name, f'must be >= 0, got {getattr(self, name)!r}')
         if int(self.max_reversals) != self.max_reversals:

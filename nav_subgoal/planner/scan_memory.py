@@ -59,8 +59,10 @@ class ScanMemory:
         c = opf.center_xy
         distance = np.hypot(*(old_xy - c).T)
         u = uncertainty(rng[first], distance, delta, params)
+        noise = None if opf.noise_margin_m is None else np.concatenate(
+            (opf.noise_margin_m, np.full(kept.size, params.range_noise_margin_m)))
         return replace(
-            opf, points_xy=np.concatenate((opf.points_xy, old_xy)),
+            opf, points_xy=np.concatenate((opf.points_xy, old_xy)), noise_margin_m=noise,
             beam_index=np.concatenate((opf.beam_index, np.full(kept.size, -1))),
             range_m=np.concatenate((opf.range_m, rng[first])),
             distance_m=np.concatenate((opf.distance_m, distance)),

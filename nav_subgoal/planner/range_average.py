@@ -1,0 +1,126 @@
+"""Rule 9: a beam's range is averaged with the recent returns along it (range noise, eq. 2).
+
+With ``range_noise_sigma_m`` = sigma set, eq. 2 extended gives every return a noise term
+k sigma (``params.range_noise_margin_m``): with sigma = 2 cm that is 6 cm on each side of every
+lane, and gaps a little wider than 2 r look closed. But the scanner reads the same surface
+scan after scan with new noise each time, and the mean of n independent readings has the
+deviation sigma / sqrt(n). So the current return of a beam is averaged with the returns of
+the last ``range_average_s`` seconds that now lie along that beam (seen from where the sensor
+is now, within one beam width) and whose range agrees with it (``AGREEMENT_SIGMAS``); the
+point's noise term is k sigma / sqrt(n), n the number of readings averaged.
+
+- Fresh data wins: a beam without a valid return now is not filled from the past, and a past
+  return that disagrees with the current one (an object that moved, a surface now hidden, a
+  spurious echo) is left out, so the average is of readings of one surface.
+- The returns remembered are the raw ones of each scan, never averages, so that the readings
+  averaged are independent.
+- At most ``MAX_READINGS`` readings are averaged per beam (the newest), and the returns of at
+  most MAX_READINGS - 1 past scans are kept, so the work per scan is bounded at any scan rate.
+- It assumes that odometry over ``range_average_s`` is good to well below sigma and that the
+  world stands still for that long; 0 switches it off (every return has k sigma, eq. 2
+  extended). Without range noise it does nothing: the paper's eq. 2.
+"""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import replace
+import math
+
+import numpy as np
+
+from nav_subgoal.planner.obstacle_points import ObstaclePointField, uncertainty
+from nav_subgoal.planner.params import RANGE_NOISE_SIGMAS, PlannerParams
+
+# Two readings of one surface differ by N(0, 2 sigma^2): a past return within this many sigma
+# (times sqrt 2) of the current one is taken for the same surface, as often as the noise margin
+# itself holds (RANGE_NOISE_SIGMAS).
+AGREEMENT_SIGMAS = RANGE_NOISE_SIGMAS
+MAX_READINGS = 16   # at most this many readings per beam: the noise term is k sigma / 4 at best
+
+
+class RangeAverager:
+    """The raw returns of the last scans, in the odom frame, with their stamps.
+
+    At most MAX_READINGS - 1 scans are kept, none older than ``range_average_s``.
+    """
+
+    def __init__(self):
+        self._scans: deque[tuple[float, np.ndarray]] = deque(maxlen=MAX_READINGS - 1)
+
+    def clear(self) -> None:
+        """Forget every remembered return."""
+        self._scans.clear()
+
+    def average(self, opf: ObstaclePointField, time_s: float,
+                params: PlannerParams) -> ObstaclePointField:
+        """Return the OPF with each return averaged along its beam; remember its raw returns.
+
+        The field's points keep their beams' bearings; their ranges become the means of the
+        readings that agree, and their noise terms (``noise_margin_m``) k sigma / sqrt(n).
+        """
+        horizon = params.range_average_s
+        if horizon <= 0.0 or params.range_noise_sigma_m <= 0.0:
+            self.clear()
+            return opf
+        own = opf.size - opf.remembered_count
+        while self._scans and time_s - self._scans[0][0] > horizon:
+            self._scans.popleft()
+        past = list(self._scans)
+        self._scans.append((time_s, opf.points_xy[:own].copy()))
+        if own == 0 or not past:
+            return opf
+        old_xy = np.concatenate([xy for _t, xy in past])
+        old_t = np.concatenate([np.full(len(xy), t) for t, xy in past])
+        sensor, delta = opf.sensor_pose, opf.angular_resolution_rad
+        if delta <= 0.0:
+            return opf
+        # The current returns by their bin (beam) as seen from the sensor now.
+        bins = opf.beam_count
+        cur = opf.points_xy[:own] - sensor.xy
+        cur_range = np.hypot(cur[:, 0], cur[:, 1])
+        cur_bin = _bins(cur, sensor.yaw_rad, opf.angle_min_rad, delta, bins)
+        slot = np.full(bins, -1)
+        binned = cur_bin >= 0
+        slot[cur_bin[binned]] = np.flatnonzero(binned)
+        # The past returns that now lie along a beam with a current return, and agree with it.
+        v = old_xy - sensor.xy
+        old_range = np.hypot(v[:, 0], v[:, 1])
+        old_bin = _bins(v, sensor.yaw_rad, opf.angle_min_rad, delta, bins)
+        inside = old_bin >= 0
+        point = np.where(inside, slot[np.where(inside, old_bin, 0)], -1)
+        along = point >= 0
+        point, old_range, old_t = point[along], old_range[along], old_t[along]
+        gate = AGREEMENT_SIGMAS * math.sqrt(2.0) * params.range_noise_sigma_m
+        agree = np.abs(old_range - cur_range[point]) <= gate
+        point, old_range, old_t = point[agree], old_range[agree], old_t[agree]
+        if point.size == 0:
+            return opf
+        # The newest MAX_READINGS - 1 past readings per beam, besides the current one.
+        order = np.lexsort((-old_t, point))
+        point, old_range = point[order], old_range[order]
+        first = np.searchsorted(point, point, side='left')
+        rank = np.arange(point.size) - first
+        keep = rank < MAX_READINGS - 1
+        point, old_range = point[keep], old_range[keep]
+        count = 1.0 + np.bincount(point, minlength=own)
+        mean = (cur_range + np.bincount(point, weights=old_range, minlength=own)) / count
+        points = opf.points_xy.copy()
+        points[:own] = sensor.xy + cur * (mean / np.maximum(cur_range, 1e-12))[:, None]
+        noise = np.full(opf.size, params.range_noise_margin_m)
+        noise[:own] /= np.sqrt(count)
+        c = opf.center_xy
+        distance = np.hypot(points[:, 0] - c[0], points[:, 1] - c[1])
+        range_m = opf.range_m.copy()
+        range_m[:own] = mean
+        u = uncertainty(range_m, distance, delta, params, noise_m=noise)
+        return replace(opf, points_xy=points, range_m=range_m, distance_m=distance,
+                       uncertainty_m=u, noise_margin_m=noise, _derived={})
+
+
+def _bins(v: np.ndarray, yaw_rad: float, angle_min_rad: float, delta_rad: float,
+          bins: int) -> np.ndarray:
+    """Return the counter-clockwise beam bin of each vector from the sensor, -1 outside."""
+    rel = (np.arctan2(v[:, 1], v[:, 0]) - yaw_rad - angle_min_rad) % (2 * math.pi)
+    b = np.rint(rel / delta_rad).astype(int)
+    b = np.where(b == bins, 0, b) if bins * delta_rad >= 2 * math.pi - 0.5 * delta_rad else b
+    return np.where((b >= 0) & (b < bins), b, -1)
