@@ -250,6 +250,30 @@ def test_range_noise_sigma_keeps_noise_out_of_contact_recovery(name, seed):
     assert noisy.time_s <= 1.3 * clean.time_s, (noisy.time_s, clean.time_s)
 
 
+def test_averaged_readings_keep_a_noisy_forest_within_1_3_times_the_noiseless_time():
+    """Issue 11 item 1 with rule 9: sigma 2 cm told, the pillar forest's gaps stay open.
+
+    One reading's 3 sigma closes the forest's narrower gaps (2 (r + 6 cm) wide), and strategy
+    right took 150 s against 37 s without noise. Averaged along each beam over a second of
+    scans, the noise term is about 2 cm: the run is within 1.3x of the noiseless paper run, and
+    with range_average_s 0 it is not.
+    """
+    w = world('pillar_forest')
+    clean = run_closed_loop(w, params_for_world(w, strategy='right'), laser_for_world(w),
+                            max_time_s=MAX_TIME_S, control_period_s=0.1)
+    assert clean.outcome == 'reached'
+    noisy_laser = laser_for_world(w, noise_sigma_m=0.02, dropout_prob=0.02)
+    told = params_for_world(w, strategy='right', range_noise_sigma_m=0.02)
+    limit_s = 1.3 * clean.time_s
+    averaged = run_closed_loop(w, told, noisy_laser, max_time_s=limit_s, control_period_s=0.1,
+                               seed=1)
+    check('pillar_forest', averaged)
+    assert all(m != Mode.CONTACT.value for _t, m in averaged.modes), averaged.modes
+    single = run_closed_loop(w, told.with_changes(range_average_s=0.0), noisy_laser,
+                             max_time_s=limit_s, control_period_s=0.1, seed=1)
+    assert single.outcome == 'timeout' and single.contacts == 0, single.summary_line()
+
+
 class _Recording(runner_module.Navigator):
     """The navigator, keeping each step's pose and output."""
 
