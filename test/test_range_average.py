@@ -61,12 +61,12 @@ def test_at_most_max_readings_are_averaged_and_old_ones_are_forgotten():
     assert sixteen.mean() > 0.95 and np.all(out.noise_margin_m >= K_SIGMA / 4.0 - 1e-12)
     # 1 s of horizon: the readings of 1.0 s ago and later (11 of them) count, older ones not
     later = averager.average(wall_fields(pose, 1, rng)[0], 0.1 * (MAX_READINGS + 5) + 1.0, P)
-    assert np.all(later.noise_margins_m(P) == K_SIGMA)   # every remembered one is 1.1 s old
+    assert later.noise_margin_m is None      # every remembered one is 1.1 s old: k sigma
     again = averager.average(wall_fields(pose, 1, rng)[0], 0.1 * (MAX_READINGS + 5) + 1.1, P)
     assert np.mean(np.isclose(again.noise_margin_m, K_SIGMA / math.sqrt(2.0))) > 0.95
     averager.clear()
     first = averager.average(wall_fields(pose, 1, rng)[0], 0.0, P)
-    assert np.all(first.noise_margins_m(P) == K_SIGMA)
+    assert first.noise_margin_m is None      # nothing remembered: the scan's own field
 
 
 def test_a_return_that_disagrees_with_the_past_is_taken_as_it_is():

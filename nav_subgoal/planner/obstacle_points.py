@@ -93,12 +93,6 @@ class ObstaclePointField:
             value = self._derived[key] = compute()
         return value
 
-    def noise_margins_m(self, params: PlannerParams) -> np.ndarray:
-        """Return every point's noise term: ``noise_margin_m``, or k sigma where that is None."""
-        if self.noise_margin_m is not None:
-            return self.noise_margin_m
-        return np.full(self.size, params.range_noise_margin_m)
-
     def expanded_radius_m(self, params: PlannerParams) -> np.ndarray:
         """Return r + u_i for every point: the radius of its lane (Sec. 3)."""
         r = params.effective_radius_m
