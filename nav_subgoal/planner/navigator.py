@@ -412,6 +412,7 @@ class Navigator:
         if chain is not None and not np.array_equal(chain[-1], g) and \
                 math.hypot(*(chain[0] - c)) <= p.subgoal_tolerance_m:
             chain = None                                        # a closer look ended there
+        chain = self._passed(chain, c, opf)
         drivable = chain is not None and graph.segment_is_safe(c, chain[0], p, c, opf)
         due = not drivable or self._replan_needed or \
             self._clock_s - self._chain_time_s >= p.memory_replan_s or \
@@ -474,6 +475,21 @@ class Navigator:
                                 path_is_safe=lambda path, margin: path_is_safe(
                                     opf, p, path, margin) and path_is_safe(near, p, path, margin))
         return self._output(command, opf, obf, d, replanned)
+
+    def _passed(self, chain: np.ndarray | None, c: np.ndarray,
+                opf: ObstaclePointField) -> np.ndarray | None:
+        """Rule 11: drop S_1 from the chain once the lane from C to S_2 is safe.
+
+        A chain's node is a place to pass, not to stop at: from where [C S_2] is safe for the
+        memory and the scan (the test of a chain's first edge), S_1 is no longer needed, and
+        |C S_2| <= |C S_1| + |S_1 S_2|. Without it the robot, which reaches S_1 only within
+        ``subgoal_tolerance_m``, circles a node it passes a few cm off at speed.
+        """
+        p = self._params
+        while chain is not None and len(chain) > 1 and \
+                self._graph.segment_is_safe(c, chain[1], p, c, opf):
+            chain = chain[1:]
+        return chain
 
     def _search_chain(self, c: np.ndarray, opf: ObstaclePointField) -> ChainPlan | None:
         """Run the chain search for this cycle's steps; its plan when it ends, else None.
