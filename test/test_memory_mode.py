@@ -208,29 +208,30 @@ def test_a_search_spread_over_cycles_still_proves_a_walled_off_goal_unreachable(
 
 
 def test_rule_11_a_chain_node_is_dropped_once_the_lane_from_c_to_the_next_one_is_safe():
-    from nav_subgoal.planner.safety import segment_is_safe
+    from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
     wall = polyline((1.5, -1.0), (1.5, 1.2))
     nav = Navigator(MEMORY)
     nav.set_goal(3.0, 0.0)
     first = nav.step(cast(Pose2D(), wall), Pose2D(), 0.1).chain_xy[1:]  # round the wall's end
     assert len(first) >= 3
-    seen = []
+    dropped = []
     for share in (0.5, 0.8):                      # along [C S_1], no re-plan due meanwhile
         pose = Pose2D(*(share * first[0]), float(np.arctan2(first[0][1], first[0][0])))
-        out = nav.step(cast(pose, wall), pose, 0.1)
+        scan = cast(pose, wall)
+        out = nav.step(scan, pose, 0.1)
         assert not out.replanned
         chain = out.chain_xy[1:]
         np.testing.assert_array_equal(chain, first[len(first) - len(chain):])   # a suffix
         c = np.array([pose.x_m, pose.y_m])
-        field = nav._remembered.field(c, nav.params)
-        # S_1 is kept while [C S_2] is unsafe, and dropped from where it is safe
-        assert segment_is_safe(field, nav.params, c, chain[0])
-        if len(chain) < len(first):
-            assert segment_is_safe(field, nav.params, c, first[len(first) - len(chain)])
-        else:
-            assert not segment_is_safe(field, nav.params, c, first[1])
-        seen.append(len(first) - len(chain))
-    assert seen[0] == 0 and seen[1] >= 1
+        opf = build_obstacle_point_field(scan, pose, nav.params)
+
+        def safe(s, c=c, opf=opf):            # the test of a chain's first edge
+            return nav._graph.segment_is_safe(c, s, nav.params, c, opf)
+
+        # the robot drives to the first node whose successor C cannot reach safely
+        assert safe(chain[0]) and not safe(chain[1])
+        dropped.append(len(first) - len(chain))
+    assert dropped[0] == 0 and dropped[1] >= 1     # S_1 kept from halfway, dropped further on
 
 
 def test_rule_11_memory_mode_drives_a_forest_at_top_speed_without_circling_its_nodes():
