@@ -151,14 +151,12 @@ def uncertainty(range_m: np.ndarray, distance_m: np.ndarray, delta_rad: float,
     term (rule 9's averaged readings) in place of k sigma, with its own c.
     """
     r = params.effective_radius_m
-    if noise_m is None:
-        return uncertainty_from_term(range_m * delta_rad + params.range_noise_margin_m,
-                                     distance_m, r, params.contact_radius_m - r)
-    return uncertainty_from_term(range_m * delta_rad + noise_m, distance_m, r,
-                                 contact_radii_m(noise_m, params) - r)
+    noise = params.range_noise_margin_m if noise_m is None else noise_m
+    return uncertainty_from_term(range_m * delta_rad + noise, distance_m, r,
+                                 contact_radii_m(noise, params) - r)
 
 
-def contact_radii_m(noise_m: np.ndarray, params: PlannerParams) -> np.ndarray:
+def contact_radii_m(noise_m: np.ndarray | float, params: PlannerParams) -> np.ndarray:
     """Return ``params.contact_radius_m`` for each point's own noise term: r - noise, >= body."""
     return np.maximum(params.effective_radius_m - noise_m, params.body_radius_m)
 
@@ -183,8 +181,8 @@ def contact_points(opf: ObstaclePointField, params: PlannerParams) -> np.ndarray
     """
     if opf.size == 0:
         return None
-    c = params.contact_radius_m if opf.noise_margin_m is None else \
-        contact_radii_m(opf.noise_margin_m, params)
+    c = contact_radii_m(params.range_noise_margin_m if opf.noise_margin_m is None
+                        else opf.noise_margin_m, params)
     if np.all(opf.distance_m >= c):
         return None
     close = opf.distance_m < c

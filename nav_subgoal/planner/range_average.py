@@ -67,13 +67,11 @@ class RangeAverager:
             self._scans.popleft()
         past = list(self._scans)
         self._scans.append((time_s, opf.points_xy[:own].copy()))
-        if own == 0 or not past:
+        sensor, delta = opf.sensor_pose, opf.angular_resolution_rad
+        if own == 0 or not past or delta <= 0.0:
             return opf
         old_xy = np.concatenate([xy for _t, xy in past])
         old_t = np.concatenate([np.full(len(xy), t) for t, xy in past])
-        sensor, delta = opf.sensor_pose, opf.angular_resolution_rad
-        if delta <= 0.0:
-            return opf
         # The current returns by their bin (beam) as seen from the sensor now.
         bins = opf.beam_count
         cur = opf.points_xy[:own] - sensor.xy
