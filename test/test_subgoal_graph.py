@@ -11,6 +11,7 @@ from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import segment_is_safe
 from nav_subgoal.planner.subgoal_graph import (
+    _KeyedPoints,
     _Lanes,
     _own_returns,
     _Witnesses,
@@ -358,6 +359,32 @@ def test_a_witness_never_contradicts_the_full_lane_test(seed):
     assert blocked.any() and not blocked.all()
 
 
+@pytest.mark.parametrize('positions', [3, 400])
+def test_the_intrusion_of_points_is_the_brute_force_one_whichever_side_is_queried(positions):
+    """max(r + u_i + extra - |P O_i|) wherever it is positive, with few positions or many.
+
+    The fewer of the positions and the points are the queries of the cell index: both ways
+    must find every pair nearer than the reach.
+    """
+    memory = ObstacleMemory(P)
+    graph = SubgoalGraph(memory, P)
+    rng = np.random.default_rng(7)
+    o = rng.uniform(-1.0, 1.0, (60, 2))
+    angular = rng.uniform(0.0, 0.05, 60)
+    keys = memory.cell_keys_of(o)
+    order = np.argsort(keys, kind='stable')
+    points = _KeyedPoints(o[order], angular[order], keys[order])
+    xy = rng.uniform(-1.2, 1.2, (positions, 2))
+    xy[0] = o[0] + (0.12, 0.0)                       # one position inside r + epsilon
+    got = graph._intrusion_of(xy, points, P, EPS)
+    brute = (R + EPS + angular[None, :] - np.hypot(
+        *(xy[:, None, :] - o[None, :, :]).transpose(2, 0, 1))).max(axis=1)
+    inside = brute > 0.0
+    assert inside[0] and (positions == 3 or not inside.all())
+    assert np.allclose(got[inside], brute[inside], rtol=0.0, atol=1e-12)
+    assert np.all(~(got[~inside] > 0.0))
+
+
 def test_new_points_drop_the_nodes_they_crowd_and_only_those():
     """The rule of _drop_stale against its definition, scan by scan.
 
@@ -387,8 +414,9 @@ def test_new_points_drop_the_nodes_they_crowd_and_only_those():
                        dilate_coarse(update.changed_coarse))
         kept = graph._alive[before]
         cleared = np.isin(graph._anchor[before], update.removed_keys)
-        o, angular = _own_returns(opf, P)
-        by_scan = graph._intrusion_of(graph._xy[before], (o, angular), P, EPS) > 1e-9
+        returns = _own_returns(opf, P, memory)
+        o, angular = returns.xy, returns.angular
+        by_scan = graph._intrusion_of(graph._xy[before], returns, P, EPS) > 1e-9
         brute = P.effective_radius_m + EPS + angular[None, :] - np.hypot(
             *(graph._xy[before][:, None, :] - o[None, :, :]).transpose(2, 0, 1))
         assert np.array_equal(by_scan, brute.max(axis=1) > 1e-9)

@@ -172,7 +172,7 @@ class SubgoalGraph:
         the end exits and corner nodes of the scan's boundaries.
         """
         self._drop_stale(update, params)
-        returns = _own_returns(opf, params)
+        returns = _own_returns(opf, params, self.memory)
         self._drop_crowded_by_scan(returns, params)
         xy, normals, anchors, anchor_xy = self._candidates(opf, obf, params)
         if xy.shape[0] == 0:
@@ -235,11 +235,10 @@ class SubgoalGraph:
             return np.full(nodes.size, -np.inf)
         pos = np.minimum(np.searchsorted(memory.keys, keys), memory.size - 1)
         pos = pos[memory.keys[pos] == keys]          # inserted and still remembered
-        return self._intrusion_of(self._xy[nodes], (memory.points_xy[pos],
-                                                    memory.angular_m[pos]),
-                                  params, params.exit_clearance_m)
+        points = _KeyedPoints(memory.points_xy[pos], memory.angular_m[pos], memory.keys[pos])
+        return self._intrusion_of(self._xy[nodes], points, params, params.exit_clearance_m)
 
-    def _drop_crowded_by_scan(self, returns: tuple[np.ndarray, np.ndarray],
+    def _drop_crowded_by_scan(self, returns: _KeyedPoints,
                               params: PlannerParams) -> None:
         """Drop the live nodes that a return of this scan leaves without their epsilon.
 
@@ -252,33 +251,39 @@ class SubgoalGraph:
         again build it anew, pushed clear of the returns as well.
         """
         alive = np.flatnonzero(self._alive)
-        if alive.size == 0 or returns[0].shape[0] == 0:
+        if alive.size == 0 or returns.xy.shape[0] == 0:
             return
         crowded = self._intrusion_of(self._xy[alive], returns, params,
                                        params.exit_clearance_m) > LANE_TOLERANCE_M
         self._alive[alive[crowded]] = False
 
-    def _intrusion_of(self, xy: np.ndarray, returns: tuple[np.ndarray, np.ndarray],
-                      params: PlannerParams, extra_m: float) -> np.ndarray:
+    def _intrusion_of(self, xy: np.ndarray, points: _KeyedPoints, params: PlannerParams,
+                      extra_m: float) -> np.ndarray:
         """Return, per position, max(r + u_i + extra - |P O_i|) over some points (O_i, u_i).
 
         The points are a scan's own returns or some remembered points, with their angular
-        terms as u_i; -inf where none is near.
+        terms as u_i. Every pair nearer than r + extra + max u_i is measured (and some farther
+        ones, whose value is negative): the fewer of positions and points are the queries.
+        Where no point is near, -inf.
         """
-        o, angular = returns
         out = np.full(xy.shape[0], -np.inf)
-        if xy.shape[0] == 0 or o.shape[0] == 0:
+        if xy.shape[0] == 0 or points.xy.shape[0] == 0:
             return out
         memory = self.memory
         extra = params.effective_radius_m + extra_m
-        keys = memory.cell_keys_of(xy)
-        order = np.argsort(keys, kind='stable')
-        point, k = pairs_near_keys(keys[order], memory.spacing_m, o, extra + float(angular.max()))
-        if k.size == 0:
+        reach = extra + float(points.angular.max())
+        if xy.shape[0] <= points.xy.shape[0]:
+            n, point = pairs_near_keys(points.keys, memory.spacing_m, xy, reach)
+        else:
+            keys = memory.cell_keys_of(xy)
+            order = np.argsort(keys, kind='stable')
+            point, k = pairs_near_keys(keys[order], memory.spacing_m, points.xy, reach)
+            n = order[k]
+        if n.size == 0:
             return out
-        n = order[k]
-        value = extra + angular[point] - np.hypot(xy[n, 0] - o[point, 0],
-                                                  xy[n, 1] - o[point, 1])
+        o = points.xy
+        value = extra + points.angular[point] - np.hypot(xy[n, 0] - o[point, 0],
+                                                         xy[n, 1] - o[point, 1])
         np.maximum.at(out, n, value)
         return out
 
@@ -373,7 +378,7 @@ class SubgoalGraph:
         return outs[0] if also_m is None else outs
 
     def _push_out(self, xy: np.ndarray, normals: np.ndarray, params: PlannerParams,
-                  returns: tuple[np.ndarray, np.ndarray] | None = None
+                  returns: _KeyedPoints | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Move nodes that are too close out along their normal (up to PUSH_OUT passes).
 
@@ -902,11 +907,24 @@ def chain_length_m(center_xy: np.ndarray, waypoints_xy: np.ndarray) -> float:
     return float(np.hypot(*np.diff(pts, axis=0).T).sum())
 
 
-def _own_returns(opf: ObstaclePointField, params: PlannerParams) -> tuple[np.ndarray, ...]:
+@dataclass(frozen=True)
+class _KeyedPoints:
+    """Points with their angular terms, sorted by thinning-cell key (``keys``)."""
+
+    xy: np.ndarray
+    angular: np.ndarray
+    keys: np.ndarray
+
+
+def _own_returns(opf: ObstaclePointField, params: PlannerParams,
+                 memory: ObstacleMemory) -> _KeyedPoints:
     """Return a scan's own returns (not those merged from a memory) and their angular terms."""
     own = opf.size - opf.remembered_count
-    return (opf.points_xy[:own],
-            angular_term(opf.range_m[:own], opf.angular_resolution_rad, params))
+    keys = memory.cell_keys_of(opf.points_xy[:own])
+    order = np.argsort(keys, kind='stable')
+    return _KeyedPoints(opf.points_xy[:own][order],
+                        angular_term(opf.range_m[:own], opf.angular_resolution_rad,
+                                     params)[order], keys[order])
 
 
 def _node_keys(near: np.ndarray, bins: np.ndarray) -> np.ndarray:
