@@ -363,8 +363,8 @@ def test_a_witness_never_contradicts_the_full_lane_test(seed):
 def test_the_intrusion_of_points_is_the_brute_force_one_whichever_side_is_queried(positions):
     """max(r + u_i + extra - |P O_i|) wherever it is positive, with few positions or many.
 
-    The fewer of the positions and the points are the queries of the cell index: both ways
-    must find every pair nearer than the reach.
+    Only positions in reach of the points' box are measured, and the fewer of those and the
+    points are the queries of the cell index: both ways must find every pair within reach.
     """
     memory = ObstacleMemory(P)
     graph = SubgoalGraph(memory, P)
@@ -374,7 +374,7 @@ def test_the_intrusion_of_points_is_the_brute_force_one_whichever_side_is_querie
     keys = memory.cell_keys_of(o)
     order = np.argsort(keys, kind='stable')
     points = _KeyedPoints(o[order], angular[order], keys[order])
-    xy = rng.uniform(-1.2, 1.2, (positions, 2))
+    xy = rng.uniform(-3.0, 3.0, (positions, 2))      # many beyond the points' box
     xy[0] = o[0] + (0.12, 0.0)                       # one position inside r + epsilon
     got = graph._intrusion_of(xy, points, P, EPS)
     brute = (R + EPS + angular[None, :] - np.hypot(

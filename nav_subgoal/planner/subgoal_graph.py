@@ -263,28 +263,31 @@ class SubgoalGraph:
 
         The points are a scan's own returns or some remembered points, with their angular
         terms as u_i. Every pair nearer than r + extra + max u_i is measured (and some farther
-        ones, whose value is negative): the fewer of positions and points are the queries.
-        Where no point is near, -inf.
+        ones, whose value is negative): only the positions in reach of the points' box, and
+        the fewer of those and the points are the queries. Where no point is near, -inf.
         """
         out = np.full(xy.shape[0], -np.inf)
         if xy.shape[0] == 0 or points.xy.shape[0] == 0:
             return out
         memory = self.memory
         extra = params.effective_radius_m + extra_m
-        reach = extra + float(points.angular.max())
-        if xy.shape[0] <= points.xy.shape[0]:
-            n, point = pairs_near_keys(points.keys, memory.spacing_m, xy, reach)
+        reach = extra + points.angular_max
+        at = np.flatnonzero(((xy >= points.lo_xy - reach) & (xy <= points.hi_xy + reach))
+                            .all(axis=1))
+        q = xy[at]
+        if at.size <= points.xy.shape[0]:
+            n, point = pairs_near_keys(points.keys, memory.spacing_m, q, reach)
         else:
-            keys = memory.cell_keys_of(xy)
+            keys = memory.cell_keys_of(q)
             order = np.argsort(keys, kind='stable')
             point, k = pairs_near_keys(keys[order], memory.spacing_m, points.xy, reach)
             n = order[k]
         if n.size == 0:
             return out
         o = points.xy
-        value = extra + points.angular[point] - np.hypot(xy[n, 0] - o[point, 0],
-                                                         xy[n, 1] - o[point, 1])
-        np.maximum.at(out, n, value)
+        value = extra + points.angular[point] - np.hypot(q[n, 0] - o[point, 0],
+                                                         q[n, 1] - o[point, 1])
+        np.maximum.at(out, at[n], value)
         return out
 
     def _candidates(self, opf: ObstaclePointField, obf: BoundaryField,
@@ -909,11 +912,17 @@ def chain_length_m(center_xy: np.ndarray, waypoints_xy: np.ndarray) -> float:
 
 @dataclass(frozen=True)
 class _KeyedPoints:
-    """Points with their angular terms, sorted by thinning-cell key (``keys``)."""
+    """Points with their angular terms, sorted by thinning-cell key (``keys``), and their box."""
 
     xy: np.ndarray
     angular: np.ndarray
     keys: np.ndarray
+
+    def __post_init__(self):
+        size = self.xy.shape[0]
+        object.__setattr__(self, 'lo_xy', self.xy.min(axis=0) if size else np.zeros(2))
+        object.__setattr__(self, 'hi_xy', self.xy.max(axis=0) if size else np.zeros(2))
+        object.__setattr__(self, 'angular_max', float(self.angular.max()) if size else 0.0)
 
 
 def _own_returns(opf: ObstaclePointField, params: PlannerParams,
