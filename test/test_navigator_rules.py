@@ -13,8 +13,8 @@ from scenes import cast, drive, opf_from_points, polyline
 
 from nav_subgoal.bench.suite import case_laser, case_params
 from nav_subgoal.bench.worlds import FAMILIES, generate_case
-from nav_subgoal.planner.episode import (FollowingEpisode, FULL_TURN_RAD, ProgressWatch,
-                                         VisitedPlaces)
+from nav_subgoal.planner.episode import (FollowingEpisode, FULL_TURN_RAD, MAX_PATH_PLACES,
+                                         ProgressWatch, VisitedPlaces)
 from nav_subgoal.planner.exits import LEFT
 from nav_subgoal.planner.navigator import Navigator, VERDICT_SCANS
 from nav_subgoal.planner.params import PlannerParams
@@ -88,6 +88,60 @@ def test_winding_round_the_goal_without_coming_back_is_no_lap():
     walk(episode, spiral)
     assert abs(episode.winding_rad) > FULL_TURN_RAD
     assert not episode.lap_complete(spiral[-1], 0.3)
+
+
+def test_rule_12_a_loop_round_a_point_that_does_not_go_round_the_goal_is_an_island():
+    goal = np.array([0.0, 2.0])
+    a = np.linspace(0.0, 2.5 * math.pi, 250)                   # 1.25 turns round a pillar
+    pillar = np.array([3.0, 2.0])
+    loop = np.column_stack((3 + 0.5 * np.cos(a), 2 + 0.5 * np.sin(a)))
+    episode = FollowingEpisode(LEFT, 2.5, loop[0], goal, place_spacing_m=0.03)
+    walk(episode, loop[:150])                                   # three quarters round
+    assert episode.island_loop(loop[149], pillar, 0.3) is None
+    walk(episode, loop[150:])
+    island = episode.island_loop(loop[-1], pillar, 0.3)
+    assert island is not None and island.turns == pytest.approx(1.0, abs=0.1)
+    assert island.length_m == pytest.approx(math.pi, rel=0.1)  # the last full turn only
+    assert island.nearest_m == pytest.approx(2.5, abs=0.01)    # where it came nearest G
+    # a ring round the goal (a lap's loop) and a shuttle along a wall are no island
+    ring = np.column_stack((np.cos(a), 2 + np.sin(a)))
+    episode = FollowingEpisode(LEFT, 1.0, ring[0], goal, place_spacing_m=0.03)
+    walk(episode, ring)
+    assert episode.island_loop(ring[-1], np.array([1.2, 2.0]), 0.3) is None
+    shuttle = [(x, 0.0) for x in np.concatenate([np.linspace(-1, 1, 50), np.linspace(1, -1, 50)]
+                                                * 3)]
+    episode = FollowingEpisode(LEFT, 2.0, shuttle[0], goal, place_spacing_m=0.03)
+    walk(episode, shuttle)
+    assert episode.island_loop(np.array(shuttle[-1]), np.array([0.0, 0.3]), 0.3) is None
+    # a long episode keeps a bounded record of its path, and still finds the loop at its end
+    straight = np.column_stack((np.linspace(-20.0, 2.5, 9000), np.full(9000, 1.0)))
+    episode = FollowingEpisode(LEFT, 2.5, straight[0], goal, place_spacing_m=0.001)
+    walk(episode, straight)
+    walk(episode, loop)
+    assert episode._place_count <= MAX_PATH_PLACES and episode.place_spacing_m > 0.001
+    island = episode.island_loop(loop[-1], pillar, 0.3)
+    assert island is not None and island.turns == pytest.approx(1.0, abs=0.1)
+
+
+def test_rule_12_an_island_the_follower_circles_is_left_where_it_comes_nearest_the_goal():
+    # config/worlds/pillar_forest.yaml with `left` and the noise told: following west along the
+    # top wall, the follower takes up the pillar at (1.26, 7.45), 0.44 m from the wall, and
+    # circled it (through the gap) until the time limit. Rule 12 ends that episode after one
+    # loop, on the pillar's east side, and the run goes on toward the goal.
+    w = load_world(WORLDS / 'pillar_forest.yaml')
+    params = params_for_world(w, strategy='left').with_changes(range_noise_sigma_m=0.02)
+    reasons = []
+
+    class Recording(Navigator):
+        def step(self, scan, pose, dt_s):
+            out = super().step(scan, pose, dt_s)
+            reasons.append(out.reason)
+            return out
+
+    result = run_closed_loop(w, params, laser_for_world(w), max_time_s=300.0,
+                             control_period_s=0.1, seed=0, planner=Recording(params))
+    assert result.outcome == 'reached' and result.contacts == 0, result.summary_line()
+    assert any('not round the goal' in reason for reason in reasons)
 
 
 # -- progress and stalls ---------------------------------------------------------------------

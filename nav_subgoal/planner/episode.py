@@ -8,7 +8,9 @@ one control cycle at a time:
   began, and integrates the path travelled along the followed boundary: its arc length and the
   angle it sweeps around the goal. A lap of the boundary is a full turn around the goal that
   comes back to where the episode began, without getting closer than d_min: the followed
-  boundary then encloses the goal (the goal is inside the obstacle, or walled in).
+  boundary then encloses the goal (the goal is inside the obstacle, or walled in). It also
+  keeps the path, thinned, for rule 12: a loop that goes once round the followed boundary
+  but not round the goal (:meth:`FollowingEpisode.island_loop`).
 - :class:`ProgressWatch`: whether d(C, G) really decreases (by a margin, within a bounded
   time) and whether the robot stalls (neither d(C, G) nor its position changes for a bounded
   time, it stays near one place that long without getting closer to the goal, or it turns
@@ -25,6 +27,16 @@ import numpy as np
 
 FULL_TURN_RAD = 2.0 * math.pi
 ANGLE_ROUNDING_RAD = 1e-9   # a sum of many small sweeps may fall short of 2 pi by rounding
+MAX_PATH_PLACES = 4096      # rule 12's record of an episode's path: at most this many places
+
+
+@dataclass(frozen=True)
+class IslandLoop:
+    """Rule 12's evidence: a closed part of the episode's path round a point, not round G."""
+
+    length_m: float            # the loop's path length
+    turns: float               # its turns round the point (signed, ccw positive)
+    nearest_m: float           # the least d(C, G) along the loop
 
 
 def _bearing(c_xy: np.ndarray, g_xy: np.ndarray) -> float:
@@ -47,6 +59,11 @@ class FollowingEpisode:
     followed_m: float = math.inf
     _last_xy: np.ndarray = field(default=None, repr=False)
     _last_bearing_rad: float = field(default=math.nan, repr=False)
+    # rule 12: the path, one place per ``place_spacing_m`` of travel, and the arc at each
+    place_spacing_m: float = 0.0
+    _places: np.ndarray = field(default=None, repr=False)        # (capacity, 2)
+    _place_arcs: np.ndarray = field(default=None, repr=False)
+    _place_count: int = field(default=0, repr=False)
 
     def __post_init__(self):
         self.start_xy = np.array(self.start_xy, dtype=float)
@@ -55,6 +72,9 @@ class FollowingEpisode:
         self._last_bearing_rad = _bearing(self.start_xy, self.goal_xy)
         self.closest_m = min(self.closest_m, self.d_min_m)
         self.followed_m = min(self.followed_m, self.d_min_m)
+        self._places = np.zeros((64, 2))
+        self._place_arcs = np.zeros(64)
+        self._add_place(self.start_xy)
 
     def saw_boundary(self, points_xy: np.ndarray) -> None:
         """Fold the points of a followed boundary (or blocking set) into d_followed."""
@@ -73,6 +93,63 @@ class FollowingEpisode:
                                               c_xy[1] - self.goal_xy[1])))
         self._last_xy = np.array(c_xy, dtype=float)
         self._last_bearing_rad = bearing
+        last = self._places[self._place_count - 1]
+        if math.hypot(c_xy[0] - last[0], c_xy[1] - last[1]) >= self.place_spacing_m:
+            self._add_place(self._last_xy)
+
+    def _add_place(self, xy: np.ndarray) -> None:
+        """Record a place of the path (rule 12); when full, every second one, spacing doubled."""
+        n = self._place_count
+        if n == MAX_PATH_PLACES:
+            n = (n + 1) // 2
+            self._places[:n] = self._places[:self._place_count:2].copy()
+            self._place_arcs[:n] = self._place_arcs[:self._place_count:2].copy()
+            self.place_spacing_m *= 2.0
+        elif n == len(self._places):
+            grow = min(n, MAX_PATH_PLACES - n)
+            self._places = np.vstack((self._places, np.zeros((grow, 2))))
+            self._place_arcs = np.concatenate((self._place_arcs, np.zeros(grow)))
+        self._places[n] = xy
+        self._place_arcs[n] = self.arc_m
+        self._place_count = n + 1
+
+    def island_loop(self, c_xy: np.ndarray, center_xy: np.ndarray, return_radius_m: float,
+                    min_length_m: float = 0.0) -> IslandLoop | None:
+        """Return the latest loop of the path round ``center_xy`` that does not go round G.
+
+        A loop: the path from an earlier place within ``return_radius_m`` of C back to C, closed
+        by the chord between them, at least ``min_length_m`` long with it; it goes round a point
+        when it turns about it by a full turn or more, and round G when it turns about G by more
+        than half a turn. None if no such loop (rule 12).
+        """
+        # the places far enough back along the path to close such a loop (arcs increase)
+        n = self._place_count
+        m = int(np.searchsorted(self._place_arcs[:n], self.arc_m - max(
+            min_length_m - return_radius_m, 0.0), side='right'))
+        m = min(m, n - 1)                  # not the last place, which C has only just left
+        if m <= 0:
+            return None
+        near = np.flatnonzero(np.hypot(self._places[:m, 0] - c_xy[0],
+                                       self._places[:m, 1] - c_xy[1]) <= return_radius_m)
+        if near.size == 0:
+            return None
+        places = np.vstack((self._places[:n], np.asarray(c_xy, dtype=float)))
+        turns = []
+        for point in (center_xy, self.goal_xy):
+            angle = np.arctan2(places[:, 1] - point[1], places[:, 0] - point[0])
+            step = np.remainder(np.diff(angle) + math.pi, FULL_TURN_RAD) - math.pi
+            after = np.concatenate(([0.0], np.cumsum(step)))   # turned from place 0 to each
+            closing = np.remainder(angle[near] - angle[-1] + math.pi, FULL_TURN_RAD) - math.pi
+            turns.append(after[-1] - after[near] + closing)
+        around = (np.abs(turns[0]) + ANGLE_ROUNDING_RAD >= FULL_TURN_RAD) & \
+            (np.abs(turns[1]) <= 0.5 * FULL_TURN_RAD)
+        if not around.any():
+            return None
+        k = int(near[np.flatnonzero(around)[-1]])
+        d = np.hypot(places[k:, 0] - self.goal_xy[0], places[k:, 1] - self.goal_xy[1])
+        return IslandLoop(float(self.arc_m - self._place_arcs[k]),
+                          float(turns[0][np.flatnonzero(around)[-1]] / FULL_TURN_RAD),
+                          float(d.min()))
 
     def lap_complete(self, c_xy: np.ndarray, return_radius_m: float) -> bool:
         """Return True once the path has gone round the goal and back to where it began.

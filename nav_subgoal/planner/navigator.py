@@ -22,6 +22,9 @@ Readings (../shared/paper-notes.md) and our rules (README, "Readings"):
   turn in place) makes the robot follow the other way, or re-plan from the last OPAS.
   In memory mode a stall re-plans the chain; a second stall where that one was (within
   ``STALL_PLACE_RADII`` r) hands over to Alg. 3 and its stall rule for ``stall_timeout_s``.
+- A loop of the path once round the followed boundary and not round the goal (an island the
+  follower circles: rule 12) ends the episode where the loop comes nearest the goal: Step 1
+  from there, and following the other way from then on (one of the run's reversals).
 - The current segment is re-checked against every new scan and re-planned when unsafe.
 - A scanner of less than 360 degrees, or a run of NaN beams: the robot drives only toward a
   direction it sees; otherwise it turns in place (always safe for a disc) to look first.
@@ -45,7 +48,8 @@ import numpy as np
 
 from nav_subgoal.planner.boundaries import BoundaryField, build_boundary_field
 from nav_subgoal.planner.controller import limit, STOP, stopping_distance_m, track_segment
-from nav_subgoal.planner.episode import FollowingEpisode, ProgressWatch, VisitedPlaces
+from nav_subgoal.planner.episode import (FollowingEpisode, FULL_TURN_RAD, ProgressWatch,
+                                         VisitedPlaces)
 from nav_subgoal.planner.exits import boundary_exits, LEFT, RIGHT
 from nav_subgoal.planner.obstacle_memory import MemoryUpdate, ObstacleMemory
 from nav_subgoal.planner.obstacle_points import (
@@ -113,6 +117,8 @@ LOOK_ROUND_FRACTION = 0.5
 # Rule 6: staying within this many r of one place for stall_timeout_s without getting closer
 # to the goal is a stall (a small loop: a lap round a pillar of radius r takes 2 pi 2 r).
 CONFINED_RADII = 2.0
+# Rule 12: the path kept for the island test, one place per this many r of travel.
+PATH_PLACE_RADII = 0.25
 # Memory mode, rule 6: a stall within this many r of where the last one re-planned the chain
 # is the same stall again (the chain leads back to it), and Alg. 3 takes over for a while.
 STALL_PLACE_RADII = 1.0
@@ -232,6 +238,7 @@ class Navigator:
         self._episode: FollowingEpisode | None = None
         self._reversals = 0
         self._held_side: int | None = None
+        self._side_reversed = False          # rule 12: the strategy's side, the other way
         self._force_follow = False
         self._looked_at_ways: list[tuple[np.ndarray, float]] = []
         self._visited = VisitedPlaces(p.progress_margin_m)
@@ -342,6 +349,8 @@ class Navigator:
                 return self._finish(Mode.UNREACHABLE, 'boundary following went round the '
                                     'goal without getting closer than d_min: '
                                     + self._episode.evidence(), opf, obf, d)
+            else:
+                self._leave_island(c, d, pose.yaw_rad)                   # rule 12
         stall = self._watch.stalled(self._clock_s)
         if stall is not None:
             self._recover_from_stall(stall, c, d, pose.yaw_rad)
@@ -614,7 +623,9 @@ class Navigator:
     def _start_following(self, c: np.ndarray, d: float, side: int, subgoal_xy: np.ndarray,
                          yaw_rad: float, d_min: float | None = None) -> None:
         """Alg. 3 Step 2: fix the direction and record d_min (kept on a reversal)."""
-        self._episode = FollowingEpisode(side, d if d_min is None else d_min, c, self._goal)
+        self._episode = FollowingEpisode(side, d if d_min is None else d_min, c, self._goal,
+                                         place_spacing_m=PATH_PLACE_RADII *
+                                         self._params.effective_radius_m)
         self._mode = Mode.FOLLOWING_LEFT if side == LEFT else Mode.FOLLOWING_RIGHT
         self._recent_subgoals = [subgoal_xy.copy()]
         self._watch.restart(c, d, self._clock_s, yaw_rad)
@@ -629,6 +640,37 @@ class Navigator:
         self._start_following(c, d, other, subgoal_xy, yaw_rad, d_min=self._d_min)
         self._say(f'{why}: following the other way ({self._reversals} of '
                   f'{self._params.max_reversals} reversals)')
+        return True
+
+    def _leave_island(self, c: np.ndarray, d: float, yaw_rad: float) -> bool:
+        """Rule 12: end an episode whose path went once round the followed boundary, not G.
+
+        The OPAS (the point the subgoal is placed from) lies on the boundary followed. A loop
+        of the path round it that does not go round the goal is an island the follower
+        circles: nothing in Alg. 3 ends it (the lap test ends laps round the goal, and the
+        island's points are no closer than d_min). Where the loop comes nearest the goal (by
+        the progress margin), the episode ends: Step 1 from there, and from then on the
+        strategy's side is the other one (one of the run's ``max_reversals``), so the next
+        episode does not take up the island the same way.
+        """
+        p, plan = self._params, self._plan
+        if plan is None or plan.obstacle_xy is None or self._reversals >= p.max_reversals:
+            return False
+        # the path keeps r from the island's points: a loop round one is at least 2 pi r long
+        loop = self._episode.island_loop(c, plan.obstacle_xy, self._lap_return_m,
+                                         min_length_m=FULL_TURN_RAD * p.effective_radius_m)
+        if loop is None or d > loop.nearest_m + p.progress_margin_m:
+            return False
+        self._reversals += 1
+        self._side_reversed = not self._side_reversed
+        self._held_side = RIGHT if self._side == LEFT else LEFT
+        o = plan.obstacle_xy
+        self._say(f'boundary following went {abs(loop.turns):.2f} turns round the boundary at '
+                  f'({o[0]:.2f}, {o[1]:.2f}) in {loop.length_m:.2f} m, not round the goal: '
+                  f'moving toward the goal again, following the other way from now on '
+                  f'({self._reversals} of {p.max_reversals} reversals)')
+        self._start_moving(c, d, yaw_rad)
+        self._replan_needed = True
         return True
 
     def _recover_from_stall(self, stall: str, c: np.ndarray, d: float, yaw_rad: float) -> None:
@@ -812,8 +854,11 @@ class Navigator:
                 and float(np.hypot(*(subgoal_xy - b))) > apart)
 
     def _strategy_sides(self) -> tuple[int, ...]:
-        return {'left': (LEFT,), 'right': (RIGHT,), 'closer': (LEFT, RIGHT)}[
+        sides = {'left': (LEFT,), 'right': (RIGHT,), 'closer': (LEFT, RIGHT)}[
             self._params.strategy]
+        if self._side_reversed and len(sides) == 1:                    # rule 12
+            sides = (RIGHT if sides[0] == LEFT else LEFT,)
+        return sides
 
     def _pairs(self, opf, obf, c, b_star: int, sides,
                track: bool = False) -> tuple[SubgoalPair, ...] | _Closed:
