@@ -59,7 +59,7 @@ what was seen since (navigator._joined).
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import heapq
 import math
 
@@ -234,7 +234,7 @@ class SubgoalGraph:
         if keys.size == 0 or nodes.size == 0 or memory.size == 0:
             return np.full(nodes.size, -np.inf)
         pos = np.minimum(np.searchsorted(memory.keys, keys), memory.size - 1)
-        pos = pos[memory.keys[pos] == keys]          # inserted and still remembered
+        pos = pos[memory.keys[pos] == keys]          # inserted and still remembered (sorted)
         points = _KeyedPoints(memory.points_xy[pos], memory.angular_m[pos], memory.keys[pos])
         return self._intrusion_of(self._xy[nodes], points, params, params.exit_clearance_m)
 
@@ -738,15 +738,15 @@ class _Lanes:
         self.flat2 = max(self.r - LANE_TOLERANCE_M, 0.0) ** 2        # u_i = 0
         self.opf = opf if opf is not None and opf.size else None
         if self.opf is not None:
-            field = self.opf
-            self.opf_x, self.opf_y = field.derived(('lane_xy',), lambda: (
-                np.ascontiguousarray(field.points_xy[:, 0]),
-                np.ascontiguousarray(field.points_xy[:, 1])))
+            scan = self.opf
+            self.opf_x, self.opf_y = scan.derived(('lane_xy',), lambda: (
+                np.ascontiguousarray(scan.points_xy[:, 0]),
+                np.ascontiguousarray(scan.points_xy[:, 1])))
             if with_u:          # (r + u_i - tolerance)^2 of the scan's points, once a cycle
-                self.opf_l2 = field.derived(('lane_limit2', self.r), lambda: np.maximum(
-                    field.expanded_radius_m(params) - LANE_TOLERANCE_M, 0.0) ** 2)
+                self.opf_l2 = scan.derived(('lane_limit2', self.r), lambda: np.maximum(
+                    scan.expanded_radius_m(params) - LANE_TOLERANCE_M, 0.0) ** 2)
             else:
-                self.opf_l2 = np.full(field.size, self.flat2)
+                self.opf_l2 = np.full(scan.size, self.flat2)
 
     def limits2(self, idx: np.ndarray) -> np.ndarray:
         """Return (r + u_i - tolerance)^2 of the remembered points ``idx``, seen from C."""
@@ -917,6 +917,9 @@ class _KeyedPoints:
     xy: np.ndarray
     angular: np.ndarray
     keys: np.ndarray
+    lo_xy: np.ndarray = field(init=False)
+    hi_xy: np.ndarray = field(init=False)
+    angular_max: float = field(init=False)
 
     def __post_init__(self):
         size = self.xy.shape[0]
@@ -927,7 +930,11 @@ class _KeyedPoints:
 
 def _own_returns(opf: ObstaclePointField, params: PlannerParams,
                  memory: ObstacleMemory) -> _KeyedPoints:
-    """Return a scan's own returns (not those merged from a memory) and their angular terms."""
+    """Return a scan's own returns (not those merged from a memory) and their angular terms.
+
+    They come sorted by the memory's thinning cells, as :meth:`SubgoalGraph._intrusion_of`
+    queries them.
+    """
     own = opf.size - opf.remembered_count
     keys = memory.cell_keys_of(opf.points_xy[:own])
     order = np.argsort(keys, kind='stable')
