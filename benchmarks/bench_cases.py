@@ -9,6 +9,7 @@ worlds move it. Prints figures only.
 from __future__ import annotations
 
 import argparse
+from contextlib import nullcontext
 from multiprocessing import Pool
 from pathlib import Path
 import sys
@@ -38,13 +39,8 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     items = [(args.family, index, planner) for index in args.cases for planner in args.planners]
     print('family case planner outcome time_s path_ratio time_ratio contacts')
-    if args.jobs <= 1:
-        lines = map(run_one, items)
-        for line in lines:
-            print(line, flush=True)
-        return
-    with Pool(args.jobs) as pool:
-        for line in pool.imap(run_one, items):
+    with Pool(args.jobs) if args.jobs > 1 else nullcontext() as pool:
+        for line in (pool.imap if pool else map)(run_one, items):
             print(line, flush=True)
 
 

@@ -118,7 +118,7 @@ def test_rule_12_a_loop_round_a_point_that_does_not_go_round_the_goal_is_an_isla
     episode = FollowingEpisode(LEFT, 2.5, straight[0], goal, place_spacing_m=0.001)
     walk(episode, straight)
     walk(episode, loop)
-    assert episode._place_count <= MAX_PATH_PLACES and episode.place_spacing_m > 0.001
+    assert len(episode.path.xy) <= MAX_PATH_PLACES and episode.path.spacing_m > 0.001
     island = episode.island_loop(loop[-1], pillar, 0.3)
     assert island is not None and island.turns == pytest.approx(1.0, abs=0.1)
 

@@ -59,11 +59,10 @@ class FollowingEpisode:
     followed_m: float = math.inf
     _last_xy: np.ndarray = field(default=None, repr=False)
     _last_bearing_rad: float = field(default=math.nan, repr=False)
-    # rule 12: the path, one place per ``place_spacing_m`` of travel, and the arc at each
+    # rule 12: the path, one place per ``place_spacing_m`` of travel at first (the record
+    # doubles its spacing when full), with the arc travelled to each
     place_spacing_m: float = 0.0
-    _places: np.ndarray = field(default=None, repr=False)        # (capacity, 2)
-    _place_arcs: np.ndarray = field(default=None, repr=False)
-    _place_count: int = field(default=0, repr=False)
+    path: VisitedPlaces = field(default=None, init=False, repr=False)
 
     def __post_init__(self):
         self.start_xy = np.array(self.start_xy, dtype=float)
@@ -72,9 +71,8 @@ class FollowingEpisode:
         self._last_bearing_rad = _bearing(self.start_xy, self.goal_xy)
         self.closest_m = min(self.closest_m, self.d_min_m)
         self.followed_m = min(self.followed_m, self.d_min_m)
-        self._places = np.zeros((64, 2))
-        self._place_arcs = np.zeros(64)
-        self._add_place(self.start_xy)
+        self.path = VisitedPlaces(self.place_spacing_m, MAX_PATH_PLACES)
+        self.path.add(self.start_xy, 0.0)
 
     def saw_boundary(self, points_xy: np.ndarray) -> None:
         """Fold the points of a followed boundary (or blocking set) into d_followed."""
@@ -93,25 +91,7 @@ class FollowingEpisode:
                                               c_xy[1] - self.goal_xy[1])))
         self._last_xy = np.array(c_xy, dtype=float)
         self._last_bearing_rad = bearing
-        last = self._places[self._place_count - 1]
-        if math.hypot(c_xy[0] - last[0], c_xy[1] - last[1]) >= self.place_spacing_m:
-            self._add_place(self._last_xy)
-
-    def _add_place(self, xy: np.ndarray) -> None:
-        """Record a place of the path (rule 12); when full, every second one, spacing doubled."""
-        n = self._place_count
-        if n == MAX_PATH_PLACES:
-            n = (n + 1) // 2
-            self._places[:n] = self._places[:self._place_count:2].copy()
-            self._place_arcs[:n] = self._place_arcs[:self._place_count:2].copy()
-            self.place_spacing_m *= 2.0
-        elif n == len(self._places):
-            grow = min(n, MAX_PATH_PLACES - n)
-            self._places = np.vstack((self._places, np.zeros((grow, 2))))
-            self._place_arcs = np.concatenate((self._place_arcs, np.zeros(grow)))
-        self._places[n] = xy
-        self._place_arcs[n] = self.arc_m
-        self._place_count = n + 1
+        self.path.add(self._last_xy, self.arc_m)
 
     def island_loop(self, c_xy: np.ndarray, center_xy: np.ndarray, return_radius_m: float,
                     min_length_m: float = 0.0) -> IslandLoop | None:
@@ -123,17 +103,17 @@ class FollowingEpisode:
         than half a turn. None if no such loop (rule 12).
         """
         # the places far enough back along the path to close such a loop (arcs increase)
-        n = self._place_count
-        m = int(np.searchsorted(self._place_arcs[:n], self.arc_m - max(
-            min_length_m - return_radius_m, 0.0), side='right'))
-        m = min(m, n - 1)                  # not the last place, which C has only just left
+        xy, arcs = self.path.xy, self.path.values
+        m = int(np.searchsorted(arcs, self.arc_m - max(min_length_m - return_radius_m, 0.0),
+                                side='right'))
+        m = min(m, len(arcs) - 1)          # not the last place, which C has only just left
         if m <= 0:
             return None
-        near = np.flatnonzero(np.hypot(self._places[:m, 0] - c_xy[0],
-                                       self._places[:m, 1] - c_xy[1]) <= return_radius_m)
+        near = np.flatnonzero(np.hypot(xy[:m, 0] - c_xy[0], xy[:m, 1] - c_xy[1])
+                              <= return_radius_m)
         if near.size == 0:
             return None
-        places = np.vstack((self._places[:n], np.asarray(c_xy, dtype=float)))
+        places = np.vstack((xy, np.asarray(c_xy, dtype=float)))
         turns = []
         for point in (center_xy, self.goal_xy):
             angle = np.arctan2(places[:, 1] - point[1], places[:, 0] - point[0])
@@ -147,7 +127,7 @@ class FollowingEpisode:
             return None
         k = int(near[np.flatnonzero(around)[-1]])
         d = np.hypot(places[k:, 0] - self.goal_xy[0], places[k:, 1] - self.goal_xy[1])
-        return IslandLoop(float(self.arc_m - self._place_arcs[k]),
+        return IslandLoop(float(self.arc_m - arcs[k]),
                           float(turns[0][np.flatnonzero(around)[-1]] / FULL_TURN_RAD),
                           float(d.min()))
 
@@ -250,12 +230,14 @@ class VisitedPlaces:
 
     ``nearest_m`` overestimates the true nearest distance by at most ``spacing_m`` / 2. At
     ``max_places`` every second place is dropped and the spacing doubles, so the record stays
-    bounded over a run of any length (about 3 km at 5 cm before the first doubling).
+    bounded over a run of any length (about 3 km at 5 cm before the first doubling). Each place
+    may carry a value (rule 12's path: the arc travelled to it).
     """
 
     def __init__(self, spacing_m: float, max_places: int = MAX_VISITED_PLACES):
         self._spacing_m = float(spacing_m)
         self._xy = np.zeros((min(64, max_places), 2))
+        self._values = np.zeros(len(self._xy))
         self._count = 0
         self._max = int(max_places)
 
@@ -263,19 +245,32 @@ class VisitedPlaces:
     def spacing_m(self) -> float:
         return self._spacing_m
 
-    def add(self, c_xy: np.ndarray) -> None:
-        """Record C when it is at least the spacing from the last place recorded."""
+    @property
+    def xy(self) -> np.ndarray:
+        """Return the places recorded, oldest first (a view)."""
+        return self._xy[:self._count]
+
+    @property
+    def values(self) -> np.ndarray:
+        """Return each place's value (a view)."""
+        return self._values[:self._count]
+
+    def add(self, c_xy: np.ndarray, value: float = 0.0) -> None:
+        """Record C (with a value) when it is at least the spacing from the last place."""
         if self._count and math.hypot(*(c_xy - self._xy[self._count - 1])) < self._spacing_m:
             return
         if self._count == self._max:
-            kept = self._xy[:self._count:2].copy()
+            kept, kept_values = self._xy[:self._count:2].copy(), \
+                self._values[:self._count:2].copy()
             self._count = len(kept)
-            self._xy[:self._count] = kept
+            self._xy[:self._count], self._values[:self._count] = kept, kept_values
             self._spacing_m *= 2.0
         elif self._count == len(self._xy):
             grow = min(len(self._xy), self._max - self._count)
             self._xy = np.vstack((self._xy, np.zeros((grow, 2))))
+            self._values = np.concatenate((self._values, np.zeros(grow)))
         self._xy[self._count] = c_xy
+        self._values[self._count] = value
         self._count += 1
 
     def nearest_m(self, xy: np.ndarray) -> float:
