@@ -14,7 +14,7 @@ from scenes import cast, drive, opf_from_points, polyline
 from nav_subgoal.bench.suite import case_laser, case_params
 from nav_subgoal.bench.worlds import FAMILIES, generate_case
 from nav_subgoal.planner.episode import (FollowingEpisode, FULL_TURN_RAD, MAX_PATH_PLACES,
-                                         ProgressWatch, VisitedPlaces)
+                                         ProgressWatch, RunPath, VisitedPlaces)
 from nav_subgoal.planner.exits import LEFT
 from nav_subgoal.planner.navigator import Navigator, VERDICT_SCANS
 from nav_subgoal.planner.params import PlannerParams
@@ -123,6 +123,19 @@ def test_rule_12_a_loop_round_a_point_that_does_not_go_round_the_goal_is_an_isla
     assert island is not None and island.turns == pytest.approx(1.0, abs=0.1)
 
 
+class RecordingNavigator(Navigator):
+    """The Navigator, keeping the status reason of every cycle."""
+
+    def __init__(self, params):
+        super().__init__(params)
+        self.reasons = []
+
+    def step(self, scan, pose, dt_s):
+        out = super().step(scan, pose, dt_s)
+        self.reasons.append(out.reason)
+        return out
+
+
 def test_rule_12_an_island_the_follower_circles_is_left_where_it_comes_nearest_the_goal():
     # config/worlds/pillar_forest.yaml with `left` and the noise told: following west along the
     # top wall, the follower takes up the pillar at (1.26, 7.45), 0.44 m from the wall, and
@@ -130,18 +143,94 @@ def test_rule_12_an_island_the_follower_circles_is_left_where_it_comes_nearest_t
     # loop, on the pillar's east side, and the run goes on toward the goal.
     w = load_world(WORLDS / 'pillar_forest.yaml')
     params = params_for_world(w, strategy='left').with_changes(range_noise_sigma_m=0.02)
-    reasons = []
-
-    class Recording(Navigator):
-        def step(self, scan, pose, dt_s):
-            out = super().step(scan, pose, dt_s)
-            reasons.append(out.reason)
-            return out
-
+    planner = RecordingNavigator(params)
     result = run_closed_loop(w, params, laser_for_world(w), max_time_s=300.0,
-                             control_period_s=0.1, seed=0, planner=Recording(params))
+                             control_period_s=0.1, seed=0, planner=planner)
     assert result.outcome == 'reached' and result.contacts == 0, result.summary_line()
-    assert any('not round the goal' in reason for reason in reasons)
+    assert any('not round the goal' in reason for reason in planner.reasons)
+
+
+# -- rule 13: a memoryless path that repeats itself plans over memory from there ---------------
+
+def leg(track, y0, y1, d_m=5.0, x_m=0.0, state=0, step_m=0.01):
+    """Feed a straight leg along x = x_m from y0 to y1; return its end."""
+    ys = np.arange(y0, y1, step_m if y1 > y0 else -step_m)
+    for y in ys:
+        track.add(np.array([x_m, y]), d_m, state)
+    return np.array([x_m, ys[-1]])
+
+
+REPEAT = dict(radius_m=0.13, min_back_m=4 * math.pi * 0.13, heading_tolerance_rad=math.pi / 4,
+              margin_m=0.05)
+
+
+def test_rule_13_a_path_twice_back_at_a_place_going_the_same_way_no_closer_is_a_repeat():
+    track = RunPath(0.03)
+    end = leg(track, 0.0, 4.0)                          # up the wall once: nothing behind
+    assert track.repeat(end, **REPEAT) is None
+    end = leg(track, 4.0, 0.0)                          # and down: the places, the other way
+    assert track.repeat(end, **REPEAT) is None
+    end = leg(track, 0.0, 2.0, x_m=0.05)                # up again, 5 cm aside: once again
+    assert track.repeat(end, **REPEAT) is None
+    leg(track, 2.0, 4.0), leg(track, 4.0, 0.0)
+    end = leg(track, 0.0, 2.0, x_m=-0.05)               # and a third time: a repeat
+    seen = track.repeat(end, **REPEAT)
+    assert seen is not None and seen.back_m == pytest.approx(16.1, abs=0.2)
+    assert seen.place_xy[1] == pytest.approx(1.95, abs=0.1)
+
+    def three_times_up(track, **last):
+        for _ in range(2):
+            leg(track, 0.0, 4.0), leg(track, 4.0, 0.0)
+        return track.repeat(leg(track, 0.0, 2.0, **last), **REPEAT)
+
+    assert three_times_up(RunPath(0.03), x_m=0.3) is None        # 0.3 m aside
+    assert three_times_up(RunPath(0.03), d_m=4.9) is None        # 10 cm closer to the goal
+    assert three_times_up(RunPath(0.03), state=1) is None        # after a closer look
+    across = RunPath(0.03)                              # through (0, 2) going east each time
+    for _ in range(3):
+        leg(across, 0.0, 4.0), leg(across, 4.0, 0.0)
+    for x in np.arange(-1.0, 0.05, 0.01):
+        across.add(np.array([x, 2.0]), 5.0)
+    assert across.repeat(np.array([0.04, 2.0]), **REPEAT) is None
+    small = RunPath(0.03)                               # round a loop shorter than 4 pi r
+    for a in np.linspace(0.0, 2.0 * math.pi, 200):
+        small.add(0.2 * np.array([math.cos(a), math.sin(a)]), 5.0)
+    assert small.repeat(0.2 * np.array([1.0, 0.0]), **REPEAT) is None
+
+
+def run_recording(family, index, strategy, max_time_s=None):
+    """Run a bench case with its reasons recorded; return (result, reasons, navigator)."""
+    fam = FAMILIES[family]
+    case = generate_case(family, index)
+    params = case_params(case, fam).with_changes(strategy=strategy)
+    planner = RecordingNavigator(params)
+    result = run_closed_loop(case.world, params, case_laser(case, fam),
+                             max_time_s=max_time_s or fam.max_time_s, seed=case.noise_seed,
+                             control_period_s=fam.control_period_s, planner=planner)
+    return result, planner.reasons, planner
+
+
+def test_rule_13_a_memoryless_run_that_repeats_itself_plans_over_memory():
+    # Bench corridor 10 with `right` shuttled along the west wall of the start's room until the
+    # time limit: the room's walls wrap round C, the wall behind the robot, seen at a grazing
+    # angle, splits into fragments, and B's extreme exit lies back along the wall; the slot's
+    # far end looked closed by far returns, and rule 4 refused the closer look (the robot had
+    # been at the slot's mouth). The second pass up the wall hands the run to memory mode,
+    # which goes through the slot.
+    result, reasons, planner = run_recording('corridor', 10, 'right')
+    assert result.outcome == 'reached' and result.contacts == 0, result.summary_line()
+    assert planner._repeat is not None and planner._repeat.back_m >= 4 * math.pi * 0.13
+    assert any('planning over memory from here' in reason for reason in reasons)
+
+
+def test_rule_13_a_run_planned_over_memory_from_a_repeat_keeps_the_memoryless_verdicts():
+    # Bench unreachable 11 ("narrow") with `left`: the same shuttle, then memory mode, whose
+    # wall of remembered r-discs would close the room. That wall is no verdict in such a run
+    # (with range noise it closed passages the robot fits through): it follows Alg. 3 instead.
+    result, reasons, planner = run_recording('unreachable', 11, 'left', max_time_s=120.0)
+    assert planner._repeat is not None and result.contacts == 0
+    assert result.outcome == 'timeout', result.summary_line()
+    assert any('is no verdict' in reason for reason in reasons)
 
 
 # -- progress and stalls ---------------------------------------------------------------------

@@ -17,6 +17,9 @@ one control cycle at a time:
   in place through more than a full turn).
 - :class:`VisitedPlaces`: where the robot has been in the run, thinned; rule 4 approaches a
   way to look at it again only from nearer than the robot has been to it.
+- :class:`RunPath`: the run's path with the way it went; rule 13 hands a memoryless run that
+  comes back a second time to a place going the same way, no closer to the goal, over to
+  memory mode.
 """
 from __future__ import annotations
 
@@ -225,19 +228,95 @@ class ProgressWatch:
 MAX_VISITED_PLACES = 65536   # rule 4's record of places: at most this many (1 MB)
 
 
+@dataclass(frozen=True)
+class PathRepeat:
+    """Rule 13's evidence: the run's path is back at an earlier place, going the same way."""
+
+    place_xy: np.ndarray       # the earlier place
+    back_m: float              # the path travelled since it
+    best_m: float              # the run's least d(C, G), then and now (within the margin)
+
+
+class RunPath:
+    """The run's path for rule 13: a place per ``spacing_m``, with its way, arc, best d, state.
+
+    The memoryless planner decides from the scan, the pose and a little state, so a path that
+    comes back twice to a place it passed, going the same way, without the run's least d(C, G)
+    having dropped since and with that state unchanged, is going round a loop it keeps to. The
+    state is a count the navigator raises whenever what it would decide from the same scan and
+    pose changes for good (a closer look granted, a reversal: rules 3 and 4).
+    """
+
+    def __init__(self, spacing_m: float, max_places: int = MAX_VISITED_PLACES):
+        self._places = VisitedPlaces(spacing_m, max_places, value_count=4)
+        self._last_xy: np.ndarray | None = None
+        self.travelled_m = 0.0
+        self.best_m = math.inf
+        self.state = 0
+        self.heading_rad = math.nan          # the way the path went into its last place
+
+    def add(self, c_xy: np.ndarray, d_m: float, state: int = 0) -> None:
+        """Feed one cycle's position, d(C, G) and the navigator's state count.
+
+        Each place keeps the way the path went into it: the bearing from the place before
+        (a turn in place changes nothing).
+        """
+        if self._last_xy is not None:
+            self.travelled_m += math.hypot(*(c_xy - self._last_xy))
+        self._last_xy = np.array(c_xy, dtype=float)
+        self.best_m = min(self.best_m, d_m)
+        self.state = state
+        count = len(self._places.xy)
+        if count:
+            v = self._last_xy - self._places.xy[count - 1]
+            if math.hypot(v[0], v[1]) < self._places.spacing_m:
+                return
+            self.heading_rad = math.atan2(v[1], v[0])
+        self._places.add(self._last_xy, self.heading_rad, self.travelled_m, self.best_m, state)
+
+    def repeat(self, c_xy: np.ndarray, *, radius_m: float, min_back_m: float,
+               heading_tolerance_rad: float, margin_m: float) -> PathRepeat | None:
+        """Return the earliest earlier place that C repeats, or None.
+
+        A repeat: two earlier passes (places at least min_back_m apart along the path, the
+        later one at least min_back_m back), each within radius_m of C, gone into within
+        heading_tolerance_rad of the way the path goes now, with the run's least d(C, G) not
+        lower by margin_m since and the same state count. One pass again is not enough: the
+        memoryless rules keep more state than the count (d_followed, the places looked from),
+        and a second look may go on where the first turned back.
+        """
+        xy, values = self._places.xy, self._places.values
+        if not len(xy) or math.isnan(self.heading_rad):
+            return None
+        yaw, arc, best, state = values[:, 0], values[:, 1], values[:, 2], values[:, 3]
+        turn = np.abs(np.remainder(self.heading_rad - yaw + math.pi, FULL_TURN_RAD) - math.pi)
+        hit = np.flatnonzero((np.hypot(*(xy - c_xy).T) <= radius_m)
+                             & (self.travelled_m - arc >= min_back_m)
+                             & (turn <= heading_tolerance_rad)
+                             & (self.best_m >= best - margin_m)
+                             & (state == self.state))
+        # Two earlier passes, one path loop apart: the loop has gone round twice the same way.
+        if not hit.size or arc[hit[-1]] - arc[hit[0]] < min_back_m:
+            return None
+        k = int(hit[0])
+        return PathRepeat(xy[k].copy(), float(self.travelled_m - arc[k]), float(best[k]))
+
+
 class VisitedPlaces:
     """The robot's positions in a run, one per ``spacing_m`` of travel (rule 4's record).
 
     ``nearest_m`` overestimates the true nearest distance by at most ``spacing_m`` / 2. At
     ``max_places`` every second place is dropped and the spacing doubles, so the record stays
     bounded over a run of any length (about 3 km at 5 cm before the first doubling). Each place
-    may carry a value (rule 12's path: the arc travelled to it).
+    may carry ``value_count`` values (rule 12's path: the arc travelled to it; rule 13's: the
+    heading, the arc and the least d(C, G) so far).
     """
 
-    def __init__(self, spacing_m: float, max_places: int = MAX_VISITED_PLACES):
+    def __init__(self, spacing_m: float, max_places: int = MAX_VISITED_PLACES,
+                 value_count: int = 1):
         self._spacing_m = float(spacing_m)
         self._xy = np.zeros((min(64, max_places), 2))
-        self._values = np.zeros(len(self._xy))
+        self._values = np.zeros((len(self._xy), value_count))
         self._count = 0
         self._max = int(max_places)
 
@@ -252,11 +331,12 @@ class VisitedPlaces:
 
     @property
     def values(self) -> np.ndarray:
-        """Return each place's value (a view)."""
-        return self._values[:self._count]
+        """Return each place's value (a view; one column per value when several)."""
+        values = self._values[:self._count]
+        return values[:, 0] if values.shape[1] == 1 else values
 
-    def add(self, c_xy: np.ndarray, value: float = 0.0) -> None:
-        """Record C (with a value) when it is at least the spacing from the last place."""
+    def add(self, c_xy: np.ndarray, *values: float) -> None:
+        """Record C (with its values) when it is at least the spacing from the last place."""
         if self._count and math.hypot(*(c_xy - self._xy[self._count - 1])) < self._spacing_m:
             return
         if self._count == self._max:
@@ -268,9 +348,9 @@ class VisitedPlaces:
         elif self._count == len(self._xy):
             grow = min(len(self._xy), self._max - self._count)
             self._xy = np.vstack((self._xy, np.zeros((grow, 2))))
-            self._values = np.concatenate((self._values, np.zeros(grow)))
+            self._values = np.vstack((self._values, np.zeros((grow, self._values.shape[1]))))
         self._xy[self._count] = c_xy
-        self._values[self._count] = value
+        self._values[self._count] = values if values else 0.0
         self._count += 1
 
     def nearest_m(self, xy: np.ndarray) -> float:

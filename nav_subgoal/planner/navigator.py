@@ -49,7 +49,7 @@ import numpy as np
 from nav_subgoal.planner.boundaries import BoundaryField, build_boundary_field
 from nav_subgoal.planner.controller import limit, STOP, stopping_distance_m, track_segment
 from nav_subgoal.planner.episode import (FollowingEpisode, FULL_TURN_RAD, ProgressWatch,
-                                         VisitedPlaces)
+                                         PathRepeat, RunPath, VisitedPlaces)
 from nav_subgoal.planner.exits import boundary_exits, LEFT, RIGHT
 from nav_subgoal.planner.obstacle_memory import MemoryUpdate, ObstacleMemory
 from nav_subgoal.planner.obstacle_points import (
@@ -122,6 +122,12 @@ PATH_PLACE_RADII = 0.25
 # Memory mode, rule 6: a stall within this many r of where the last one re-planned the chain
 # is the same stall again (the chain leads back to it), and Alg. 3 takes over for a while.
 STALL_PLACE_RADII = 1.0
+# Rule 13: the memoryless path repeats itself when it comes back within REPEAT_RADII r of a
+# place it passed at least REPEAT_PATH_RADII r of path before (two turns round a disc of r:
+# smaller loops are rule 6's), going within REPEAT_HEADING_RAD of the way it went then.
+REPEAT_RADII = 1.0
+REPEAT_PATH_RADII = 4.0 * math.pi
+REPEAT_HEADING_RAD = math.pi / 6
 # Parameters whose change invalidates the remembered field (its cells and circles).
 MEMORY_SHAPE = ('memory', 'memory_spacing_factor', 'body_radius_m', 'safety_clearance_m',
                 'memory_corner_step_rad')
@@ -241,6 +247,7 @@ class Navigator:
         self._side_reversed = False          # rule 12: the strategy's side, the other way
         self._force_follow = False
         self._looked_at_ways: list[tuple[np.ndarray, float]] = []
+        self._looks_granted = 0              # closer looks granted in the run (rule 4)
         self._visited = VisitedPlaces(p.progress_margin_m)
         self._recent_subgoals: list[np.ndarray] = []
         self._watch = ProgressWatch(p.progress_margin_m, p.stall_timeout_s,
@@ -255,6 +262,13 @@ class Navigator:
         self._verdict_scans, self._verdict_cycle = 0, -2
         self._views: list[tuple[np.ndarray, np.ndarray]] = []   # (C, its scan's points)
         self._views_wall: str | None = None
+        self._path = RunPath(PATH_PLACE_RADII * p.effective_radius_m)     # rule 13
+        self._repeat: PathRepeat | None = None          # rule 13 engaged: memory from here
+
+    @property
+    def plans_over_memory(self) -> bool:
+        """Return True when the run plans over memory: memory mode, or rule 13 engaged."""
+        return self._params.memory or self._repeat is not None
 
     @property
     def _d_min(self) -> float:
@@ -268,7 +282,7 @@ class Navigator:
     def step(self, scan: LaserScan, pose: Pose2D, dt_s: float) -> NavigatorOutput:
         """Process one scan taken at ``pose`` (base_link in odom) and return the decision."""
         _check_pose(pose, dt_s)
-        if not (self._params.memory or self._has_work):
+        if not (self.plans_over_memory or self._has_work):
             return self.stop_output(self._reason)
         return self.step_fields(build_obstacle_point_field(scan, pose, self._params), None,
                                 pose, dt_s, scan=scan)
@@ -285,7 +299,7 @@ class Navigator:
         """
         _check_pose(pose, dt_s)
         update = None
-        if self._params.memory:
+        if self.plans_over_memory:
             if scan is None:
                 raise ValueError('memory mode needs the scan with its fields')
             update = self._remembered.update(scan, opf, self._params)
@@ -308,7 +322,8 @@ class Navigator:
         p = self._params
         # Rule 9 averages each beam's readings (range noise); the short scan memory fills a
         # partial scan's blind sector; memory mode remembers all.
-        opf = scan_opf if p.memory else self._memory.merge(
+        over_memory = self.plans_over_memory
+        opf = scan_opf if over_memory else self._memory.merge(
             self._averager.average(scan_opf, self._clock_s, p), self._clock_s, p)
         obf = scan_obf if scan_obf is not None and opf is scan_opf else \
             build_boundary_field(opf, p)
@@ -327,12 +342,12 @@ class Navigator:
             return self._verdict("the goal lies inside an obstacle's expanded circle", opf,
                                  obf, d)
         self._watch.update(c, d, self._clock_s, pose.yaw_rad)
-        if not p.memory and self._following and self._views_wall is None and \
+        if not over_memory and self._following and self._views_wall is None and \
                 self._add_view(opf, c):
             self._views_wall = self._wall_of_views(c)
         if self._views_wall is not None:
             return self._verdict(self._views_wall, opf, obf, d)
-        if p.memory and self._clock_s >= self._fallback_until_s:
+        if over_memory and update is not None and self._clock_s >= self._fallback_until_s:
             out = self._over_memory(opf, obf, c, d, pose, dt_s, update)
             if out is not None:
                 return out
@@ -351,6 +366,9 @@ class Navigator:
                                     + self._episode.evidence(), opf, obf, d)
             else:
                 self._leave_island(c, d, pose.yaw_rad)                   # rule 12
+        if not over_memory and p.memory_on_repeat:                      # rule 13
+            self._path.add(c, d, self._reversals + self._looks_granted)
+            self._plan_over_memory_on_repeat(c, d, pose.yaw_rad)
         stall = self._watch.stalled(self._clock_s)
         if stall is not None:
             self._recover_from_stall(stall, c, d, pose.yaw_rad)
@@ -551,6 +569,14 @@ class Navigator:
                 return reach[None, :]
         points = np.vstack((self._remembered.points_xy, opf.points_xy))
         if self._walled_off_by(points, c):
+            if self._repeat is not None and not p.memory:
+                # Rule 13's run keeps the memoryless mode's verdicts only: the remembered
+                # field keeps every first reading of a cell, noise and all, and its wall of
+                # r-discs has closed noisy 2.2 r passages (bench stress_noisy, noise untold).
+                self._say('no chain over memory, and the remembered points wall the goal off, '
+                          'which in a run planned over memory from a repeat (rule 13) is no '
+                          "verdict: following the paper's Alg. 3 for a while")
+                return None
             self._walled_off = True
             self._say('no chain to the goal over everything seen, even with every u_i = 0: '
                       'the obstacles seen wall it off (a closed chain of overlapping r-discs '
@@ -672,6 +698,38 @@ class Navigator:
         self._start_moving(c, d, yaw_rad)
         self._replan_needed = True
         return True
+
+    def _plan_over_memory_on_repeat(self, c: np.ndarray, d: float, yaw_rad: float) -> None:
+        """Rule 13: a memoryless path that repeats itself hands the run over to memory mode.
+
+        Back, for the second time, within REPEAT_RADII r of a place passed at least
+        REPEAT_PATH_RADII r of path before, going the same way, with the run's least d(C, G)
+        not lower by the progress margin since, and no closer look granted nor reversal since
+        (rules 3 and 4, the state that changes what the same scan decides): the memoryless
+        rules are going round the same way again (a shuttle along a wall, a loop through a
+        maze's corridors). From the next scan on the run plans over everything seen (memory
+        mode, from an empty memory and rule 4's record of looks begun anew), to the end of
+        the run.
+        """
+        p = self._params
+        r = p.effective_radius_m
+        repeat = self._path.repeat(c, radius_m=REPEAT_RADII * r,
+                                   min_back_m=REPEAT_PATH_RADII * r,
+                                   heading_tolerance_rad=REPEAT_HEADING_RAD,
+                                   margin_m=p.progress_margin_m)
+        if repeat is None:
+            return
+        self._repeat = repeat
+        self._remembered.clear()
+        self._graph.clear()
+        self._chain, self._replan_needed = None, True
+        # Memory mode starts afresh, its closer looks too (rule 4's record; once a run).
+        self._looked_at_ways, self._visited = [], VisitedPlaces(p.progress_margin_m)
+        self._start_moving(c, d, yaw_rad)
+        self._say(f'the path came back a second time to ({repeat.place_xy[0]:.2f}, '
+                  f'{repeat.place_xy[1]:.2f}) '
+                  f'going the same way after {repeat.back_m:.1f} m, no closer to the goal '
+                  f'than {repeat.best_m:.2f} m: planning over memory from here')
 
     def _recover_from_stall(self, stall: str, c: np.ndarray, d: float, yaw_rad: float) -> None:
         """Rule 6: a stall starts following, reverses it, or re-plans from the last OPAS."""
@@ -1057,9 +1115,12 @@ class Navigator:
             if float(np.hypot(*(key - xy))) < p.rho_m:
                 best = min(best, looked_m)
                 self._looked_at_ways[k] = (xy, best)
-                return target_m < best - p.progress_margin_m
-        self._looked_at_ways.append((key, best))
-        return target_m < best - p.progress_margin_m
+                break
+        else:
+            self._looked_at_ways.append((key, best))
+        granted = target_m < best - p.progress_margin_m
+        self._looks_granted += granted
+        return granted
 
     def _set_plan(self, opf: ObstaclePointField, obf: BoundaryField, c: np.ndarray, pairs,
                   chosen: SubgoalPair) -> _Plan:
@@ -1148,7 +1209,7 @@ class Navigator:
             replanned=replanned,
             chain_xy=None if self._chain is None or self._mode is not Mode.MOVING_TO_GOAL
             else np.vstack((opf.center_xy, self._chain)),
-            memory_xy=self._remembered.points_xy if self._params.memory else None)
+            memory_xy=self._remembered.points_xy if self.plans_over_memory else None)
 
 
 def _without_uncertainty(opf: ObstaclePointField,

@@ -5,7 +5,7 @@ from dataclasses import asdict, dataclass, fields, replace
 import math
 
 STRATEGIES = ('left', 'right', 'closer')  # Fig. 12 (a)-(c)
-BOOLEAN_FIELDS = ('memory', 'speckle_filter')
+BOOLEAN_FIELDS = ('memory', 'memory_on_repeat', 'speckle_filter')
 # k of the noise margin k * sigma: a Gaussian range reading lies within 3 sigma of the truth
 # 99.73 % of the time, so that a surface the path keeps r + u_i from is read inside r by noise
 # alone in about one beam in 10^4 cycles near it (see PlannerParams.range_noise_margin_m).
@@ -66,6 +66,10 @@ class PlannerParams:
     # safe subgoal graph; False: the paper's memoryless Alg. 3. The chain is re-planned when its
     # first segment becomes unsafe, when new points spoil it, and every memory_replan_s.
     memory: bool = False
+    # Rule 13, memory False: when the memoryless path comes back a second time to a place,
+    # going the same way, no closer to the goal, the run plans over memory from there on
+    # (False: the paper's memoryless Alg. 3 to the end).
+    memory_on_repeat: bool = True
     # True: a return that neither neighbouring beam's return joins (eq. 4) is a speckle (dust,
     # a reflection) and no obstacle point; False: every valid return is one (the paper).
     speckle_filter: bool = False

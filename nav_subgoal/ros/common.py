@@ -64,7 +64,11 @@ FIELD_DOCS: dict[str, tuple[str, tuple[float, float] | None]] = {
     'max_reversals': ('Reversals of the boundary-following direction allowed per run.',
                       (0, 100)),
     'memory': ("Plan over everything seen (a remembered obstacle field and a safe subgoal "
-               "graph); false: the paper's memoryless Alg. 3.", None),
+               "graph); false: the paper's memoryless Alg. 3 (see memory_on_repeat).",
+               None),
+    'memory_on_repeat': ('Memory off: when the memoryless path comes back a second time to '
+                         'a place, going the same way, no closer to the goal, plan over '
+                         'memory from there to the end of the run (rule 13).', None),
     'speckle_filter': ("Drop a return that neither neighbouring beam's return joins (eq. 4): "
                        'dust, reflections, spurious echoes; false: every return (the paper).',
                        None),

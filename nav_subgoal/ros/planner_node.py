@@ -511,7 +511,7 @@ class PlannerNode(Node):
         self._navigator.clear_memory()
         response.success = True
         response.message = f'forgot {points} remembered points' + (
-            '' if self._navigator.params.memory else ' (memory mode is off)')
+            '' if self._navigator.plans_over_memory else ' (memory mode is off)')
         self.get_logger().info(response.message)
         return response
 
