@@ -288,8 +288,8 @@ class RunPath:
         xy, values = self._places.xy, self._places.values
         if not len(xy) or math.isnan(self.heading_rad):
             return None
-        yaw, arc, best, state = values[:, 0], values[:, 1], values[:, 2], values[:, 3]
-        turn = np.abs(np.remainder(self.heading_rad - yaw + math.pi, FULL_TURN_RAD) - math.pi)
+        way, arc, best, state = values[:, 0], values[:, 1], values[:, 2], values[:, 3]
+        turn = np.abs(np.remainder(self.heading_rad - way + math.pi, FULL_TURN_RAD) - math.pi)
         hit = np.flatnonzero((np.hypot(*(xy - c_xy).T) <= radius_m)
                              & (self.travelled_m - arc >= min_back_m)
                              & (turn <= heading_tolerance_rad)
@@ -309,7 +309,8 @@ class VisitedPlaces:
     ``max_places`` every second place is dropped and the spacing doubles, so the record stays
     bounded over a run of any length (about 3 km at 5 cm before the first doubling). Each place
     may carry ``value_count`` values (rule 12's path: the arc travelled to it; rule 13's: the
-    heading, the arc and the least d(C, G) so far).
+    way the path went into it, the arc, the least d(C, G) so far and the navigator's state
+    count).
     """
 
     def __init__(self, spacing_m: float, max_places: int = MAX_VISITED_PLACES,

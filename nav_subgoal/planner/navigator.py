@@ -122,9 +122,10 @@ PATH_PLACE_RADII = 0.25
 # Memory mode, rule 6: a stall within this many r of where the last one re-planned the chain
 # is the same stall again (the chain leads back to it), and Alg. 3 takes over for a while.
 STALL_PLACE_RADII = 1.0
-# Rule 13: the memoryless path repeats itself when it comes back within REPEAT_RADII r of a
-# place it passed at least REPEAT_PATH_RADII r of path before (two turns round a disc of r:
-# smaller loops are rule 6's), going within REPEAT_HEADING_RAD of the way it went then.
+# Rule 13: the memoryless path repeats itself when it comes back, a second time, within
+# REPEAT_RADII r of a place, each pass at least REPEAT_PATH_RADII r of path after the last (two
+# turns round a disc of r: smaller loops are rule 6's), going within REPEAT_HEADING_RAD of the
+# way it went then.
 REPEAT_RADII = 1.0
 REPEAT_PATH_RADII = 4.0 * math.pi
 REPEAT_HEADING_RAD = math.pi / 6
