@@ -72,11 +72,8 @@ def _case(family: str, index: int, suite_seed: int) -> BenchCase:
     return _CASES[key]
 
 
-def run_noisy(run: NoisyRun, suite_seed: int = 0, max_time_s: float | None = None) -> Outcome:
-    """Run nav_subgoal once on a bench world with a noisy laser; return the outcome.
-
-    ``max_time_s`` shortens the family's time limit (None: the family's own).
-    """
+def run_noisy(run: NoisyRun, suite_seed: int = 0) -> Outcome:
+    """Run nav_subgoal once on a bench world with a noisy laser; return the outcome."""
     case = _case(run.family, run.index, suite_seed)
     fam = FAMILIES[run.family]
     strategy = STRATEGIES[run.seed % len(STRATEGIES)]
@@ -86,8 +83,7 @@ def run_noisy(run: NoisyRun, suite_seed: int = 0, max_time_s: float | None = Non
     laser = LaserSettings(**{**fam.laser, **case.world.laser, 'noise_sigma_m': run.sigma_m,
                              'dropout_prob': run.dropout, 'spurious_prob': run.spurious})
     seed = (case.noise_seed + 7919 * run.seed + int(run.sigma_m * 1e4)) % 2 ** 31
-    limit_s = fam.max_time_s if max_time_s is None else min(max_time_s, fam.max_time_s)
-    result = run_closed_loop(case.world, params, laser, max_time_s=limit_s, seed=seed,
+    result = run_closed_loop(case.world, params, laser, max_time_s=fam.max_time_s, seed=seed,
                              control_period_s=fam.control_period_s)
     return Outcome(run, case.case_id, case.expected, result.outcome, result.reason,
                    result.contacts, result.time_s, result.min_clearance_m)

@@ -5,12 +5,6 @@ CI runs 8 of them with sigma 3 cm and 2 % dropouts, the planner told sigma: four
 spurious short returns (the issue's worst noise; the planner mostly refuses to move, see the
 benchmark's figures) and four without, in which it drives close to the obstacles. The assertion
 is the safety one: the body never touches an obstacle.
-
-Each run is cut at ``LIMIT_S`` of the families' 300 s. Rule 13 is on (the default): in
-``corridor`` 0 without spurious returns the memoryless follower repeats itself along the wall and
-hands over to memory mode at about 45 s; memory mode over a noisy memory costs about 1.3 s of CPU
-per simulated second there, so the whole 300 s would cost this test about 6 minutes of the CI
-budget. 90 s keeps 45 s of memory mode driving under noise in the subset.
 """
 import importlib.util
 from pathlib import Path
@@ -29,20 +23,18 @@ def _benchmark():
 
 # (family, world index): small worlds where the robot drives close to the obstacles.
 WORLDS = (('stress', 1), ('traps', 0), ('corridor', 0), ('unreachable', 1))
-LIMIT_S = 90.0                # simulated seconds per run (the benchmark runs the family's 300 s)
 
 
 def test_a_seeded_subset_of_the_noisy_runs_has_no_contact():
     bench = _benchmark()
     runs = [bench.NoisyRun(family, index, 0.03, 0, 0.02, spurious)
             for spurious in (0.05, 0.0) for family, index in WORLDS]
-    outcomes = [bench.run_noisy(run, max_time_s=LIMIT_S) for run in runs]
+    outcomes = [bench.run_noisy(run) for run in runs]
     assert all(o.contacts == 0 and o.outcome != 'collision' for o in outcomes), \
         [(o.case_id, o.outcome, o.reason) for o in outcomes]
     assert all(o.min_clearance_m > 0.0 for o in outcomes)
     totals = bench.tally(outcomes)[('total', '')]
     assert totals['runs'] == 8 and totals['contacts'] == 0
-    assert all(o.time_s <= LIMIT_S for o in outcomes)
     # without spurious returns the robot drives: the runs above are not all stopped at once
     driven = [o for o in outcomes if o.run.spurious == 0.0]
     assert sum(o.outcome == 'reached' for o in driven) >= 2
