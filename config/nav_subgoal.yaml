@@ -28,7 +28,7 @@ planner_node:
     # Remembered obstacle field and safe subgoal graph (planning over everything seen).
     speckle_filter: false     # true: lone returns (dust, reflections) are no obstacle points
     memory: false             # true: plan over everything seen (README: memory mode)
-    memory_on_repeat: true    # memory off: plan over memory once the path repeats itself (rule 13)
+    memory_on_repeat: false   # true, memory off: plan over memory once the path repeats itself (rule 13)
     memory_replan_s: 2.0      # memory mode: re-plan the chain at least this often, s
     memory_spacing_factor: 0.125  # thinning cell = factor * r
     memory_radius_m: 50.0

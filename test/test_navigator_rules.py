@@ -198,11 +198,11 @@ def test_rule_13_a_path_twice_back_at_a_place_going_the_same_way_no_closer_is_a_
     assert small.repeat(0.2 * np.array([1.0, 0.0]), **REPEAT) is None
 
 
-def run_recording(family, index, strategy, max_time_s=None):
+def run_recording(family, index, strategy, max_time_s=None, **changes):
     """Run a bench case with its reasons recorded; return (result, reasons, navigator)."""
     fam = FAMILIES[family]
     case = generate_case(family, index)
-    params = case_params(case, fam).with_changes(strategy=strategy)
+    params = case_params(case, fam).with_changes(strategy=strategy, **changes)
     planner = RecordingNavigator(params)
     result = run_closed_loop(case.world, params, case_laser(case, fam),
                              max_time_s=max_time_s or fam.max_time_s, seed=case.noise_seed,
@@ -217,7 +217,7 @@ def test_rule_13_a_memoryless_run_that_repeats_itself_plans_over_memory():
     # far end looked closed by far returns, and rule 4 refused the closer look (the robot had
     # been at the slot's mouth). The second pass up the wall hands the run to memory mode,
     # which goes through the slot.
-    result, reasons, planner = run_recording('corridor', 10, 'right')
+    result, reasons, planner = run_recording('corridor', 10, 'right', memory_on_repeat=True)
     assert result.outcome == 'reached' and result.contacts == 0, result.summary_line()
     assert planner._repeat is not None and planner._repeat.back_m >= 4 * math.pi * 0.13
     assert any('planning over memory from here' in reason for reason in reasons)
@@ -227,10 +227,22 @@ def test_rule_13_a_run_planned_over_memory_from_a_repeat_keeps_the_memoryless_ve
     # Bench unreachable 11 ("narrow") with `left`: the same shuttle, then memory mode, whose
     # wall of remembered r-discs would close the room. That wall is no verdict in such a run
     # (with range noise it closed passages the robot fits through): it follows Alg. 3 instead.
-    result, reasons, planner = run_recording('unreachable', 11, 'left', max_time_s=120.0)
+    result, reasons, planner = run_recording('unreachable', 11, 'left', max_time_s=120.0,
+                                             memory_on_repeat=True)
     assert planner._repeat is not None and result.contacts == 0
     assert result.outcome == 'timeout', result.summary_line()
     assert any('is no verdict' in reason for reason in reasons)
+
+
+def test_rule_13_is_off_by_default_so_a_repeating_run_stays_memoryless():
+    # Rule 13's memory mode costs 0.26-1.44 s of CPU per simulated second under range noise
+    # (benchmarks/repeat_handover.py), so it is asked for, not given: corridor 10 with `right`,
+    # handed over at 81.5 s with the rule on, is still memoryless at 90 s with the defaults.
+    assert PlannerParams().memory_on_repeat is False
+    result, reasons, planner = run_recording('corridor', 10, 'right', max_time_s=90.0)
+    assert result.outcome == 'timeout' and result.contacts == 0, result.summary_line()
+    assert planner._repeat is None and not planner.plans_over_memory
+    assert not any('planning over memory' in reason for reason in reasons)
 
 
 # -- progress and stalls ---------------------------------------------------------------------

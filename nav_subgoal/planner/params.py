@@ -68,8 +68,9 @@ class PlannerParams:
     memory: bool = False
     # Rule 13, memory False: when the memoryless path comes back a second time to a place,
     # going the same way, no closer to the goal, the run plans over memory from there on
-    # (False: the paper's memoryless Alg. 3 to the end).
-    memory_on_repeat: bool = True
+    # (False, the default: the paper's memoryless Alg. 3 to the end; memory mode's cost per
+    # scan is not bounded under range noise, README: Known limits).
+    memory_on_repeat: bool = False
     # True: a return that neither neighbouring beam's return joins (eq. 4) is a speckle (dust,
     # a reflection) and no obstacle point; False: every valid return is one (the paper).
     speckle_filter: bool = False
