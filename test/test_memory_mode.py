@@ -110,9 +110,10 @@ def test_the_chain_and_the_memory_are_in_the_output_and_the_memory_can_be_cleare
     np.testing.assert_allclose(out.chain_xy[-1], [3.0, 0.0])
     np.testing.assert_allclose(out.subgoal_xy, out.chain_xy[1])
     assert out.memory_xy is not None and len(out.memory_xy) == nav.remembered_points > 0
+    assert nav.subgoal_nodes >= len(out.chain_xy) - 2          # the chain's nodes are the graph's
     assert out.reason.startswith('planning over memory')
     nav.clear_memory()
-    assert nav.remembered_points == 0
+    assert nav.remembered_points == 0 and nav.subgoal_nodes == 0
     memoryless = Navigator(PlannerParams())
     memoryless.set_goal(3.0, 0.0)
     plain = memoryless.step(cast(Pose2D(), wall), Pose2D(), 0.1)

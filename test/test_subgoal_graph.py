@@ -1,4 +1,5 @@
 """The safe subgoal graph over the remembered field: shortest chains, verdicts and gaps."""
+import dataclasses
 import math
 
 import numpy as np
@@ -14,7 +15,10 @@ from nav_subgoal.planner.subgoal_graph import (
     _KeyedPoints,
     _Lanes,
     _own_returns,
+    _Runs,
     _Witnesses,
+    boundary_noise_m,
+    held_headings,
     SubgoalGraph,
     WITNESS_SLOTS,
 )
@@ -25,17 +29,29 @@ R = P.effective_radius_m
 EPS = P.exit_clearance_m
 
 
-def explore(segments, poses, params=P, beams=720, **kw):
-    """Feed the scans seen from each pose to a memory and its graph; return both."""
+def explore(segments, poses, params=P, beams=720, noise_sigma_m=0.0, seed=0, **kw):
+    """Feed the scans seen from each pose to a memory and its graph; return both.
+
+    ``noise_sigma_m``: Gaussian range noise added to every echo (seeded).
+    """
     memory = ObstacleMemory(params)
     graph = SubgoalGraph(memory, params)
+    rng = np.random.default_rng(seed)
     opf = None
     for pose in poses:
-        scan = cast(pose, segments, beams=beams, **kw)
+        scan = noisy(cast(pose, segments, beams=beams, **kw), noise_sigma_m, rng)
         opf = build_obstacle_point_field(scan, pose, params)
         update = memory.update(scan, opf, params)
         graph.add_scan(opf, build_boundary_field(opf, params), params, update)
     return memory, graph, opf
+
+
+def noisy(scan, sigma_m, rng):
+    """Return the scan with Gaussian range noise of sigma_m on its echoes."""
+    if sigma_m == 0.0:
+        return scan
+    return dataclasses.replace(scan, ranges_m=scan.ranges_m + rng.normal(
+        0.0, sigma_m, scan.ranges_m.size))
 
 
 def circle(center, radius, sides=96):
@@ -510,3 +526,77 @@ def test_a_search_over_cycles_plans_on_the_memory_it_began_with():
     assert plan.found and 0.5 < crossing_y(plan)[0] < 1.1   # through the door, as it was
     # a new search knows the door closed: round the wall's lower end
     assert crossing_y(graph.plan(start, goal, P, opf2))[0] < -3.0
+
+
+def _noise_read_off(segments, pose, sigma_m, seed=0, beams=720):
+    scan = noisy(cast(pose, segments, beams=beams), sigma_m, np.random.default_rng(seed))
+    opf = build_obstacle_point_field(scan, pose, P)
+    runs = _Runs(opf.points_xy, build_boundary_field(opf, P), opf.size - opf.remembered_count)
+    return boundary_noise_m(runs, pose.xy)
+
+
+@pytest.mark.parametrize('tilt_deg', [0.0, 25.0, 50.0])
+@pytest.mark.parametrize('sigma_m', [0.01, 0.03])
+def test_the_boundary_noise_read_off_a_scan_is_its_range_sigma_at_any_incidence(
+        sigma_m, tilt_deg):
+    # a long wall 1.5 m away, turned by tilt: its beams meet it from head-on to grazing
+    t = math.radians(tilt_deg)
+    along = np.array([-math.sin(t), math.cos(t)])
+    foot = np.array([1.5 * math.cos(t), 1.5 * math.sin(t)])
+    wall = polyline(tuple(foot - 6 * along), tuple(foot + 6 * along))
+    estimates = [_noise_read_off(wall, Pose2D(0.0, 0.0), sigma_m, seed) for seed in range(4)]
+    assert np.median(estimates) == pytest.approx(sigma_m, rel=0.2), estimates
+    # without noise a straight wall reads none, at any incidence
+    assert _noise_read_off(wall, Pose2D(0.0, 0.0), 0.0) < 1e-6
+
+
+def test_corners_and_a_round_obstacle_do_not_read_as_noise():
+    world = np.concatenate((box(1.0, -0.6, 1.6, 0.6), circle((-1.5, 0.5), 0.4),
+                            box(-0.6, -2.0, 0.6, -1.4)))
+    assert _noise_read_off(world, Pose2D(0.0, 0.0), 0.0) < 1e-3    # a millimetre at most
+    assert _noise_read_off(world, Pose2D(0.0, 0.0), 0.02) == pytest.approx(0.02, rel=0.25)
+
+
+def test_a_held_heading_crosses_a_level_once_under_jitter_and_again_after_a_real_rise():
+    jitter = np.array([[3.1, 2.9, 3.05, 2.95, 3.08, 2.92]])      # about level 3, +- 0.1
+    held = held_headings(jitter, band=0.3)
+    crossings = np.abs(np.diff(np.floor(held), axis=1)).sum()
+    assert crossings == 1 and np.abs(np.diff(np.floor(jitter), axis=1)).sum() == 5
+    # every fall is followed at once; a rise of more than band is followed less band
+    rise = np.array([[3.0, 2.0, 2.2, 2.8, 1.5]])
+    assert np.allclose(held_headings(rise, band=0.3), [[3.0, 2.0, 2.0, 2.5, 1.5]])
+    # rows are boundaries of their own; band 0 leaves the headings as they are
+    both = np.vstack((jitter, jitter[:, ::-1]))
+    assert np.allclose(held_headings(both, 0.3)[1], held_headings(jitter[:, ::-1], 0.3)[0])
+    assert held_headings(jitter, 0.0) is jitter
+
+
+CORRIDOR = np.concatenate((polyline((-1.0, 0.4), (4.0, 0.4)), polyline((-1.0, -0.4), (4.0, -0.4)),
+                           box(2.0, -0.1, 2.3, 0.1)))
+DOWN_THE_CORRIDOR = [Pose2D(float(x), 0.0) for x in np.linspace(0.0, 1.5, 30)]
+
+
+@pytest.mark.parametrize('sigma_m', [0.01, 0.03])
+def test_range_noise_on_straight_walls_adds_few_corner_nodes(sigma_m):
+    """Corner nodes under range noise (README): noise on a wall does not read as corners."""
+    _, clean, _ = explore(CORRIDOR, DOWN_THE_CORRIDOR, beams=400)
+    _, graph, _ = explore(CORRIDOR, DOWN_THE_CORRIDOR, beams=400, noise_sigma_m=sigma_m)
+    # without the rule (0.5 r chords, no hysteresis): 2.7-3.0 times the clean count
+    assert graph.node_count <= 1.6 * clean.node_count, (graph.node_count, clean.node_count)
+
+
+def test_a_noisy_corner_keeps_its_arc():
+    """Longer chords and the hysteresis do not smooth a real corner away (up to 2 cm)."""
+    # two faces of a box seen at once: its near corner (1, 1) turns inside one boundary
+    square = box(1.0, 1.0, 1.6, 1.6)
+    poses = [Pose2D(float(x), 0.0) for x in np.linspace(-0.3, 0.3, 10)]
+    for sigma_m in (0.0, 0.01, 0.02):
+        memory, graph, _ = explore(square, poses, beams=400, noise_sigma_m=sigma_m)
+        off = graph.nodes_xy - np.array([1.0, 1.0])
+        dist = np.hypot(off[:, 0], off[:, 1])
+        near = off[(dist > R) & (dist < R + memory.angular_m.max() + EPS + 0.1)]
+        heading = np.degrees(np.arctan2(near[:, 1], near[:, 0]))
+        # round the corner's outside, from its lower face's normal (-90 degrees) to its left
+        # face's (-180): nodes in at least 3 directions 10 degrees apart (4 without noise)
+        turn = heading[(heading < -85.0) & (heading > -185.0)]
+        assert np.unique(np.round(turn / 10.0)).size >= 3, (sigma_m, np.sort(heading))

@@ -226,6 +226,11 @@ class Navigator:
         """Return how many points the remembered obstacle field holds."""
         return self._remembered.size
 
+    @property
+    def subgoal_nodes(self) -> int:
+        """Return how many nodes the safe subgoal graph over the memory holds."""
+        return self._graph.node_count
+
     def cancel_goal(self) -> None:
         """Drop the goal; the robot stops."""
         self._goal = None

@@ -18,6 +18,14 @@ from every scan's boundaries (eq. 4-6) and kept:
   taken over chords of at least ``CHORD_FACTOR`` r, so that range noise on a straight wall does
   not look like turning. Memoryless exits from C are not enough in a maze, where every wall is
   one boundary: corners are what a chain through a maze needs.
+- **Corner nodes under range noise.** The range noise sigma is read off each scan's own
+  boundaries (boundary_noise_m: how far each point lies off the line through its neighbours,
+  over the cosine of its beam's incidence; the median, as a sigma; 0 on straight walls without
+  noise). Chords are then at least ``NOISE_CHORD_SIGMAS`` sigma long, and a level that the
+  heading falls below is crossed again only after it has risen ``HYSTERESIS_SIGMAS`` heading
+  sigmas over it (held_headings: a backlash), so that the heading's jitter along a straight
+  wall crosses each level once, not at every chord. A real convex turn is a fall and is
+  followed at once.
 - A node is kept only if it lies outside every remembered point's circle (O_i, r + u_i); a node
   nearer than r + u_i + epsilon to one is pushed out along its normal (``PUSH_OUT`` passes),
   and dropped if it is still unsafe. The remembered points stand for the returns up to 0.18 r
@@ -80,6 +88,11 @@ from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import LANE_TOLERANCE_M, lane_distances
 
 CHORD_FACTOR = 0.5       # corner headings over chords of at least 0.5 r
+NOISE_CHORD_SIGMAS = 16.0  # and of at least 16 sigma of the boundaries' own range noise
+HYSTERESIS_SIGMAS = 2.0   # a level is crossed again after a rise of 2 heading sigmas over it
+NOISE_MIN_COS = 0.5       # the noise estimate leaves out beams more grazing than 60 degrees
+NOISE_MIN_TRIPLES = 20    # and needs this many point triples, else it reads no noise
+MAD_TO_SIGMA = 1.4826     # sigma of a Gaussian per median absolute deviation
 EXTENSION_FACTOR = 4.0   # an end's last arc node is extended 4 r along the unseen back face
 ANCHOR_CELL_FACTOR = 0.5  # one node per direction for the anchors within a cell of 0.5 r
 LEVEL_SNAP = 1e-9         # a heading this close to a whole arc step (in steps) is on it
@@ -309,8 +322,13 @@ class SubgoalGraph:
             return empty
         # the observation's angular term (>= the memory's smallest), as the nodes' u
         angular = angular_term(opf.range_m, opf.angular_resolution_rad, params)
-        chord = CHORD_FACTOR * r
         step = _arc_step(params.memory_corner_step_rad)
+        # range noise read off the scan's own boundaries: chords long enough that it does not
+        # read as turning, and a level it takes the heading back over is held (README: corner
+        # nodes under range noise); without noise, 0.5 r chords and no hysteresis
+        noise = boundary_noise_m(runs, opf.sensor_pose.xy)
+        chord = max(CHORD_FACTOR * r, NOISE_CHORD_SIGMAS * noise)
+        band = HYSTERESIS_SIGMAS * math.sqrt(2.0) * noise / chord / step    # in arc steps
         parts = []                          # (run, kind, xy, normal, OPF index) per part
         if not obf.closed:                  # a closed ring round C has no ends
             ends = [_end_arcs(runs, side, opf.sensor_pose.xy, angular, r, eps, chord, step)
@@ -326,7 +344,7 @@ class SubgoalGraph:
                 parts.append((np.repeat(arcs, per), kind, xy[arcs].reshape(-1, 2),
                               normal[arcs].reshape(-1, 2),
                               np.repeat(runs.idx[end[arcs]], per)))
-        run, xy, normal, at = _corners(runs, angular, r, eps, chord, step)
+        run, xy, normal, at = _corners(runs, angular, r, eps, chord, step, band)
         parts.append((run, 2, xy, normal, at))
         run = np.concatenate([part[0] for part in parts])
         kind = np.concatenate([np.full(part[0].size, part[1]) for part in parts])
@@ -963,6 +981,47 @@ def _levels(turns: np.ndarray) -> np.ndarray:
     return np.where(np.abs(turns - whole) < LEVEL_SNAP, whole, turns)
 
 
+def held_headings(levels: np.ndarray, band: float) -> np.ndarray:
+    """Return headings (in arc steps, one row per boundary) held with a hysteresis of band.
+
+    The held heading follows every fall (a clockwise turn) at once and a rise only beyond
+    ``band`` (a backlash): a level that noise takes the heading back over is crossed again only
+    once the heading has risen more than band above it. band 0: the headings as they are.
+    """
+    if band <= 0.0 or levels.shape[1] < 2:
+        return levels
+    held = np.empty_like(levels)
+    held[:, 0] = levels[:, 0]
+    for k in range(1, levels.shape[1]):     # along the chords, every boundary at once
+        held[:, k] = np.minimum(levels[:, k], np.maximum(held[:, k - 1], levels[:, k] - band))
+    return held
+
+
+def boundary_noise_m(runs: _Runs, sensor_xy: np.ndarray) -> float:
+    """Return the range noise sigma read off the boundaries' own points (0: none read).
+
+    For three neighbouring points a, b, c of a boundary, b's distance from the line a-c over
+    the cosine of b's beam's incidence on that line is, on a straight surface at any
+    incidence, b's range error less the mean of a's and c's (variance 1.5 sigma^2). Beams more
+    grazing than NOISE_MIN_COS are left out; corners and curves are the few outliers that the
+    median leaves out.
+    """
+    if runs.count == 0:
+        return 0.0
+    pts = runs.q[runs.pos]                                  # (count, width, 2)
+    a, b, c = pts[:, :-2], pts[:, 1:-1], pts[:, 2:]
+    line, ab, ray = c - a, b - a, b - sensor_xy
+    length = np.hypot(line[..., 0], line[..., 1])
+    ray_m = np.hypot(ray[..., 0], ray[..., 1])
+    with np.errstate(divide='ignore', invalid='ignore'):
+        off = np.abs(line[..., 0] * ab[..., 1] - line[..., 1] * ab[..., 0]) / length
+        cos = np.abs(line[..., 0] * ray[..., 1] - line[..., 1] * ray[..., 0]) / (length * ray_m)
+    keep = runs.valid[:, 2:] & (length > 1e-9) & (ray_m > 1e-9) & (cos >= NOISE_MIN_COS)
+    if int(keep.sum()) < NOISE_MIN_TRIPLES:
+        return 0.0
+    return float(np.median(off[keep] / cos[keep])) * MAD_TO_SIGMA / math.sqrt(1.5)
+
+
 def _arc_step(step_rad: float) -> float:
     """Return the angular step of the arcs: pi divided into whole steps of at most step_rad."""
     return math.pi / math.ceil(math.pi / step_rad)
@@ -1054,9 +1113,10 @@ def _end_arcs(runs: _Runs, side: int, sensor_xy: np.ndarray, angular: np.ndarray
 
 
 def _corners(runs: _Runs, angular: np.ndarray, r: float, eps: float, chord_m: float,
-             step: float):
+             step: float, band: float = 0.0):
     """Corner nodes of the counter-clockwise boundaries (see the module docstring).
 
+    ``band`` (in arc steps) is the hysteresis of the level crossings (held_headings).
     Returns per node its row in ``runs``, position, outward normal and OPF index.
     """
     empty = (np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros((0, 2)),
@@ -1090,9 +1150,8 @@ def _corners(runs: _Runs, angular: np.ndarray, r: float, eps: float, chord_m: fl
     # vertex k (1 .. m-2) of the resampled chain turns from heading[k-1] to heading[k];
     # a clockwise turn (convex for a boundary seen from its counter-clockwise side) crosses
     # the levels j * step strictly below heading[k-1], down to heading[k]
-    before, after = heading[:, :-1], heading[:, 1:]
-    hi = np.floor(_levels(before / step))
-    lo = np.floor(_levels(after / step))
+    levels = held_headings(_levels(heading / step), band)
+    hi, lo = np.floor(levels[:, :-1]), np.floor(levels[:, 1:])
     vertex_ok = col[None, 1:width - 1] <= (count - 2)[:, None]
     crossings = np.where(vertex_ok, np.maximum(hi - lo, 0), 0).astype(np.int64)
     total = int(crossings.sum())
