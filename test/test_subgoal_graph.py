@@ -19,6 +19,7 @@ from nav_subgoal.planner.subgoal_graph import (
     _Witnesses,
     boundary_noise_m,
     held_headings,
+    outermost_points,
     SubgoalGraph,
     WITNESS_SLOTS,
 )
@@ -600,3 +601,22 @@ def test_a_noisy_corner_keeps_its_arc():
         # face's (-180): nodes in at least 3 directions 10 degrees apart (4 without noise)
         turn = heading[(heading < -85.0) & (heading > -185.0)]
         assert np.unique(np.round(turn / 10.0)).size >= 3, (sigma_m, np.sort(heading))
+
+def test_a_corner_node_stands_on_its_spans_outermost_point_and_clears_all_of_it():
+    rng = np.random.default_rng(3)
+    points = rng.normal(0.0, 0.05, (200, 2)) + np.column_stack((np.linspace(0, 2, 200),
+                                                                 np.zeros(200)))
+    first = rng.integers(0, 150, 40)
+    last = first + rng.integers(0, 50, 40)
+    angle = rng.uniform(-math.pi, math.pi, 40)
+    normals = np.column_stack((np.cos(angle), np.sin(angle)))
+    best = outermost_points(points, first, last, normals)
+    d = 0.17
+    for j in range(40):
+        span = points[first[j]:last[j] + 1]
+        assert first[j] <= best[j] <= last[j]
+        assert points[best[j]] @ normals[j] == pytest.approx((span @ normals[j]).max())
+        node = points[best[j]] + d * normals[j]
+        assert np.hypot(*(span - node).T).min() >= d - 1e-12
+    # a span of one point is that point
+    assert outermost_points(points, np.array([7]), np.array([7]), normals[:1])[0] == 7

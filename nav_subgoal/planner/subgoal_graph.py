@@ -25,7 +25,9 @@ from every scan's boundaries (eq. 4-6) and kept:
   heading falls below is crossed again only after it has risen ``HYSTERESIS_SIGMAS`` heading
   sigmas over it (held_headings: a backlash), so that the heading's jitter along a straight
   wall crosses each level once, not at every chord. A real convex turn is a fall and is
-  followed at once.
+  followed at once. A corner node stands on the outermost point along its normal of the
+  boundary between its vertex's two neighbours (outermost_points), not on the vertex, which
+  can lie a chord from the corner: every point there is at least r + u + epsilon from it.
 - A node is kept only if it lies outside every remembered point's circle (O_i, r + u_i); a node
   nearer than r + u_i + epsilon to one is pushed out along its normal (``PUSH_OUT`` passes),
   and dropped if it is still unsafe. The remembered points stand for the returns up to 0.18 r
@@ -1022,6 +1024,19 @@ def boundary_noise_m(runs: _Runs, sensor_xy: np.ndarray) -> float:
     return float(np.median(off[keep] / cos[keep])) * MAD_TO_SIGMA / math.sqrt(1.5)
 
 
+def outermost_points(points_xy: np.ndarray, first: np.ndarray, last: np.ndarray,
+                     normals: np.ndarray) -> np.ndarray:
+    """Return per span of points_xy (first[j] .. last[j]) its point farthest along normals[j].
+
+    A node at that point O plus d normals[j] is at least d from every point p of its span:
+    |O + d n - p| >= n . (O + d n - p) = d + n . (O - p) >= d.
+    """
+    span = first[:, None] + np.arange(int((last - first).max(initial=0)) + 1)[None, :]
+    span = np.minimum(span, last[:, None])
+    reach = np.einsum('nwk,nk->nw', points_xy[span], normals)
+    return span[np.arange(span.shape[0]), np.argmax(reach, axis=1)]
+
+
 def _arc_step(step_rad: float) -> float:
     """Return the angular step of the arcs: pi divided into whole steps of at most step_rad."""
     return math.pi / math.ceil(math.pi / step_rad)
@@ -1164,7 +1179,9 @@ def _corners(runs: _Runs, angular: np.ndarray, r: float, eps: float, chord_m: fl
     level = (first - offset) * step                     # the heading at each crossing
     normal = np.column_stack((np.cos(level + 0.5 * math.pi), np.sin(level + 0.5 * math.pi)))
     row, k = np.divmod(which, width - 2)
-    pos = at[row, k + 1]
+    # anchored on the boundary between the vertex's two neighbours, not on the vertex (which
+    # can lie up to a chord from the corner it stands for)
+    pos = outermost_points(runs.q, at[row, k], at[row, k + 2], normal)
     opf_i = runs.idx[pos]
     xy = runs.q[pos] + (r + angular[opf_i] + eps)[:, None] * normal
     return rows[row], xy, normal, opf_i
