@@ -598,9 +598,11 @@ def test_a_noisy_corner_keeps_its_arc():
         near = off[(dist > R) & (dist < R + memory.angular_m.max() + EPS + 0.1)]
         heading = np.degrees(np.arctan2(near[:, 1], near[:, 0]))
         # round the corner's outside, from its lower face's normal (-90 degrees) to its left
-        # face's (-180): nodes in at least 3 directions 10 degrees apart (4 without noise)
-        turn = heading[(heading < -85.0) & (heading > -185.0)]
+        # face's (-180, the end of arctan2's range): nodes in at least 3 directions 10 degrees
+        # apart (4 without noise)
+        turn = heading[heading < -85.0]
         assert np.unique(np.round(turn / 10.0)).size >= 3, (sigma_m, np.sort(heading))
+
 
 def test_a_corner_node_stands_on_its_spans_outermost_point_and_clears_all_of_it():
     rng = np.random.default_rng(3)
