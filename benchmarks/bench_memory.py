@@ -40,7 +40,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from nav_subgoal.bench.suite import case_laser, case_params  # noqa: E402
+from nav_subgoal.bench.suite import case_laser, case_params, mounted_params  # noqa: E402
 from nav_subgoal.planner.boundaries import build_boundary_field  # noqa: E402
 from nav_subgoal.planner.navigator import Navigator  # noqa: E402
 from nav_subgoal.planner.obstacle_memory import ObstacleMemory  # noqa: E402
@@ -254,9 +254,7 @@ def bench_navigator(names: list[str]) -> None:
             world = load_world(ROOT / 'config' / 'worlds' / f'{name}.yaml')
             params, laser = params_for_world(world, memory=True), laser_for_world(world)
             loop = {'max_time_s': 300.0}
-        recording = _Recording(Navigator(params.with_changes(
-            laser_x_m=laser.mount_x_m, laser_y_m=laser.mount_y_m,
-            laser_yaw_rad=laser.mount_yaw_rad)))
+        recording = _Recording(Navigator(mounted_params(params, laser)))
         result = run_closed_loop(world, params, laser, planner=recording,
                                  planner_timer=time.thread_time, **loop)
         replanned = np.asarray(recording.replanned[:result.cycles])

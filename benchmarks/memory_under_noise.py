@@ -16,7 +16,7 @@ import argparse
 import dataclasses
 import time
 
-from nav_subgoal.bench.suite import case_laser, case_params, variant_params
+from nav_subgoal.bench.suite import case_laser, case_params, mounted_params, variant_params
 from nav_subgoal.bench.worlds import FAMILIES, generate_case
 from nav_subgoal.planner.navigator import Navigator
 from nav_subgoal.sim.runner import run_closed_loop
@@ -50,9 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     laser = dataclasses.replace(case_laser(case, fam), noise_sigma_m=args.sigma_m)
     params = variant_params(case_params(case, fam), f'nav_subgoal-{args.strategy}', laser,
                             tell_noise=not args.untold).with_changes(memory=True)
-    nav = _TimedNavigator(params.with_changes(laser_x_m=laser.mount_x_m,
-                                              laser_y_m=laser.mount_y_m,
-                                              laser_yaw_rad=laser.mount_yaw_rad))
+    nav = _TimedNavigator(mounted_params(params, laser))
     t0 = time.process_time()
     result = run_closed_loop(case.world, params, laser, max_time_s=args.max_time_s,
                              seed=case.noise_seed, control_period_s=fam.control_period_s,

@@ -18,7 +18,7 @@ import multiprocessing
 import os
 import time
 
-from nav_subgoal.bench.suite import case_laser, case_params, variant_params
+from nav_subgoal.bench.suite import case_laser, case_params, mounted_params, variant_params
 from nav_subgoal.bench.worlds import FAMILIES, generate_case
 from nav_subgoal.planner.navigator import Navigator
 from nav_subgoal.sim.runner import run_closed_loop
@@ -67,9 +67,7 @@ def probe(item: tuple[str, int, str, bool, float]) -> tuple:
     laser = case_laser(case, fam)
     params = variant_params(case_params(case, fam), f'nav_subgoal-{strategy}', laser,
                             tell_noise=tell_noise).with_changes(memory_on_repeat=True)
-    mounted = params.with_changes(laser_x_m=laser.mount_x_m, laser_y_m=laser.mount_y_m,
-                                  laser_yaw_rad=laser.mount_yaw_rad)
-    nav = _HandoverProbe(mounted, fam.control_period_s, after_s)
+    nav = _HandoverProbe(mounted_params(params, laser), fam.control_period_s, after_s)
     try:
         result = run_closed_loop(case.world, params, laser, max_time_s=fam.max_time_s,
                                  seed=case.noise_seed, control_period_s=fam.control_period_s,

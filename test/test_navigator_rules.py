@@ -235,7 +235,7 @@ def test_rule_13_a_run_planned_over_memory_from_a_repeat_keeps_the_memoryless_ve
 
 
 def test_rule_13_is_off_by_default_so_a_repeating_run_stays_memoryless():
-    # Rule 13's memory mode costs 0.26-1.44 s of CPU per simulated second under range noise
+    # Rule 13's memory mode costs 0.10-0.35 s of CPU per simulated second under range noise
     # (benchmarks/repeat_handover.py), so it is asked for, not given: corridor 10 with `right`,
     # handed over at 81.5 s with the rule on, is still memoryless at 90 s with the defaults.
     assert PlannerParams().memory_on_repeat is False

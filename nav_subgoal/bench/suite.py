@@ -62,6 +62,12 @@ def variant_params(params: PlannerParams, planner: str, laser: LaserSettings, *,
     return params
 
 
+def mounted_params(params: PlannerParams, laser: LaserSettings) -> PlannerParams:
+    """Return the params with the laser's mount: what a planner built outside the runner needs."""
+    return params.with_changes(laser_x_m=laser.mount_x_m, laser_y_m=laser.mount_y_m,
+                               laser_yaw_rad=laser.mount_yaw_rad)
+
+
 def run_case(case: BenchCase, fam: Family, planner: str, *, keep_result: bool = False,
              tell_noise: bool = False) -> tuple[RunRecord, RunResult | None]:
     """Run one planner on one world; return its record (and the full result if asked).
@@ -75,9 +81,7 @@ def run_case(case: BenchCase, fam: Family, planner: str, *, keep_result: bool = 
     if planner in NAV_VARIANTS:
         params = variant_params(params, planner, laser, tell_noise=tell_noise)
     elif planner in BASELINES:
-        mounted = params.with_changes(laser_x_m=laser.mount_x_m, laser_y_m=laser.mount_y_m,
-                                      laser_yaw_rad=laser.mount_yaw_rad)
-        obj = BASELINES[planner](mounted, case.world.bounds)
+        obj = BASELINES[planner](mounted_params(params, laser), case.world.bounds)
     else:
         raise ValueError(f'unknown planner {planner!r} (known: {", ".join(planner_names())})')
     result = run_closed_loop(case.world, params, laser, max_time_s=fam.max_time_s,
