@@ -1,15 +1,17 @@
 """Print the safety of nav_subgoal under sensor noise over the bench's families (issue 11, item 7).
 
 Run: ``.venv/bin/python benchmarks/noisy_safety.py [--worlds-per-family 6] [--seeds 3]
-[--sigmas 0.01 0.02 0.03] [--dropout 0.02] [--spurious 0.05] [--jobs N] [--families ...]``.
+[--sigmas 0.01 0.02 0.03] [--dropout 0.02] [--spurious 0.05] [--untold] [--jobs N]
+[--families ...]``.
 
 Every world is one of the bench's seeded families (nav_subgoal.bench.worlds, labelled by the
 optimum planner), run closed loop with the family's robot, laser, speed and time limit, but
 with a noisy laser: Gaussian range noise sigma, dropouts (NaN) and spurious short returns (a
 reading uniform between min_range and the true range, as dust or a mixed pixel gives). The
 planner is told the noise (``range_noise_sigma_m`` = sigma) and, when there are spurious
-returns, filters lone returns (``speckle_filter``), as a user of such a scanner would set it; the
-strategy cycles through
+returns, filters lone returns (``speckle_filter``), as a user of such a scanner would set it
+(``--untold``: the defaults, range_noise_sigma_m 0 and no filter, the noise read off the scans
+by rules 14 and 15); the strategy cycles through
 left, right and closer with the seed. The defaults make 10 families x 6 worlds x 3 sigmas x 3
 seeds = 540 runs. Printed: per family and per sigma, the runs, the contacts (the body touching
 an obstacle: must be 0), the reached rate on reachable worlds, the correct-unreachable rate on
@@ -46,6 +48,7 @@ class NoisyRun:
     seed: int
     dropout: float
     spurious: float
+    told: bool = True
 
 
 @dataclass
@@ -77,9 +80,10 @@ def run_noisy(run: NoisyRun, suite_seed: int = 0) -> Outcome:
     case = _case(run.family, run.index, suite_seed)
     fam = FAMILIES[run.family]
     strategy = STRATEGIES[run.seed % len(STRATEGIES)]
-    params = case_params(case, fam).with_changes(strategy=strategy,
-                                                 range_noise_sigma_m=run.sigma_m,
-                                                 speckle_filter=run.spurious > 0.0)
+    params = case_params(case, fam).with_changes(strategy=strategy)
+    if run.told:
+        params = params.with_changes(range_noise_sigma_m=run.sigma_m,
+                                     speckle_filter=run.spurious > 0.0)
     laser = LaserSettings(**{**fam.laser, **case.world.laser, 'noise_sigma_m': run.sigma_m,
                              'dropout_prob': run.dropout, 'spurious_prob': run.spurious})
     seed = (case.noise_seed + 7919 * run.seed + int(run.sigma_m * 1e4)) % 2 ** 31
@@ -98,14 +102,15 @@ def _worker(item):
 
 
 def plan(families, worlds_per_family: int, sigmas, seeds: int, dropout: float,
-         spurious: float) -> list[NoisyRun]:
+         spurious: float, told: bool = True) -> list[NoisyRun]:
     """Return the runs: worlds x sigmas x seeds (worlds 0.. of each family, at most its full)."""
     runs = []
     for name in families:
         for index in range(min(worlds_per_family, FAMILIES[name].full)):
             for sigma in sigmas:
                 for seed in range(seeds):
-                    runs.append(NoisyRun(name, index, float(sigma), seed, dropout, spurious))
+                    runs.append(NoisyRun(name, index, float(sigma), seed, dropout, spurious,
+                                         told))
     return runs
 
 
@@ -149,15 +154,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--spurious', type=float, default=0.05)
     parser.add_argument('--suite-seed', type=int, default=0)
     parser.add_argument('--jobs', type=int, default=0, help='worker processes (0: every core)')
+    parser.add_argument('--untold', action='store_true',
+                        help='leave range_noise_sigma_m 0 and speckle_filter off (the defaults)')
     parser.add_argument('--list', action='store_true', help='print every run, not only tallies')
     args = parser.parse_args(argv)
     runs = plan(args.families, args.worlds_per_family, args.sigmas, args.seeds, args.dropout,
-                args.spurious)
+                args.spurious, told=not args.untold)
     jobs = args.jobs if args.jobs > 0 else (os.cpu_count() or 1)
     t0 = time.monotonic()
     print(f'{len(runs)} runs: {len(args.families)} families x up to {args.worlds_per_family} '
           f'worlds x sigmas {args.sigmas} m x {args.seeds} seeds; dropouts {args.dropout}, '
-          f'spurious short returns {args.spurious}; range_noise_sigma_m = sigma; {jobs} jobs',
+          f'spurious short returns {args.spurious}; range_noise_sigma_m = '
+          f'{"0 (untold)" if args.untold else "sigma"}; {jobs} jobs',
           flush=True)
     bar = ProgressBar(len(runs), 'runs')
     outcomes, skipped = [], []

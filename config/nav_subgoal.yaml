@@ -9,7 +9,8 @@ planner_node:
     exit_clearance_m: 0.02
     rho_factor: 2.0
     range_noise_sigma_m: 0.0  # scanner's 1-sigma range noise (README: SICK, Hokuyo)
-    range_average_s: 1.0      # with noise: average each beam over this many past seconds (0 = off)
+    range_average_s: 1.0      # noisy scans: average each beam over this many past seconds (0 = off)
+    surface_fit: true         # noisy scans: put returns on the line fitted to a straight surface
     goal_tolerance_m: 0.05
     subgoal_tolerance_m: 0.03
     max_linear_speed_mps: 0.4

@@ -359,14 +359,15 @@ def test_range_noise_a_return_inside_r_by_less_than_the_noise_is_no_contact():
 
     With sigma = 1 cm, a wall 0.115 m from C (inside r = 0.13, outside r - 3 sigma = 0.10) is
     no contact; its circles pass through C, so the robot drives on but never toward it. Without
-    noise the same wall is a contact (recovery). Rule 9 off: each reading has its full 3 sigma
-    (averaged, the wall is known better and is a contact: test_range_average.py).
+    noise the same wall is a contact (recovery). Rules 9 and 15 off: each reading has its full
+    3 sigma (averaged or fitted, the wall is known better and is a contact:
+    test_range_average.py, test_surface_fit.py).
     """
     wall = polyline((-1.0, 0.115), (1.0, 0.115))
     paper = Navigator(PlannerParams())
     paper.set_goal(3.0, 0.0)
     assert paper.step(cast(Pose2D(), wall), Pose2D(), 0.1).mode is Mode.CONTACT
-    single = PlannerParams(range_noise_sigma_m=0.01, range_average_s=0.0)
+    single = PlannerParams(range_noise_sigma_m=0.01, range_average_s=0.0, surface_fit=False)
     nav = Navigator(single)
     nav.set_goal(3.0, 0.0)
     r = drive(nav, wall, Pose2D(), max_steps=600)

@@ -140,9 +140,12 @@ def test_rule_12_an_island_the_follower_circles_is_left_where_it_comes_nearest_t
     # config/worlds/pillar_forest.yaml with `left` and the noise told: following west along the
     # top wall, the follower takes up the pillar at (1.26, 7.45), 0.44 m from the wall, and
     # circled it (through the gap) until the time limit. Rule 12 ends that episode after one
-    # loop, on the pillar's east side, and the run goes on toward the goal.
+    # loop, on the pillar's east side, and the run goes on toward the goal. (Rule 15 off: the
+    # noise term is rule 9's, as when the failure was found; fitted, the margins are smaller
+    # and the follower does not take up that pillar.)
     w = load_world(WORLDS / 'pillar_forest.yaml')
-    params = params_for_world(w, strategy='left').with_changes(range_noise_sigma_m=0.02)
+    params = params_for_world(w, strategy='left').with_changes(range_noise_sigma_m=0.02,
+                                                               surface_fit=False)
     planner = RecordingNavigator(params)
     result = run_closed_loop(w, params, laser_for_world(w), max_time_s=300.0,
                              control_period_s=0.1, seed=0, planner=planner)

@@ -1,4 +1,9 @@
-"""Rule 9: each beam's range is averaged with the agreeing recent returns along it."""
+"""Rule 9: each beam's range is averaged with the agreeing recent returns along it.
+
+Rule 14: with the noise the scans show when none is told. Rule 15's fit across neighbouring
+beams is off here (``surface_fit=False``) so that each beam's average is seen alone; it has its
+own tests in test_surface_fit.py.
+"""
 from dataclasses import replace
 import math
 
@@ -8,12 +13,13 @@ from scenes import cast, polyline
 from nav_subgoal.planner.navigator import Navigator
 from nav_subgoal.planner.obstacle_points import build_obstacle_point_field, contact_points
 from nav_subgoal.planner.params import RANGE_NOISE_SIGMAS, PlannerParams
-from nav_subgoal.planner.range_average import MAX_READINGS, RangeAverager
+from nav_subgoal.planner.range_average import (MAX_READINGS, NOISE_FLOOR_M, RangeAverager,
+                                               scan_noise_sigma_m)
 from nav_subgoal.planner.safety import segment_is_safe
 from nav_subgoal.planner.types import Pose2D
 
 SIGMA = 0.02
-P = PlannerParams(range_noise_sigma_m=SIGMA)
+P = PlannerParams(range_noise_sigma_m=SIGMA, surface_fit=False)
 K_SIGMA = RANGE_NOISE_SIGMAS * SIGMA
 WALL = polyline((1.0, -3.0), (1.0, 3.0))
 
@@ -102,13 +108,62 @@ def test_past_returns_are_placed_on_the_beams_seen_from_where_the_sensor_is_now(
     assert error < 0.65 * SIGMA
 
 
-def test_without_range_noise_or_with_no_horizon_the_field_is_the_scans_own():
+def test_without_noise_in_the_scans_or_with_no_horizon_the_field_is_the_scans_own():
     rng = np.random.default_rng(5)
     pose = Pose2D(0.0, 0.0, 0.0)
-    for params in (PlannerParams(), P.with_changes(range_average_s=0.0)):
+    # an ideal laser, untold (the paper), or told but with rule 9 off: nothing is averaged
+    cases = ((PlannerParams(), 0.0), (P.with_changes(range_average_s=0.0), SIGMA))
+    cases += ((PlannerParams(range_average_s=0.0, surface_fit=False), SIGMA),)
+    for params, sigma in cases:
         averager = RangeAverager()
-        for k, opf in enumerate(wall_fields(pose, 3, rng)):
+        for k, opf in enumerate(wall_fields(pose, 3, rng, sigma)):
             assert averager.average(opf, 0.1 * k, params) is opf
+
+
+def test_untold_the_noise_the_scans_show_sets_the_gate_and_the_noise_term_stays_zero():
+    # Rule 14: range_noise_sigma_m = 0 (eq. 2 as the paper has it), a 2 cm noisy laser
+    rng = np.random.default_rng(6)
+    pose = Pose2D(0.0, 0.0, 0.0)
+    untold = PlannerParams(surface_fit=False)
+    fields = wall_fields(pose, 9, rng)
+    assert 0.8 * SIGMA < scan_noise_sigma_m(fields[0]) < 1.2 * SIGMA
+    averager = RangeAverager()
+    for k, opf in enumerate(fields):
+        out = averager.average(opf, 0.1 * k, untold)
+    assert out is not fields[-1]
+    np.testing.assert_array_equal(out.noise_margin_m, 0.0)      # u_i is eq. 2's
+    np.testing.assert_allclose(out.uncertainty_m,
+                               np.minimum(out.range_m * out.angular_resolution_rad,
+                                          out.distance_m - untold.effective_radius_m))
+    error = np.sqrt(np.mean((out.points_xy[:, 0] - 1.0) ** 2))
+    assert 0.7 * SIGMA / 3.0 < error < 1.3 * SIGMA / 3.0       # nine readings averaged
+    # a gate of the sigma read: a box put in front of the wall is fresh data, taken as it is
+    box = np.concatenate((WALL, polyline((0.6, -0.2), (0.6, 0.2))))
+    opf = build_obstacle_point_field(noisy(cast(pose, box, beams=360), rng), pose, P)
+    new = np.abs(opf.points_xy[:, 0] - 0.6) < 0.1
+    np.testing.assert_array_equal(averager.average(opf, 1.0, untold).points_xy[new],
+                                  opf.points_xy[new])
+
+
+def test_the_noise_read_off_a_scan_is_its_sigma_at_any_incidence_and_zero_without_noise():
+    rng = np.random.default_rng(7)
+    for tilt_deg in (0.0, 30.0, 50.0):
+        t = math.radians(tilt_deg)
+        wall = polyline((1.0 - 2.0 * math.sin(t), -2.0 * math.cos(t)),
+                        (1.0 + 2.0 * math.sin(t), 2.0 * math.cos(t)))
+        pose = Pose2D(0.0, 0.0, 0.0)
+        clean = cast(pose, wall, beams=720)
+        assert scan_noise_sigma_m(build_obstacle_point_field(clean, pose, P)) < 1e-6
+        for sigma in (0.005, 0.02):
+            opf = build_obstacle_point_field(noisy(clean, rng, sigma), pose, P)
+            assert 0.8 * sigma < scan_noise_sigma_m(opf) < 1.2 * sigma
+    # a room of corners and a round pillar, seen clean, shows (almost) no noise
+    a = np.linspace(0.0, 2 * math.pi, 65)
+    pillar = polyline(*zip(1.0 + 0.2 * np.cos(a), 0.5 + 0.2 * np.sin(a)))
+    room = np.concatenate((polyline((-2, -2), (2, -2), (2, 2), (-2, 2), closed=True), pillar))
+    opf = build_obstacle_point_field(cast(Pose2D(0.3, -0.4, 0.0), room, beams=1080),
+                                     Pose2D(0.3, -0.4, 0.0), P)
+    assert scan_noise_sigma_m(opf) < NOISE_FLOOR_M
 
 
 def test_a_reading_is_in_contact_against_its_own_noise_term():

@@ -230,9 +230,11 @@ def test_a_masked_sector_of_nan_beams_still_reaches_the_goal_without_contact(nam
 def test_range_noise_sigma_keeps_noise_out_of_contact_recovery(name, seed):
     """Issue 11: sigma 2 cm, 2 % dropouts, with and without range_noise_sigma_m.
 
-    With the paper's parameters the noise alone puts returns inside r (contact recovery
-    although the disc of radius r is clear); with range_noise_sigma_m set to the laser's sigma
-    there is none, and the time to the goal stays within 1.3x of the noiseless run.
+    With the paper's parameters and each reading as read (rules 9, 14 and 15 off) the noise
+    alone puts returns inside r (contact recovery although the disc of radius r is clear); with
+    the defaults (the noise read off the scans, rules 14 and 15) and with range_noise_sigma_m
+    set to the laser's sigma there is none, and told, the time to the goal stays within 1.3x of
+    the noiseless run.
     """
     w = world(name)
     laser = laser_for_world(w, noise_sigma_m=0.02, dropout_prob=0.02)
@@ -240,8 +242,12 @@ def test_range_noise_sigma_keeps_noise_out_of_contact_recovery(name, seed):
     def go(params, laser_settings):
         return run_closed_loop(w, params, laser_settings, max_time_s=MAX_TIME_S,
                                control_period_s=0.1, seed=seed)
-    paper = go(params_for_world(w, strategy='right'), laser)
+    paper = go(params_for_world(w, strategy='right', range_average_s=0.0, surface_fit=False),
+               laser)
     assert any(m == Mode.CONTACT.value for _t, m in paper.modes)     # the issue's symptom
+    untold = go(params_for_world(w, strategy='right'), laser)
+    check(name, untold)
+    assert all(m != Mode.CONTACT.value for _t, m in untold.modes), untold.modes
     params = params_for_world(w, strategy='right', range_noise_sigma_m=0.02)
     noisy = go(params, laser)
     check(name, noisy)

@@ -167,7 +167,8 @@ class Navigator:
         self._params = params
         self._goal: np.ndarray | None = None
         self._memory = ScanMemory()
-        self._averager = RangeAverager()                 # rule 9 (with range noise)
+        self._averager = RangeAverager()                 # rules 9 and 14 (range noise)
+        self._scan_clock_s = 0.0                         # the time of every scan (rule 9)
         self._remembered = ObstacleMemory(params)
         self._graph = SubgoalGraph(self._remembered, params)
         self._clock_s = 0.0
@@ -304,6 +305,12 @@ class Navigator:
         every scan, with or without a goal.
         """
         _check_pose(pose, dt_s)
+        # Rule 9 averages each beam's readings (rule 14: with the noise the scans show), for
+        # the memory as for one cycle's decision.
+        self._scan_clock_s += max(dt_s, 0.0)
+        averaged = self._averager.average(opf, self._scan_clock_s, self._params)
+        obf = obf if averaged is opf else None
+        opf = averaged
         update = None
         if self.plans_over_memory:
             if scan is None:
@@ -326,11 +333,9 @@ class Navigator:
                 pose: Pose2D, dt_s: float, update: MemoryUpdate | None) -> NavigatorOutput:
         """Alg. 3 on one scan's fields (the scan memory fills a partial scan's blind sector)."""
         p = self._params
-        # Rule 9 averages each beam's readings (range noise); the short scan memory fills a
-        # partial scan's blind sector; memory mode remembers all.
+        # The short scan memory fills a partial scan's blind sector; memory mode remembers all.
         over_memory = self.plans_over_memory
-        opf = scan_opf if over_memory else self._memory.merge(
-            self._averager.average(scan_opf, self._clock_s, p), self._clock_s, p)
+        opf = scan_opf if over_memory else self._memory.merge(scan_opf, self._clock_s, p)
         obf = scan_obf if scan_obf is not None and opf is scan_opf else \
             build_boundary_field(opf, p)
         c, g = opf.center_xy, self._goal          # C is base_link's position, as pose.xy

@@ -5,7 +5,7 @@ from dataclasses import asdict, dataclass, fields, replace
 import math
 
 STRATEGIES = ('left', 'right', 'closer')  # Fig. 12 (a)-(c)
-BOOLEAN_FIELDS = ('memory', 'memory_on_repeat', 'speckle_filter')
+BOOLEAN_FIELDS = ('memory', 'memory_on_repeat', 'speckle_filter', 'surface_fit')
 # k of the noise margin k * sigma: a Gaussian range reading lies within 3 sigma of the truth
 # 99.73 % of the time, so that a surface the path keeps r + u_i from is read inside r by noise
 # alone in about one beam in 10^4 cycles near it (see PlannerParams.range_noise_margin_m).
@@ -39,9 +39,13 @@ class PlannerParams:
     exit_clearance_m: float = 0.02          # epsilon of Sec. 5
     rho_factor: float = 2.0                 # rho = rho_factor * r (eq. 5)
     range_noise_sigma_m: float = 0.0        # 1-sigma random range error; 0 = paper-faithful
-    # Rule 9 (with range_noise_sigma_m > 0): each beam's return is averaged with the agreeing
-    # returns along it of this many past seconds, its noise term k sigma / sqrt(n) (0 = off).
+    # Rule 9: each beam's return is averaged with the agreeing returns along it of this many
+    # past seconds, its noise term k sigma / sqrt(n) (0 = off); rule 14: with sigma 0, the
+    # noise the scans show sets the agreement gate (scans with under 2 mm are left alone).
     range_average_s: float = 1.0
+    # Rule 15: a noisy return on a straight stretch of surface is put on the line fitted to
+    # its neighbours (planner/surface_fit.py); False: each beam's return stands for itself.
+    surface_fit: bool = True
     goal_tolerance_m: float = 0.05
     subgoal_tolerance_m: float = 0.03
     max_linear_speed_mps: float = 0.4

@@ -18,7 +18,14 @@ point's noise term is k sigma / sqrt(n), n the number of readings averaged.
   most MAX_READINGS - 1 past scans are kept, so the work per scan is bounded at any scan rate.
 - It assumes that odometry over ``range_average_s`` is good to well below sigma and that the
   world stands still for that long; 0 switches it off (every return has k sigma, eq. 2
-  extended). Without range noise it does nothing: the paper's eq. 2.
+  extended).
+
+Rule 14: the noise is read off the scans when it is not told. With ``range_noise_sigma_m`` = 0
+(the paper's eq. 2: no noise term) the readings are still averaged, with the sigma that the
+scans themselves show (:func:`scan_noise_sigma_m`, the median over the scans kept) in the
+agreement gate; the noise term stays 0, so u_i is eq. 2's. A mean of n readings is nearer the
+surface than one reading, so this only takes away error. A scan that shows less than
+``NOISE_FLOOR_M`` (an ideal or a clean laser) is left as it is: the paper's eq. 2, exactly.
 """
 from __future__ import annotations
 
@@ -30,12 +37,53 @@ import numpy as np
 
 from nav_subgoal.planner.obstacle_points import ObstaclePointField, uncertainty
 from nav_subgoal.planner.params import RANGE_NOISE_SIGMAS, PlannerParams
+from nav_subgoal.planner.surface_fit import fit_surfaces
 
 # Two readings of one surface differ by N(0, 2 sigma^2): a past return within this many sigma
 # (times sqrt 2) of the current one is taken for the same surface, as often as the noise margin
 # itself holds (RANGE_NOISE_SIGMAS).
 AGREEMENT_SIGMAS = RANGE_NOISE_SIGMAS
 MAX_READINGS = 16   # at most this many readings per beam: the noise term is k sigma / 4 at best
+NOISE_MIN_COS = 0.5       # the noise estimate leaves out beams more grazing than 60 degrees
+NOISE_MIN_TRIPLES = 20    # and needs this many point triples, else it reads no noise
+MAD_TO_SIGMA = 1.4826     # sigma of a Gaussian per median absolute deviation
+NOISE_FLOOR_M = 0.002     # rule 14: scans that show less noise than this are not averaged
+
+
+def triple_noise_sigma_m(a: np.ndarray, b: np.ndarray, c: np.ndarray, sensor_xy: np.ndarray,
+                         valid: np.ndarray) -> float:
+    """Return the range noise sigma that point triples (a, b, c) of surfaces show (0: none).
+
+    b's distance from the line a-c over the cosine of b's beam's incidence on that line is, on
+    a straight surface at any incidence, b's range error less the mean of a's and c's
+    (variance 1.5 sigma^2). Beams more grazing than NOISE_MIN_COS are left out; corners,
+    curves and jumps between surfaces are the few outliers that the median leaves out.
+    ``valid`` marks the triples to use; fewer than NOISE_MIN_TRIPLES read no noise.
+    """
+    line, ab, ray = c - a, b - a, b - sensor_xy
+    length = np.hypot(line[..., 0], line[..., 1])
+    ray_m = np.hypot(ray[..., 0], ray[..., 1])
+    with np.errstate(divide='ignore', invalid='ignore'):
+        off = np.abs(line[..., 0] * ab[..., 1] - line[..., 1] * ab[..., 0]) / length
+        cos = np.abs(line[..., 0] * ray[..., 1] - line[..., 1] * ray[..., 0]) / (length * ray_m)
+    keep = valid & (length > 1e-9) & (ray_m > 1e-9) & (cos >= NOISE_MIN_COS)
+    if int(keep.sum()) < NOISE_MIN_TRIPLES:
+        return 0.0
+    return float(np.median(off[keep] / cos[keep])) * MAD_TO_SIGMA / math.sqrt(1.5)
+
+
+def scan_noise_sigma_m(opf: ObstaclePointField) -> float:
+    """Return the range noise sigma read off a scan's own points (rule 14; 0: none read).
+
+    The triples are three returns of neighbouring beams (:func:`triple_noise_sigma_m`).
+    """
+    own = opf.size - opf.remembered_count
+    if own < 3:
+        return 0.0
+    p, beam = opf.points_xy[:own], opf.beam_index[:own]
+    step = np.diff(beam)
+    return triple_noise_sigma_m(p[:-2], p[1:-1], p[2:], opf.sensor_pose.xy,
+                                (step[:-1] == 1) & (step[1:] == 1))
 
 
 class RangeAverager:
@@ -45,7 +93,7 @@ class RangeAverager:
     """
 
     def __init__(self):
-        self._scans: deque[tuple[float, np.ndarray]] = deque(maxlen=MAX_READINGS - 1)
+        self._scans: deque[tuple[float, np.ndarray, float]] = deque(maxlen=MAX_READINGS - 1)
 
     def clear(self) -> None:
         """Forget every remembered return."""
@@ -56,56 +104,42 @@ class RangeAverager:
         """Return the OPF with each return averaged along its beam; remember its raw returns.
 
         The field's points keep their beams' bearings; their ranges become the means of the
-        readings that agree, and their noise terms (``noise_margin_m``) k sigma / sqrt(n).
+        readings that agree, and their noise terms (``noise_margin_m``) k sigma / sqrt(n) (0
+        when the noise is not told: rule 14). A field without noise comes back as it is.
         """
-        horizon = params.range_average_s
-        if horizon <= 0.0 or params.range_noise_sigma_m <= 0.0:
-            self.clear()
-            return opf
         own = opf.size - opf.remembered_count
+        horizon = params.range_average_s
+        if horizon <= 0.0:
+            self.clear()
         while self._scans and time_s - self._scans[0][0] > horizon:
             self._scans.popleft()
         past = list(self._scans)
-        self._scans.append((time_s, opf.points_xy[:own].copy()))
+        # the sigma of the agreement gate: the told one, else the median of the ones read
+        if params.range_noise_sigma_m > 0.0:
+            sigma = read = params.range_noise_sigma_m
+        else:
+            read = scan_noise_sigma_m(opf)
+            sigma = float(np.median([read] + [s for _t, _xy, s in past]))
+        if horizon > 0.0:
+            self._scans.append((time_s, opf.points_xy[:own].copy(), read))
         sensor, delta = opf.sensor_pose, opf.angular_resolution_rad
-        if own == 0 or not past or delta <= 0.0:
+        if own == 0 or delta <= 0.0 or sigma < NOISE_FLOOR_M:
             return opf
-        old_xy = np.concatenate([xy for _t, xy in past])
-        old_t = np.concatenate([np.full(len(xy), t) for t, xy in past])
-        # The current returns by their bin (beam) as seen from the sensor now.
-        bins = opf.beam_count
         cur = opf.points_xy[:own] - sensor.xy
         cur_range = np.hypot(cur[:, 0], cur[:, 1])
-        cur_bin = _bins(cur, sensor.yaw_rad, opf.angle_min_rad, delta, bins)
-        slot = np.full(bins, -1)
-        binned = cur_bin >= 0
-        slot[cur_bin[binned]] = np.flatnonzero(binned)
-        # The past returns that now lie along a beam with a current return, and agree with it.
-        v = old_xy - sensor.xy
-        old_range = np.hypot(v[:, 0], v[:, 1])
-        old_bin = _bins(v, sensor.yaw_rad, opf.angle_min_rad, delta, bins)
-        inside = old_bin >= 0
-        point = np.where(inside, slot[np.where(inside, old_bin, 0)], -1)
-        along = point >= 0
-        point, old_range, old_t = point[along], old_range[along], old_t[along]
-        gate = AGREEMENT_SIGMAS * math.sqrt(2.0) * params.range_noise_sigma_m
-        agree = np.abs(old_range - cur_range[point]) <= gate
-        point, old_range, old_t = point[agree], old_range[agree], old_t[agree]
-        if point.size == 0:
-            return opf
-        # The newest MAX_READINGS - 1 past readings per beam, besides the current one.
-        order = np.lexsort((-old_t, point))
-        point, old_range = point[order], old_range[order]
-        first = np.searchsorted(point, point, side='left')
-        rank = np.arange(point.size) - first
-        keep = rank < MAX_READINGS - 1
-        point, old_range = point[keep], old_range[keep]
-        count = 1.0 + np.bincount(point, minlength=own)
-        mean = (cur_range + np.bincount(point, weights=old_range, minlength=own)) / count
+        count, mean = _along_beams(opf, cur, cur_range, past, sigma)
+        variance = 1.0 / count
+        if params.surface_fit:                                                  # rule 15
+            fit = fit_surfaces(sensor.xy + cur * (mean / np.maximum(cur_range, 1e-12))[:, None],
+                               opf.beam_index[:own], mean, variance, sensor.xy, delta, sigma)
+            if fit.window.any():
+                mean, variance = fit.range_m, fit.variance
+        if np.all(variance == 1.0):
+            return opf                        # nothing averaged, nothing fitted
         points = opf.points_xy.copy()
         points[:own] = sensor.xy + cur * (mean / np.maximum(cur_range, 1e-12))[:, None]
         noise = np.full(opf.size, params.range_noise_margin_m)
-        noise[:own] /= np.sqrt(count)
+        noise[:own] *= np.sqrt(variance)
         c = opf.center_xy
         distance = np.hypot(points[:, 0] - c[0], points[:, 1] - c[1])
         range_m = opf.range_m.copy()
@@ -113,6 +147,47 @@ class RangeAverager:
         u = uncertainty(range_m, distance, delta, params, noise_m=noise)
         return replace(opf, points_xy=points, range_m=range_m, distance_m=distance,
                        uncertainty_m=u, noise_margin_m=noise, _derived={})
+
+
+def _along_beams(opf: ObstaclePointField, cur: np.ndarray, cur_range: np.ndarray,
+                 past: list, sigma_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Return per current return the readings averaged (n) and their mean range (rule 9)."""
+    own = cur.shape[0]
+    count, mean = np.ones(own), cur_range
+    if not past:
+        return count, mean
+    sensor, delta = opf.sensor_pose, opf.angular_resolution_rad
+    old_xy = np.concatenate([xy for _t, xy, _s in past])
+    old_t = np.concatenate([np.full(len(xy), t) for t, xy, _s in past])
+    # The current returns by their bin (beam) as seen from the sensor now.
+    bins = opf.beam_count
+    cur_bin = _bins(cur, sensor.yaw_rad, opf.angle_min_rad, delta, bins)
+    slot = np.full(bins, -1)
+    binned = cur_bin >= 0
+    slot[cur_bin[binned]] = np.flatnonzero(binned)
+    # The past returns that now lie along a beam with a current return, and agree with it.
+    v = old_xy - sensor.xy
+    old_range = np.hypot(v[:, 0], v[:, 1])
+    old_bin = _bins(v, sensor.yaw_rad, opf.angle_min_rad, delta, bins)
+    inside = old_bin >= 0
+    point = np.where(inside, slot[np.where(inside, old_bin, 0)], -1)
+    along = point >= 0
+    point, old_range, old_t = point[along], old_range[along], old_t[along]
+    gate = AGREEMENT_SIGMAS * math.sqrt(2.0) * sigma_m
+    agree = np.abs(old_range - cur_range[point]) <= gate
+    point, old_range, old_t = point[agree], old_range[agree], old_t[agree]
+    if point.size == 0:
+        return count, mean
+    # The newest MAX_READINGS - 1 past readings per beam, besides the current one.
+    order = np.lexsort((-old_t, point))
+    point, old_range = point[order], old_range[order]
+    first = np.searchsorted(point, point, side='left')
+    rank = np.arange(point.size) - first
+    keep = rank < MAX_READINGS - 1
+    point, old_range = point[keep], old_range[keep]
+    count = 1.0 + np.bincount(point, minlength=own)
+    mean = (cur_range + np.bincount(point, weights=old_range, minlength=own)) / count
+    return count, mean
 
 
 def _bins(v: np.ndarray, yaw_rad: float, angle_min_rad: float, delta_rad: float,

@@ -87,14 +87,12 @@ from nav_subgoal.planner.obstacle_memory import (
 )
 from nav_subgoal.planner.obstacle_points import ObstaclePointField, uncertainty_from_term
 from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.range_average import triple_noise_sigma_m
 from nav_subgoal.planner.safety import LANE_TOLERANCE_M, lane_distances
 
 CHORD_FACTOR = 0.5       # corner headings over chords of at least 0.5 r
 NOISE_CHORD_SIGMAS = 16.0  # and of at least 16 sigma of the boundaries' own range noise
 HYSTERESIS_SIGMAS = 2.0   # a level is crossed again after a rise of 2 heading sigmas over it
-NOISE_MIN_COS = 0.5       # the noise estimate leaves out beams more grazing than 60 degrees
-NOISE_MIN_TRIPLES = 20    # and needs this many point triples, else it reads no noise
-MAD_TO_SIGMA = 1.4826     # sigma of a Gaussian per median absolute deviation
 EXTENSION_FACTOR = 4.0   # an end's last arc node is extended 4 r along the unseen back face
 ANCHOR_CELL_FACTOR = 0.5  # one node per direction for the anchors within a cell of 0.5 r
 LEVEL_SNAP = 1e-9         # a heading this close to a whole arc step (in steps) is on it
@@ -1002,26 +1000,14 @@ def held_headings(levels: np.ndarray, band: float) -> np.ndarray:
 def boundary_noise_m(runs: _Runs, sensor_xy: np.ndarray) -> float:
     """Return the range noise sigma read off the boundaries' own points (0: none read).
 
-    For three neighbouring points a, b, c of a boundary, b's distance from the line a-c over
-    the cosine of b's beam's incidence on that line is, on a straight surface at any
-    incidence, b's range error less the mean of a's and c's (variance 1.5 sigma^2). Beams more
-    grazing than NOISE_MIN_COS are left out; corners and curves are the few outliers that the
-    median leaves out.
+    The triples are three neighbouring points of a boundary (range_average's
+    :func:`triple_noise_sigma_m`, the one reading of noise).
     """
     if runs.count == 0:
         return 0.0
     pts = runs.q[runs.pos]                                  # (count, width, 2)
-    a, b, c = pts[:, :-2], pts[:, 1:-1], pts[:, 2:]
-    line, ab, ray = c - a, b - a, b - sensor_xy
-    length = np.hypot(line[..., 0], line[..., 1])
-    ray_m = np.hypot(ray[..., 0], ray[..., 1])
-    with np.errstate(divide='ignore', invalid='ignore'):
-        off = np.abs(line[..., 0] * ab[..., 1] - line[..., 1] * ab[..., 0]) / length
-        cos = np.abs(line[..., 0] * ray[..., 1] - line[..., 1] * ray[..., 0]) / (length * ray_m)
-    keep = runs.valid[:, 2:] & (length > 1e-9) & (ray_m > 1e-9) & (cos >= NOISE_MIN_COS)
-    if int(keep.sum()) < NOISE_MIN_TRIPLES:
-        return 0.0
-    return float(np.median(off[keep] / cos[keep])) * MAD_TO_SIGMA / math.sqrt(1.5)
+    return triple_noise_sigma_m(pts[:, :-2], pts[:, 1:-1], pts[:, 2:], sensor_xy,
+                                runs.valid[:, 2:])
 
 
 def outermost_points(points_xy: np.ndarray, first: np.ndarray, last: np.ndarray,

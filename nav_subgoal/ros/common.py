@@ -39,9 +39,12 @@ FIELD_DOCS: dict[str, tuple[str, tuple[float, float] | None]] = {
     'range_noise_sigma_m': ("1-sigma random range error of the scanner (its datasheet's "
                             'statistical error); u_i, the exits and the contact test allow '
                             '3 sigma for it (0 = paper), m.', (0.0, 0.5)),
-    'range_average_s': ('With range noise: average each return with the agreeing returns '
-                        'along its beam of this many past seconds, noise term 3 sigma / '
-                        'sqrt(n) (0 = off), s.', (0.0, 60.0)),
+    'range_average_s': ('With range noise (told, or read off the scans): average each '
+                        'return with the agreeing returns along its beam of this many past '
+                        'seconds, noise term 3 sigma / sqrt(n) (0 = off), s.', (0.0, 60.0)),
+    'surface_fit': ('With range noise (told, or read off the scans): put a return on a '
+                    'straight stretch of surface on the line fitted to its neighbours '
+                    '(rule 15); false: each beam for itself.', None),
     'goal_tolerance_m': ('Distance at which the goal counts as reached, m.', (0.001, 10.0)),
     'subgoal_tolerance_m': ('Distance at which a subgoal counts as reached, m.', (0.001, 5.0)),
     'max_linear_speed_mps': ('Largest forward speed commanded, m/s.', (0.001, 10.0)),
