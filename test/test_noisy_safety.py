@@ -3,8 +3,9 @@
 The benchmark runs 540 noisy closed-loop runs over the bench's families and prints the figures;
 CI runs 8 of them with sigma 3 cm and 2 % dropouts, the planner told sigma: four with 5 %
 spurious short returns (the issue's worst noise; the planner mostly refuses to move, see the
-benchmark's figures) and four without, in which it drives close to the obstacles. The assertion
-is the safety one: the body never touches an obstacle.
+benchmark's figures) and four without, in which it drives close to the obstacles; and the four
+without told nothing (the defaults: rules 14 and 15 read the noise off the scans). The
+assertion is the safety one: the body never touches an obstacle.
 """
 import importlib.util
 from pathlib import Path
@@ -39,3 +40,15 @@ def test_a_seeded_subset_of_the_noisy_runs_has_no_contact():
     driven = [o for o in outcomes if o.run.spurious == 0.0]
     assert sum(o.outcome == 'reached' for o in driven) >= 2
     assert min(o.min_clearance_m for o in driven) < 0.25     # m of the body, at 3 sigma = 9 cm
+
+
+def test_untold_the_noise_read_off_the_scans_keeps_the_same_runs_off_the_obstacles():
+    # the defaults (range_noise_sigma_m 0): rules 14 and 15 average and fit with the sigma
+    # read, u_i keeps eq. 2's terms; sigma 3 cm, 2 % dropouts
+    bench = _benchmark()
+    runs = [bench.NoisyRun(family, index, 0.03, 0, 0.02, 0.0, told=False)
+            for family, index in WORLDS]
+    outcomes = [bench.run_noisy(run) for run in runs]
+    assert all(o.contacts == 0 and o.outcome != 'collision' and o.min_clearance_m > 0.0
+               for o in outcomes), [(o.case_id, o.outcome, o.reason) for o in outcomes]
+    assert sum(o.outcome == 'reached' for o in outcomes) >= 2

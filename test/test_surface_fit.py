@@ -116,22 +116,25 @@ def test_a_jump_between_surfaces_ends_a_run_and_no_window_spans_it():
         assert np.all(np.abs(fit.range_m[edge] - true[edge]) < RANGE_NOISE_SIGMAS * SIGMA)
 
 
-def test_told_the_fitted_returns_carry_the_lines_noise_term_in_u():
+def test_told_the_fitted_returns_carry_the_lines_noise_term_in_u_and_contact_keeps_the_beams():
     told = PlannerParams(range_noise_sigma_m=SIGMA)
     wall = polyline((1.0, -3.0), (1.0, 3.0))
     opf = fitted(wall, scans=1)[0][0]
     out = RangeAverager().average(opf, 0.0, told)                 # one scan: n = 1
+    fit = fit_surfaces(opf.points_xy, opf.beam_index, opf.range_m, np.ones(opf.size),
+                       opf.sensor_pose.xy, opf.angular_resolution_rad, SIGMA)
     k_sigma = RANGE_NOISE_SIGMAS * SIGMA
-    smallest = k_sigma / math.sqrt(2 * max(FIT_HALF_WIDTHS) + 1)
+    term = k_sigma * np.sqrt(fit.variance)
     ahead = np.abs(opf.points_xy[:, 1]) < 1.0
     # all but a reading more than 3 sigma off its line (which keeps k sigma) are fitted
-    assert np.mean(out.noise_margin_m[ahead] < k_sigma / 4.0) > 0.99
-    assert np.all((out.noise_margin_m >= smallest - 1e-12) &
-                  (out.noise_margin_m <= k_sigma + 1e-12))
+    assert np.mean(term[ahead] < k_sigma / 4.0) > 0.99
+    assert np.all(term >= k_sigma / math.sqrt(2 * max(FIT_HALF_WIDTHS) + 1) - 1e-12)
+    np.testing.assert_allclose(out.range_m, fit.range_m)
     np.testing.assert_allclose(out.uncertainty_m,
-                               np.minimum(out.range_m * out.angular_resolution_rad
-                                          + out.noise_margin_m,
+                               np.minimum(out.range_m * out.angular_resolution_rad + term,
                                           out.distance_m - told.effective_radius_m))
+    # the contact test keeps the beam's own readings' term: one reading, k sigma
+    np.testing.assert_array_equal(out.noise_margin_m, k_sigma)
     off = RangeAverager().average(opf, 0.0, told.with_changes(surface_fit=False))
     assert off is opf                                              # rule 9 alone: k sigma
 

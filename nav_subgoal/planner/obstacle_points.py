@@ -69,8 +69,9 @@ class ObstaclePointField:
     unknown_count: int = 0      # REP 117 invalid readings: NaN, or finite below range_min
     remembered_count: int = 0   # points from the scan memory, appended after the scan's own
     blind_beams: np.ndarray | None = None  # (beam_count,) ccw: in a run of invalid beams (or None)
-    # (N,) each point's noise term k sigma (eq. 2 extended), smaller where rule 9 averaged
-    # readings; None: params.range_noise_margin_m for every point.
+    # (N,) each point's noise term k sigma (eq. 2 extended) in the contact test, smaller where
+    # rule 9 averaged readings (u_i's own term can be smaller still: rule 15's fit);
+    # None: params.range_noise_margin_m for every point.
     noise_margin_m: np.ndarray | None = None
     # Arrays derived from the fields above (lane radii, O_i - C, tangents), computed once per
     # field by whoever needs them first; read and filled only through derived().

@@ -35,7 +35,8 @@ import math
 
 import numpy as np
 
-from nav_subgoal.planner.obstacle_points import ObstaclePointField, uncertainty
+from nav_subgoal.planner.obstacle_points import (ObstaclePointField, contact_radii_m,
+                                                 uncertainty_from_term)
 from nav_subgoal.planner.params import RANGE_NOISE_SIGMAS, PlannerParams
 from nav_subgoal.planner.surface_fit import fit_surfaces
 
@@ -128,7 +129,7 @@ class RangeAverager:
         cur = opf.points_xy[:own] - sensor.xy
         cur_range = np.hypot(cur[:, 0], cur[:, 1])
         count, mean = _along_beams(opf, cur, cur_range, past, sigma)
-        variance = 1.0 / count
+        variance = beam_variance = 1.0 / count
         if params.surface_fit:                                                  # rule 15
             fit = fit_surfaces(sensor.xy + cur * (mean / np.maximum(cur_range, 1e-12))[:, None],
                                opf.beam_index[:own], mean, variance, sensor.xy, delta, sigma)
@@ -138,15 +139,21 @@ class RangeAverager:
             return opf                        # nothing averaged, nothing fitted
         points = opf.points_xy.copy()
         points[:own] = sensor.xy + cur * (mean / np.maximum(cur_range, 1e-12))[:, None]
-        noise = np.full(opf.size, params.range_noise_margin_m)
+        k_sigma = params.range_noise_margin_m
+        # the noise term of u_i is the fitted one; the contact test keeps each beam's own
+        # readings' (rule 9's), so that a fitted line read a little short is no contact
+        noise, beam_noise = np.full(opf.size, k_sigma), np.full(opf.size, k_sigma)
         noise[:own] *= np.sqrt(variance)
+        beam_noise[:own] *= np.sqrt(beam_variance)
         c = opf.center_xy
         distance = np.hypot(points[:, 0] - c[0], points[:, 1] - c[1])
         range_m = opf.range_m.copy()
         range_m[:own] = mean
-        u = uncertainty(range_m, distance, delta, params, noise_m=noise)
+        u = uncertainty_from_term(range_m * delta + noise, distance, params.effective_radius_m,
+                                  contact_radii_m(beam_noise, params)
+                                  - params.effective_radius_m)
         return replace(opf, points_xy=points, range_m=range_m, distance_m=distance,
-                       uncertainty_m=u, noise_margin_m=noise, _derived={})
+                       uncertainty_m=u, noise_margin_m=beam_noise, _derived={})
 
 
 def _along_beams(opf: ObstaclePointField, cur: np.ndarray, cur_range: np.ndarray,
