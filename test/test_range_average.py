@@ -118,6 +118,12 @@ def test_without_noise_in_the_scans_or_with_no_horizon_the_field_is_the_scans_ow
         averager = RangeAverager()
         for k, opf in enumerate(wall_fields(pose, 3, rng, sigma)):
             assert averager.average(opf, 0.1 * k, params) is opf
+    # a sigma told is used however small: the floor is for the sigma read (rule 14)
+    small = P.with_changes(range_noise_sigma_m=0.001)
+    averager = RangeAverager()
+    for k, opf in enumerate(wall_fields(pose, 2, rng, 0.0)):
+        out = averager.average(opf, 0.1 * k, small)
+    np.testing.assert_allclose(out.noise_margin_m, RANGE_NOISE_SIGMAS * 0.001 / math.sqrt(2))
 
 
 def test_untold_the_noise_the_scans_show_sets_the_gate_and_the_noise_term_stays_zero():

@@ -124,8 +124,9 @@ class RangeAverager:
         if horizon > 0.0:
             self._scans.append((time_s, opf.points_xy[:own].copy(), read))
         sensor, delta = opf.sensor_pose, opf.angular_resolution_rad
-        if own == 0 or delta <= 0.0 or sigma < NOISE_FLOOR_M:
-            return opf
+        if own == 0 or delta <= 0.0 or (params.range_noise_sigma_m <= 0.0 and
+                                        sigma < NOISE_FLOOR_M):
+            return opf                        # no noise told, and none read (rule 14)
         cur = opf.points_xy[:own] - sensor.xy
         cur_range = np.hypot(cur[:, 0], cur[:, 1])
         count, mean = _along_beams(opf, cur, cur_range, past, sigma)
