@@ -10,6 +10,7 @@ from nav_subgoal.planner.boundaries import build_boundary_field
 from nav_subgoal.planner.obstacle_memory import dilate_coarse, lane_sq_distances, ObstacleMemory
 from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
 from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.range_average import RangeAverager
 from nav_subgoal.planner.safety import segment_is_safe
 from nav_subgoal.planner.subgoal_graph import (
     _KeyedPoints,
@@ -30,20 +31,27 @@ R = P.effective_radius_m
 EPS = P.exit_clearance_m
 
 
-def explore(segments, poses, params=P, beams=720, noise_sigma_m=0.0, seed=0, **kw):
+def explore(segments, poses, params=P, beams=720, noise_sigma_m=0.0, seed=0, averager=None,
+            reading_sigma=True, **kw):
     """Feed the scans seen from each pose to a memory and its graph; return both.
 
-    ``noise_sigma_m``: Gaussian range noise added to every echo (seeded).
+    ``noise_sigma_m``: Gaussian range noise added to every echo (seeded). ``averager``: a
+    RangeAverager that averages and fits each field first, as the navigator does (rules 9, 14,
+    15), its sigma of one reading passed to the graph unless ``reading_sigma`` is False.
     """
     memory = ObstacleMemory(params)
     graph = SubgoalGraph(memory, params)
     rng = np.random.default_rng(seed)
     opf = None
-    for pose in poses:
+    for k, pose in enumerate(poses):
         scan = noisy(cast(pose, segments, beams=beams, **kw), noise_sigma_m, rng)
         opf = build_obstacle_point_field(scan, pose, params)
+        sigma = 0.0
+        if averager is not None:
+            opf = averager.average(opf, 0.1 * k, params)
+            sigma = averager.sigma_m if reading_sigma else 0.0
         update = memory.update(scan, opf, params)
-        graph.add_scan(opf, build_boundary_field(opf, params), params, update)
+        graph.add_scan(opf, build_boundary_field(opf, params), params, update, sigma)
     return memory, graph, opf
 
 
@@ -584,6 +592,23 @@ def test_range_noise_on_straight_walls_adds_few_corner_nodes(sigma_m):
     _, graph, _ = explore(CORRIDOR, DOWN_THE_CORRIDOR, beams=400, noise_sigma_m=sigma_m)
     # without the rule (0.5 r chords, no hysteresis): 2.7-3.0 times the clean count
     assert graph.node_count <= 1.6 * clean.node_count, (graph.node_count, clean.node_count)
+
+
+@pytest.mark.parametrize('sigma_m', [0.01, 0.03])
+def test_fitted_points_set_their_chords_by_the_noise_of_one_reading(sigma_m):
+    """Rules 14-15 with the memory: the fit leaves corners and rims as noisy as one reading.
+
+    Read off the fitted boundaries alone, the noise is a fraction of sigma, the chords shrink
+    and those noisy parts read as corners: 1.8-2.3 times the clean count. With the sigma of one
+    reading (the averager's) the count is the raw one's or less.
+    """
+    _, clean, _ = explore(CORRIDOR, DOWN_THE_CORRIDOR, beams=400)
+    _, graph, _ = explore(CORRIDOR, DOWN_THE_CORRIDOR, beams=400, noise_sigma_m=sigma_m,
+                          averager=RangeAverager())
+    _, unread, _ = explore(CORRIDOR, DOWN_THE_CORRIDOR, beams=400, noise_sigma_m=sigma_m,
+                           averager=RangeAverager(), reading_sigma=False)
+    assert graph.node_count <= 1.4 * clean.node_count < unread.node_count, \
+        (graph.node_count, clean.node_count, unread.node_count)
 
 
 def test_a_noisy_corner_keeps_its_arc():

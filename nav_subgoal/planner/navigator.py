@@ -317,7 +317,7 @@ class Navigator:
                 raise ValueError('memory mode needs the scan with its fields')
             update = self._remembered.update(scan, opf, self._params)
             obf = obf if obf is not None else build_boundary_field(opf, self._params)
-            self._graph.add_scan(opf, obf, self._params, update)
+            self._graph.add_scan(opf, obf, self._params, update, self._averager.sigma_m)
         if not self._has_work:
             return self.stop_output(self._reason)
         self._clock_s += max(dt_s, 0.0)

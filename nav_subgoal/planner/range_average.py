@@ -95,6 +95,8 @@ class RangeAverager:
 
     def __init__(self):
         self._scans: deque[tuple[float, np.ndarray, float]] = deque(maxlen=MAX_READINGS - 1)
+        self.sigma_m = 0.0      # the last scan's sigma of one reading, told or read (rule 14);
+        #                         0 when none is told and less than NOISE_FLOOR_M is read
 
     def clear(self) -> None:
         """Forget every remembered return."""
@@ -116,16 +118,17 @@ class RangeAverager:
             self._scans.popleft()
         past = list(self._scans)
         # the sigma of the agreement gate: the told one, else the median of the ones read
-        if params.range_noise_sigma_m > 0.0:
+        told = params.range_noise_sigma_m > 0.0
+        if told:
             sigma = read = params.range_noise_sigma_m
         else:
             read = scan_noise_sigma_m(opf)
             sigma = float(np.median([read] + [s for _t, _xy, s in past]))
+        self.sigma_m = sigma if told or sigma >= NOISE_FLOOR_M else 0.0
         if horizon > 0.0:
             self._scans.append((time_s, opf.points_xy[:own].copy(), read))
         sensor, delta = opf.sensor_pose, opf.angular_resolution_rad
-        if own == 0 or delta <= 0.0 or (params.range_noise_sigma_m <= 0.0 and
-                                        sigma < NOISE_FLOOR_M):
+        if own == 0 or delta <= 0.0 or self.sigma_m == 0.0:
             return opf                        # no noise told, and none read (rule 14)
         cur = opf.points_xy[:own] - sensor.xy
         cur_range = np.hypot(cur[:, 0], cur[:, 1])

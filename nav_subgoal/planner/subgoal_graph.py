@@ -178,16 +178,18 @@ class SubgoalGraph:
         self._search = None
 
     def add_scan(self, opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
-                 update: MemoryUpdate) -> int:
+                 update: MemoryUpdate, reading_sigma_m: float = 0.0) -> int:
         """Update the nodes after ``memory.update`` with this scan; return the nodes added.
 
         Drops nodes whose anchor was cleared and nodes that new points make unsafe, then adds
-        the end exits and corner nodes of the scan's boundaries.
+        the end exits and corner nodes of the scan's boundaries. ``reading_sigma_m``: the range
+        noise of one reading when the field's points are averaged or fitted (rules 9, 14, 15),
+        which leave some of them (corners, rims) as noisy as that; 0: read off the boundaries.
         """
         self._drop_stale(update, params)
         returns = _own_returns(opf, params, self.memory)
         self._drop_crowded_by_scan(returns, params)
-        xy, normals, anchors, anchor_xy = self._candidates(opf, obf, params)
+        xy, normals, anchors, anchor_xy = self._candidates(opf, obf, params, reading_sigma_m)
         if xy.shape[0] == 0:
             return 0
         bins = np.round(np.arctan2(normals[:, 1], normals[:, 0])
@@ -303,8 +305,8 @@ class SubgoalGraph:
         np.maximum.at(out, at[n], value)
         return out
 
-    def _candidates(self, opf: ObstaclePointField, obf: BoundaryField,
-                    params: PlannerParams) -> tuple[np.ndarray, ...]:
+    def _candidates(self, opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
+                    reading_sigma_m: float = 0.0) -> tuple[np.ndarray, ...]:
         """Return candidate node positions, outward normals, anchor cell keys and anchors.
 
         Per boundary, in order: its right end's arc, its left end's arc (Sec. 5's point
@@ -326,7 +328,7 @@ class SubgoalGraph:
         # range noise read off the scan's own boundaries: chords long enough that it does not
         # read as turning, and a level it takes the heading back over is held (README: corner
         # nodes under range noise); without noise, 0.5 r chords and no hysteresis
-        noise = boundary_noise_m(runs, opf.sensor_pose.xy)
+        noise = max(boundary_noise_m(runs, opf.sensor_pose.xy), reading_sigma_m)
         chord = max(CHORD_FACTOR * r, NOISE_CHORD_SIGMAS * noise)
         band = HYSTERESIS_SIGMAS * math.sqrt(2.0) * noise / chord / step    # in arc steps
         parts = []                          # (run, kind, xy, normal, OPF index) per part
