@@ -24,12 +24,14 @@ millimetre scale.
   leaves out.
 - **The noise of the fitted point** (in variance factors of sigma^2): the line's offset at
   the centroid, v / W, plus its slope's, v t_j^2 / sum(t^2), t the positions along the line.
-  Rule 9's noise term k sigma sqrt(v) becomes k sigma sqrt(v_j'); without a told sigma it is
-  0 as before (rule 14: u_i is eq. 2's).
-- The largest window of ``FIT_HALF_WIDTHS`` that passes is used (the most readings, and the
-  strictest test); windows stay inside one run of returns, so the few returns at a run's ends
-  keep their own. It is vectorised: each window's sums come from cumulative sums over the run.
-- A scan that shows less noise than ``NOISE_FLOOR_M`` is left as it is (the paper's points).
+  Rule 9's noise term k sigma sqrt(v) in u_i becomes k sigma sqrt(v_j') (the contact test
+  keeps the beam's own); without a told sigma it is 0 as before (rule 14: u_i is eq. 2's).
+- The largest window of ``FIT_HALF_WIDTHS`` centred on the return that passes is used (the
+  most readings, and the strictest test); windows stay inside one run of returns, so the few
+  returns at a run's ends keep their own. It is vectorised: each window's sums come from
+  cumulative sums over the run.
+- A scan that shows less noise than range_average's ``NOISE_FLOOR_M`` is not fitted (the
+  paper's points).
 """
 from __future__ import annotations
 
@@ -40,12 +42,7 @@ import numpy as np
 
 from nav_subgoal.planner.params import RANGE_NOISE_SIGMAS
 
-FIT_HALF_WIDTHS = (32, 16, 8, 4)  # windows of 2h + 1 returns, the largest that passes first
-# The windows tried, in order: (half width, where the return is: 0 in the middle, -1 first,
-# +1 last in beam order). The first that passes is taken: centred ones (the line's noise there
-# is v / W), then ones that start or end at the return (4 v / W), which can lie on one face of
-# a corner up to the corner.
-FIT_WINDOWS = tuple((h, 0) for h in FIT_HALF_WIDTHS)
+FIT_HALF_WIDTHS = (32, 16, 8, 4)  # centred windows of 2h + 1 returns, the largest first
 FIT_TEST_Z = 2.33                 # the straightness test's one-sided 99 % quantile (normal)
 FIT_MIN_COS = 0.25                # no fit for beams more grazing than 75 degrees to the line
 MAX_BEAM_STEP = 2                 # one invalid beam between two returns keeps them in one run
@@ -100,12 +97,10 @@ def fit_surfaces(points_xy: np.ndarray, beam_index: np.ndarray, range_m: np.ndar
     sums[1:] = np.cumsum(np.column_stack((x, y, x * x, x * y, y * y, out_var)), axis=0)
     j = np.arange(n)
     k_sigma = RANGE_NOISE_SIGMAS * sigma_m
-    for half, side in FIT_WINDOWS:
+    for half in FIT_HALF_WIDTHS:
         w = 2 * half + 1
-        middle = j - side * half
-        lo, hi = np.clip(middle - half, 0, n - 1), np.clip(middle + half, 0, n - 1)
-        todo = (middle - half >= 0) & (middle + half < n) & (window == 0) & \
-            (run[lo] == run[hi])
+        lo, hi = np.clip(j - half, 0, n - 1), np.clip(j + half, 0, n - 1)
+        todo = (j - half >= 0) & (j + half < n) & (window == 0) & (run[lo] == run[hi])
         if not todo.any():
             continue
         s = (sums[hi + 1] - sums[lo])[todo] / w
