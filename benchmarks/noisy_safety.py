@@ -49,6 +49,7 @@ class NoisyRun:
     dropout: float
     spurious: float
     told: bool = True
+    max_time_s: float = 0.0      # the run's time limit; 0: the family's
 
 
 @dataclass
@@ -87,7 +88,8 @@ def run_noisy(run: NoisyRun, suite_seed: int = 0) -> Outcome:
     laser = LaserSettings(**{**fam.laser, **case.world.laser, 'noise_sigma_m': run.sigma_m,
                              'dropout_prob': run.dropout, 'spurious_prob': run.spurious})
     seed = (case.noise_seed + 7919 * run.seed + int(run.sigma_m * 1e4)) % 2 ** 31
-    result = run_closed_loop(case.world, params, laser, max_time_s=fam.max_time_s, seed=seed,
+    result = run_closed_loop(case.world, params, laser, seed=seed,
+                             max_time_s=run.max_time_s or fam.max_time_s,
                              control_period_s=fam.control_period_s)
     return Outcome(run, case.case_id, case.expected, result.outcome, result.reason,
                    result.contacts, result.time_s, result.min_clearance_m)

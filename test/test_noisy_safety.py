@@ -3,9 +3,10 @@
 The benchmark runs 540 noisy closed-loop runs over the bench's families and prints the figures;
 CI runs 8 of them with sigma 3 cm and 2 % dropouts, the planner told sigma: four with 5 %
 spurious short returns (the issue's worst noise; the planner mostly refuses to move, see the
-benchmark's figures) and four without, in which it drives close to the obstacles; and the four
-without told nothing (the defaults: rules 14 and 15 read the noise off the scans). The
-assertion is the safety one: the body never touches an obstacle.
+benchmark's figures; 100 simulated seconds each) and four without, in which it drives close
+to the obstacles; and the four without told nothing (the defaults: rules 14 and 15 read the
+noise off the scans; 100 simulated seconds each). The assertion is the safety one: the body
+never touches an obstacle.
 """
 import importlib.util
 from pathlib import Path
@@ -24,11 +25,15 @@ def _benchmark():
 
 # (family, world index): small worlds where the robot drives close to the obstacles.
 WORLDS = (('stress', 1), ('traps', 0), ('corridor', 0), ('unreachable', 1))
+SPURIOUS_TIME_S = 100.0   # simulated seconds of each run with spurious returns (CI's budget)
+UNTOLD_TIME_S = 100.0     # and of each untold run (the others end within 50 s)
 
 
 def test_a_seeded_subset_of_the_noisy_runs_has_no_contact():
     bench = _benchmark()
-    runs = [bench.NoisyRun(family, index, 0.03, 0, 0.02, spurious)
+    # the runs with spurious returns time out (the planner mostly holds still): 100 s of them
+    runs = [bench.NoisyRun(family, index, 0.03, 0, 0.02, spurious,
+                           max_time_s=SPURIOUS_TIME_S if spurious else 0.0)
             for spurious in (0.05, 0.0) for family, index in WORLDS]
     outcomes = [bench.run_noisy(run) for run in runs]
     assert all(o.contacts == 0 and o.outcome != 'collision' for o in outcomes), \
@@ -46,8 +51,8 @@ def test_untold_the_noise_read_off_the_scans_keeps_the_same_runs_off_the_obstacl
     # the defaults (range_noise_sigma_m 0): rules 14 and 15 average and fit with the sigma
     # read, u_i keeps eq. 2's terms; sigma 3 cm, 2 % dropouts
     bench = _benchmark()
-    runs = [bench.NoisyRun(family, index, 0.03, 0, 0.02, 0.0, told=False)
-            for family, index in WORLDS]
+    runs = [bench.NoisyRun(family, index, 0.03, 0, 0.02, 0.0, told=False,
+                           max_time_s=UNTOLD_TIME_S) for family, index in WORLDS]
     outcomes = [bench.run_noisy(run) for run in runs]
     assert all(o.contacts == 0 and o.outcome != 'collision' and o.min_clearance_m > 0.0
                for o in outcomes), [(o.case_id, o.outcome, o.reason) for o in outcomes]
