@@ -114,9 +114,16 @@ def test_every_display_is_fed_by_the_nodes_and_the_goal_tool_reaches_the_planner
                 return all(received.values()) and bool(status)
             assert probe.spin_until(fed, 30.0), (
                 {t: len(m) for t, m in received.items()}, laser.output(), planner.output())
+
+            def publishers(topic: str) -> list:
+                return [i for i in probe.node.get_publishers_info_by_topic(topic)
+                        if i.node_name in NODES]
+
+            def named() -> bool:           # the graph's node names arrive apart from the data
+                return all(publishers(topic) for topic in shown)
+            probe.spin_until(named, 10.0)
             for topic, (msgtype, qos) in shown.items():
-                infos = [i for i in probe.node.get_publishers_info_by_topic(topic)
-                         if i.node_name in NODES]
+                infos = publishers(topic)
                 assert infos, f'{topic}: no publisher in {NODES}'
                 assert {i.topic_type for i in infos} == {msgtype}, topic
                 for info in infos:         # the QoS the display requests is offered
