@@ -19,7 +19,7 @@ demo: setup
 
 test: setup
 	$(BIN)/ruff check nav_subgoal test launch benchmarks setup.py
-	$(BIN)/python -m pytest -q test
+	$(BIN)/python -m pytest -q -n 2 test
 
 bench: setup
 	$(BIN)/python benchmarks/bench_planner.py

@@ -1,7 +1,7 @@
 """
 Helpers for the ROS tests: node processes on private DDS domains, and a probe node.
 
-Each test gets its own ROS_DOMAIN_ID (from the worker pid and a counter, in 1..100) and
+Each test gets its own ROS_DOMAIN_ID (by xdist worker, pid and a counter, in 1..100) and
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, for its child processes and for its own rclpy
 context, so tests never hear each other or other programs on the machine.
 """
@@ -30,9 +30,26 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 _counter = itertools.count()
 
 
+DOMAIN_IDS = 100            # the tests use ROS_DOMAIN_ID 1..100
+
+
+def _xdist_worker() -> tuple[int, int]:
+    """Return (this pytest-xdist worker's index, the number of workers); (0, 1) without xdist."""
+    name = os.environ.get('PYTEST_XDIST_WORKER', '')            # 'gw0', 'gw1', ...
+    count = int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '1'))
+    return (int(name[2:]) if name.startswith('gw') else 0), max(count, 1)
+
+
 def new_domain_id() -> int:
-    """Return a domain id in 1..100 that no other test of this run uses at the same time."""
-    return 1 + (os.getpid() * 17 + next(_counter) * 29) % 100
+    """Return a domain id in 1..100 that no other test of this run uses at the same time.
+
+    Each pytest-xdist worker has the ids of its own residue modulo the number of workers; within
+    them the pid and a counter choose (29 is prime to 100 // n for every n, so a worker's ids
+    repeat only after all of them were used).
+    """
+    index, count = _xdist_worker()
+    slots = DOMAIN_IDS // count
+    return 1 + index + count * ((os.getpid() * 17 + next(_counter) * 29) % slots)
 
 
 def ros_env(domain_id: int, extra: dict | None = None) -> dict:
