@@ -18,7 +18,7 @@ planner_node:
     max_linear_accel_mps2: 1.0
     max_angular_accel_radps2: 4.0
     heading_tolerance_rad: 0.05
-    strategy: left            # left | right | closer
+    strategy: closer          # left | right | closer (README: why closer)
     scan_memory_s: 10.0       # <360 degree scanners: remember the unseen sector (0 = off)
     # Termination rules of Alg. 3 (README, "Readings").
     progress_margin_m: 0.05   # a decrease of d(C, G) by this much is progress

@@ -25,8 +25,8 @@ def test_json_to_stdout_is_only_json(capsys):
     summary = json.loads(out)                    # nothing but the JSON on stdout
     assert set(JSON_KEYS) <= set(summary)
     assert summary['outcome'] == 'reached' and summary['contacts'] == 0
-    assert summary['strategy'] == 'left' and summary['world'] == 'default'
-    assert 'default [left]: reached' in err      # the one-line summary goes to stderr here
+    assert summary['strategy'] == 'closer' and summary['world'] == 'default'
+    assert 'default [closer]: reached' in err      # the one-line summary goes to stderr here
     assert 't=  10.0 s' in err                   # progress lines
 
 

@@ -53,7 +53,7 @@ class PlannerParams:
     max_linear_accel_mps2: float = 1.0
     max_angular_accel_radps2: float = 4.0
     heading_tolerance_rad: float = 0.05     # turn in place until the heading error is below
-    strategy: str = 'left'
+    strategy: str = 'closer'                # Fig. 12 (c); README: why the default
     # Seconds to remember returns in the sector a <360 degree scanner cannot see (0 = off).
     scan_memory_s: float = 10.0
     # Termination rules of Alg. 3 (ours; README "Readings"): progress is a decrease of
