@@ -33,7 +33,7 @@ NAV_VARIANTS: dict[str, dict] = {
     'nav_subgoal-left': {'strategy': 'left'},
     'nav_subgoal-right': {'strategy': 'right'},
     'nav_subgoal-closer': {'strategy': 'closer'},
-    'nav_subgoal-memory': {'memory': True},
+    'nav_subgoal-memory': {'memory': True, 'strategy': 'left'},  # as in the README's tables
 }
 
 
