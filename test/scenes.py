@@ -96,3 +96,14 @@ def drive(nav: Navigator, segments: np.ndarray, start: Pose2D, *, max_steps: int
     return {'outputs': outputs, 'modes': modes, 'final': modes[-1], 'pose': pose,
             'path': np.array(path), 'min_clearance': least,
             'mode_set': set(modes), 'contact': Mode.CONTACT in modes}
+
+
+def bend() -> np.ndarray:
+    """Rule 16's corridor bend (the bench's maze 4 round its goal, scaled by 0.6).
+
+    The inner corner is at the origin, its block's faces run west and north from it; a wall
+    stands east of the goal's corridor; the floor runs under the robot. Start (0.07, -0.14)
+    heading east, goal (0.3, 0.9) round the corner.
+    """
+    return np.concatenate((polyline((-1.8, 0.0), (0.0, 0.0), (0.0, 1.2), (1.8, 1.2)),
+                           polyline((-1.8, -0.6), (0.6, -0.6), (0.6, 0.6), (1.2, 0.6))))

@@ -9,7 +9,7 @@ import re
 
 import numpy as np
 import pytest
-from scenes import cast, drive, opf_from_points, polyline
+from scenes import bend, cast, drive, opf_from_points, polyline
 
 from nav_subgoal.bench.suite import case_laser, case_params
 from nav_subgoal.bench.worlds import FAMILIES, generate_case
@@ -608,3 +608,22 @@ def test_a_verdict_needs_scans_that_agree_a_phantom_return_is_no_proof():
         assert out.mode is not Mode.UNREACHABLE
         if phantom:
             assert 'looking again (1 of' in out.reason and out.command.is_zero
+
+
+# Rule 16: at a corridor's bend the goal is round the corner the robot stands at (scenes.bend:
+# the bench's maze 4, scaled by 0.6). Alg. 1 / 2's subgoals are the boundaries' extreme
+# exits, down the corridor the robot came along: without the rule `left` follows the boundary
+# away from the goal here (in the bench's maze 4 every strategy did); `right` and `closer`
+# show that the corner's way is no worse where Alg. 2 finds one too.
+BEND = bend()
+
+
+@pytest.mark.parametrize('strategy', ['left', 'right', 'closer'])
+def test_rule_16_the_goal_round_the_corner_of_a_bend_is_reached_without_following(strategy):
+    nav = Navigator(PlannerParams(strategy=strategy))
+    nav.set_goal(0.3, 0.9)
+    run = drive(nav, BEND, Pose2D(0.07, -0.14, 0.0), max_steps=400)
+    assert run['final'] is Mode.GOAL_REACHED and not run['contact']
+    assert run['mode_set'] == {Mode.MOVING_TO_GOAL, Mode.GOAL_REACHED}
+    length = float(np.sum(np.hypot(*np.diff(run['path'], axis=0).T)))
+    assert length < 1.3             # the corner's way is 1.08 m; following first is > 3 m

@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 import pytest
-from scenes import cast, opf_from_points, polyline
+from scenes import bend, cast, opf_from_points, polyline
 
 from nav_subgoal.planner.boundaries import build_boundary_field
 from nav_subgoal.planner.exits import (boundary_exits, GAP_MARGIN_STEPS, goal_in_pocket, LEFT,
@@ -11,7 +11,7 @@ from nav_subgoal.planner.exits import (boundary_exits, GAP_MARGIN_STEPS, goal_in
 from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.safety import blocking_boundary, hit_obstacle, segment_is_safe
-from nav_subgoal.planner.subgoals import subgoal_pair
+from nav_subgoal.planner.subgoals import corner_detour, subgoal_pair
 from nav_subgoal.planner.types import Pose2D
 
 P = PlannerParams()
@@ -268,3 +268,39 @@ def test_an_exit_keeps_the_paper_margin_where_it_is_free_and_in_a_closed_gap():
         assert own == pytest.approx(eps), band
         if band > 0.0:
             assert clearances(opf, obf, k, right.exit_xy)[1] >= 0.0
+
+
+# Rule 16: a corridor's bend seen from the bend (scenes.bend).
+BEND = bend()
+BEND_C = Pose2D(0.07, -0.14, 0.0)
+BEND_GOAL = np.array([0.3, 0.9])
+
+
+def test_rule_16_the_corner_round_the_first_hit_is_a_safe_way_the_extreme_exits_are_not():
+    opf, obf = field(BEND, pose=BEND_C)
+    c = BEND_C.xy
+    d = float(np.hypot(*(BEND_GOAL - c)))
+    k = blocking_boundary(opf, obf, P, c, BEND_GOAL)[0]
+    for side in (LEFT, RIGHT):     # Alg. 1 / 2: nothing nearer the goal than d - margin
+        q = subgoal_pair(opf, obf, P, c, k, side)
+        assert q.closed or np.hypot(*(q.subgoal_xy - BEND_GOAL)) >= d - P.progress_margin_m
+    x = corner_detour(opf, P, c, BEND_GOAL)
+    assert x is not None
+    assert segment_is_safe(opf, P, c, x) and segment_is_safe(opf, P, x, BEND_GOAL)
+    assert np.hypot(*(x - BEND_GOAL)) < d - P.progress_margin_m
+    assert x[0] > 0.0 and x[1] < 0.0      # east of the corner, short of the block's north face
+    # the corner of the two tangents: no way C -> X' -> G with both lanes safe on a grid of
+    # candidates round it is shorter by more than the epsilon X keeps off the circles (twice)
+    length = np.hypot(*(x - c)) + np.hypot(*(BEND_GOAL - x))
+    for gx in np.linspace(-0.2, 0.6, 41):
+        for gy in np.linspace(-0.5, 0.9, 71):
+            y = np.array([gx, gy])
+            if segment_is_safe(opf, P, c, y) and segment_is_safe(opf, P, y, BEND_GOAL):
+                assert np.hypot(*(y - c)) + np.hypot(*(BEND_GOAL - y)) >= \
+                    length - 2.0 * P.exit_margin_m
+
+
+def test_rule_16_no_corner_when_cg_is_safe_or_no_two_lane_way_exists():
+    opf, _obf = field(BEND, pose=BEND_C)
+    assert corner_detour(opf, P, BEND_C.xy, np.array([-1.0, -0.3])) is None   # [CG] safe
+    assert corner_detour(opf, P, BEND_C.xy, np.array([-1.0, 0.6])) is None    # inside the block

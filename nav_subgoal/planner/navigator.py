@@ -72,7 +72,7 @@ from nav_subgoal.planner.safety import (
 from nav_subgoal.planner.scan_memory import ScanMemory
 from nav_subgoal.planner.separation import separated
 from nav_subgoal.planner.subgoal_graph import chain_length_m, ChainPlan, SubgoalGraph
-from nav_subgoal.planner.subgoals import ExitCache, SubgoalPair, subgoal_pair
+from nav_subgoal.planner.subgoals import corner_detour, ExitCache, SubgoalPair, subgoal_pair
 from nav_subgoal.planner.types import (
     LaserScan,
     Mode,
@@ -815,6 +815,12 @@ class Navigator:
             force_follow |= self._force_follow
             self._force_follow = False
             to_goal = float(np.hypot(*(chosen.subgoal_xy - self._goal)))
+            if not force_follow and to_goal >= d - p.progress_margin_m:
+                corner = corner_detour(opf, p, c, self._goal)              # rule 16
+                if corner is not None and \
+                        float(np.hypot(*(corner - self._goal))) < d - p.progress_margin_m:
+                    self._plan = _Plan(corner, None, 0.0, c.copy())
+                    return self._plan
             if force_follow or to_goal >= d - p.progress_margin_m:
                 # Fig. 7: the subgoal is not closer to the goal. A way that is closer may be
                 # closed only by the uncertainty of far returns: look at it from closer first.

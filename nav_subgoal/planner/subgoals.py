@@ -147,3 +147,67 @@ def _tracked(opf, obf, params, c, blocking: int, side: int, extreme: Exit, in_b:
         return extreme
     closer = np.hypot(*(way.exit_xy - goal_xy)) < np.hypot(*(extreme.exit_xy - goal_xy))
     return way if closer else extreme
+
+
+def corner_detour(opf: ObstaclePointField, params: PlannerParams, center_xy: np.ndarray,
+                  goal_xy: np.ndarray) -> np.ndarray | None:
+    """Rule 16: the corner X of a safe two-lane way C -> X -> G round what blocks [CG].
+
+    H is the set of points in [CG]'s lane (Sec. 3). On each side, the ray from C that
+    clears every circle of H (radius r + u_i + epsilon, the exits' of Sec. 5) by the least
+    turn, and the ray from G that does the same, meet at X: C -> X -> G goes round H on that
+    side. X is returned when [CX] and [XG] are safe for every point of the OPF; a point that
+    blocks one of them joins H and the corner is drawn again, up to POCKET_DETOURS times.
+    The shortest such way of the two sides wins; None when there is none. Boundary exits are
+    a boundary's extreme points and may lie the other way, down the corridor the robot came
+    along, while the goal is round the corner the robot stands at.
+    """
+    c = np.asarray(center_xy, dtype=float)
+    g = np.asarray(goal_xy, dtype=float)
+    everything = np.arange(opf.size)
+    held = unsafe_indices(opf, params, c, g, everything)
+    if held.size == 0:
+        return None
+    radius_all = opf.expanded_radius_m(params) + params.exit_margin_m
+    best, best_m = None, math.inf
+    for side in (1.0, -1.0):
+        members = held
+        for _ in range(POCKET_DETOURS + 1):
+            x = _corner(opf.points_xy[members], radius_all[members], c, g, side)
+            if x is None:
+                break
+            blocked = np.concatenate((unsafe_indices(opf, params, c, x, everything),
+                                      unsafe_indices(opf, params, x, g, everything)))
+            if blocked.size == 0:
+                length = float(np.hypot(*(x - c)) + np.hypot(*(g - x)))
+                if length < best_m:
+                    best, best_m = x, length
+                break
+            members = np.union1d(members, blocked)
+    return best
+
+
+def _corner(points_xy: np.ndarray, radius_m: np.ndarray, c: np.ndarray, g: np.ndarray,
+            side: float) -> np.ndarray | None:
+    """Return where C's and G's least-turning rays clear of every circle on ``side`` meet."""
+    rays = []
+    for start, end, turn in ((c, g, side), (g, c, -side)):
+        to_p = points_xy - start
+        distance = np.hypot(to_p[:, 0], to_p[:, 1])
+        if np.any(distance <= radius_m):
+            return None                         # inside a circle: no tangent from here
+        base = math.atan2(end[1] - start[1], end[0] - start[0])
+        rel = np.remainder(np.arctan2(to_p[:, 1], to_p[:, 0]) - base + math.pi,
+                           2.0 * math.pi) - math.pi
+        angle = float(np.max(turn * rel + np.arcsin(radius_m / distance)))
+        if angle >= 0.5 * math.pi:
+            return None                         # the way round turns back: not a corner
+        heading = base + turn * angle
+        rays.append(np.array([math.cos(heading), math.sin(heading)]))
+    u, v = rays
+    det = u[1] * v[0] - u[0] * v[1]             # C + t u = G + s v
+    if abs(det) < 1e-12:
+        return None
+    w = g - c
+    t, s = (w[1] * v[0] - w[0] * v[1]) / det, (u[0] * w[1] - u[1] * w[0]) / det
+    return c + t * u if t > 0.0 and s > 0.0 else None
