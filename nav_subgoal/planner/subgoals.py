@@ -24,6 +24,7 @@ from nav_subgoal.planner.safety import first_hit, unsafe_indices, unsafe_mask
 
 
 POCKET_DETOURS = 3      # rule 5: the way into a pocket rounds at most this many points of B
+CORNER_MAX_TURN_RAD = 0.5 * math.pi  # rule 16: a ray turned this far from [CG] turns back
 
 
 @dataclass(frozen=True)
@@ -200,7 +201,7 @@ def _corner(points_xy: np.ndarray, radius_m: np.ndarray, c: np.ndarray, g: np.nd
         rel = np.remainder(np.arctan2(to_p[:, 1], to_p[:, 0]) - base + math.pi,
                            2.0 * math.pi) - math.pi
         angle = float(np.max(turn * rel + np.arcsin(radius_m / distance)))
-        if angle >= 0.5 * math.pi:
+        if angle >= CORNER_MAX_TURN_RAD:
             return None                         # the way round turns back: not a corner
         heading = base + turn * angle
         rays.append(np.array([math.cos(heading), math.sin(heading)]))
