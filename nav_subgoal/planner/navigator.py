@@ -25,6 +25,9 @@ Readings (../shared/paper-notes.md) and our rules (README, "Readings"):
 - A loop of the path once round the followed boundary and not round the goal (an island the
   follower circles: rule 12) ends the episode where the loop comes nearest the goal: Step 1
   from there, and following the other way from then on (one of the run's reversals).
+- Before following starts (unless for want of progress), the corner of a safe way C -> X -> G
+  round what blocks [CG] is a subgoal when X is closer by the margin (rule 16,
+  subgoals.corner_detour): at a corridor's bend both extreme exits may lie back down it.
 - The current segment is re-checked against every new scan and re-planned when unsafe.
 - A scanner of less than 360 degrees, or a run of NaN beams: the robot drives only toward a
   direction it sees; otherwise it turns in place (always safe for a disc) to look first.
