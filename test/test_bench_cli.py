@@ -73,7 +73,7 @@ def test_nav_subgoal_variants_are_parameter_overrides():
     assert NAV_VARIANTS == {'nav_subgoal-left': {'strategy': 'left'},
                             'nav_subgoal-right': {'strategy': 'right'},
                             'nav_subgoal-closer': {'strategy': 'closer'},
-                            'nav_subgoal-memory': {'memory': True}}
+                            'nav_subgoal-memory': {'memory': True, 'strategy': 'left'}}
     assert planner_names()[:4] == list(NAV_VARIANTS)
     for overrides in NAV_VARIANTS.values():                 # each one is valid PlannerParams
         PlannerParams().with_changes(**overrides)

@@ -226,7 +226,7 @@ def test_a_masked_sector_of_nan_beams_still_reaches_the_goal_without_contact(nam
     assert result.contacts == 0 and result.min_clearance_m > 0.0
 
 
-@pytest.mark.parametrize('name, seed', [('clutter', 1), ('default', 2)])
+@pytest.mark.parametrize('name, seed', [('clutter', 1), ('default', 0)])
 def test_range_noise_sigma_keeps_noise_out_of_contact_recovery(name, seed):
     """Issue 11: sigma 2 cm, 2 % dropouts, with and without range_noise_sigma_m.
 
@@ -234,7 +234,8 @@ def test_range_noise_sigma_keeps_noise_out_of_contact_recovery(name, seed):
     alone puts returns inside r (contact recovery although the disc of radius r is clear); with
     the defaults (the noise read off the scans, rules 14 and 15) and with range_noise_sigma_m
     set to the laser's sigma there is none, and told, the time to the goal stays within 1.3x of
-    the noiseless run.
+    the noiseless run. (The symptom is the noise's: in the default world the paper run enters
+    contact recovery with 4 of the seeds 0-4 since rule 16, not with seed 2, used before it.)
     """
     w = world(name)
     laser = laser_for_world(w, noise_sigma_m=0.02, dropout_prob=0.02)
