@@ -148,3 +148,68 @@ def test_the_paper_figures_in_one_command(tmp_path):
                      'fig13c.png', 'fig8.png']
     for path in written:
         assert _png_size(path)[0] > 500
+
+
+def _params_file(tmp_path: Path, document: dict) -> str:
+    path = tmp_path / 'params.yaml'
+    path.write_text(yaml.safe_dump(document))
+    return str(path)
+
+
+def test_a_ros_parameter_file_reaches_the_run_under_the_options(tmp_path, capsys):
+    # As --ros-args --params-file reads it: the wildcard section first, the node's own on top
+    # of it; the node's topics and frames are not the planner's and are named as not used.
+    path = _params_file(tmp_path, {
+        '/**': {'ros__parameters': {'strategy': 'left', 'max_linear_speed_mps': 0.3}},
+        '/robot1/planner_node': {'ros__parameters': {'strategy': 'right', 'memory': True,
+                                                     'odom_frame': 'odom'}},
+        'fake_laser_node': {'ros__parameters': {'beams': 5}},
+    })
+    default = str(WORLDS / 'default.yaml')
+    assert main(['sim', default, '--params', path, '--json', '-', '--max-time', '3',
+                 '--quiet']) == 0
+    out, err = capsys.readouterr()
+    summary = json.loads(out)
+    assert summary['strategy'] == 'right' and summary['memory'] is True
+    assert 'not used here: odom_frame' in err and 'beams' not in err
+    assert 'default [right, memory]:' in err
+    # The options apply over the file.
+    assert main(['sim', default, '--params', path, '--no-memory', '--strategy', 'closer',
+                 '--json', '-', '--max-time', '3', '--quiet']) == 0
+    summary = json.loads(capsys.readouterr()[0])
+    assert summary['strategy'] == 'closer' and summary['memory'] is False
+
+
+def test_the_shipped_parameter_file_sets_every_planner_parameter(capsys):
+    from nav_subgoal.planner.params import planner_changes_from_ros_parameters, PlannerParams
+    config = Path(__file__).resolve().parents[1] / 'config' / 'nav_subgoal.yaml'
+    changes, _ = planner_changes_from_ros_parameters(yaml.safe_load(config.read_text()))
+    assert set(changes) == set(PlannerParams().as_dict())
+    assert main(['sim', str(WORLDS / 'default.yaml'), '--params', str(config), '--json', '-',
+                 '--max-time', '2', '--quiet']) == 0
+    assert json.loads(capsys.readouterr()[0])['memory'] is changes['memory']
+
+
+@pytest.mark.parametrize('document, message', [
+    ({'planner_node': {'ros__parameters': {'strategy': 'up'}}}, 'strategy: must be one of'),
+    ({'planner_node': {'ros__parameters': {'memory': 'yes'}}}, 'memory: must be true or false'),
+    ({'other_node': {'ros__parameters': {'strategy': 'left'}}}, 'no section for planner_node'),
+    ({'planner_node': {'strategy': 'left'}}, 'expected a ros__parameters mapping'),
+    (['strategy', 'left'], 'maps node names to'),
+])
+def test_a_bad_parameter_file_exits_2_with_one_line(tmp_path, document, message, capsys):
+    path = _params_file(tmp_path, document)
+    assert main(['sim', str(WORLDS / 'default.yaml'), '--params', path]) == 2
+    out, err = capsys.readouterr()
+    assert out == '' and err.startswith('nav-subgoal sim: error: ') and message in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_an_unreadable_parameter_file_exits_2_with_one_line(tmp_path, capsys):
+    path = tmp_path / 'bad.yaml'
+    path.write_text('planner_node:\n  ros__parameters: [\n')
+    for name in (str(path), str(tmp_path / 'missing.yaml')):
+        assert main(['sim', str(WORLDS / 'default.yaml'), '--params', name]) == 2
+        err = capsys.readouterr()[1]
+        assert err.startswith('nav-subgoal sim: error: --params: cannot read')
+        assert len(err.strip().splitlines()) == 1

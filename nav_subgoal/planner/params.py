@@ -217,3 +217,49 @@ class PlannerParams:
 
 #: The PlannerParams fields that are whole numbers (ROS declares them INTEGER, the rest DOUBLE).
 INTEGER_FIELDS = frozenset(f.name for f in fields(PlannerParams) if f.type == 'int')
+
+#: The node names under which a ROS 2 parameter file's section applies to every node.
+ROS_WILDCARD_NODES = ('/**', '**')
+
+
+def planner_changes_from_ros_parameters(document: object, node_name: str = 'planner_node'
+                                        ) -> tuple[dict, list[str]]:
+    """Return (PlannerParams values, other names) of a parsed ROS 2 parameter file.
+
+    The file is what ``--ros-args --params-file`` reads: ``{node: {ros__parameters: {...}}}``,
+    where node is the node's name, its fully qualified name (``/ns/planner_node``) or a
+    wildcard (``/**``). Wildcard sections apply first, the node's own after them. The values
+    of PlannerParams fields are returned, unvalidated (``with_changes`` validates them); the
+    other parameter names (the node's topics and frames, another node's) are listed, sorted.
+    Raises ValueError when the document is not a parameter file.
+    """
+    if not isinstance(document, dict):
+        raise ValueError('a ROS 2 parameter file maps node names to {ros__parameters: {...}}')
+    known = {f.name for f in fields(PlannerParams)}
+    wildcard = [k for k in document if k in ROS_WILDCARD_NODES]
+    own = [k for k in document if k not in ROS_WILDCARD_NODES
+           and str(k).rstrip('/').rsplit('/', 1)[-1] == node_name]
+    if not wildcard and not own:
+        raise ValueError(f"no section for {node_name} (nor /**) among the file's nodes: "
+                         f'{", ".join(sorted(map(str, document))) or "none"}')
+    changes, others = {}, set()
+    for key in wildcard + own:
+        section = document[key]
+        values = section.get('ros__parameters') if isinstance(section, dict) else None
+        if not isinstance(values, dict):
+            raise ValueError(f'{key}: expected a ros__parameters mapping')
+        for name, value in _flattened(values):
+            if name in known:
+                changes[name] = value
+            else:
+                others.add(name)
+    return changes, sorted(others)
+
+
+def _flattened(values: dict, prefix: str = ''):
+    """Yield (dotted name, value) of a nested ROS parameter mapping."""
+    for name, value in values.items():
+        if isinstance(value, dict):
+            yield from _flattened(value, f'{prefix}{name}.')
+        else:
+            yield f'{prefix}{name}', value

@@ -92,12 +92,18 @@ class RunResult:
         out.update(contacts=self.contacts, world=self.world, strategy=self.strategy,
                    start=list(self.start), goal=list(self.goal),
                    final_pose=list(self.final_pose), final_mode=self.final_mode,
-                   cpu_s=self.cpu_s, max_range_m=self.max_range_m)
+                   cpu_s=self.cpu_s, max_range_m=self.max_range_m, memory=self.memory)
         return json_numbers(out)
+
+    @property
+    def memory(self) -> bool:
+        """Return True if the run planned over memory (PlannerParams.memory)."""
+        return bool(self.params is not None and self.params.memory)
 
     def summary_line(self) -> str:
         """Return the one-line summary printed at the end of a run."""
-        return (f'{self.world} [{self.strategy}]: {self.outcome} ({self.reason}) after '
+        mode = f'{self.strategy}, memory' if self.memory else self.strategy
+        return (f'{self.world} [{mode}]: {self.outcome} ({self.reason}) after '
                 f'{self.time_s:.1f} s, path {self.path_length_m:.2f} m, {self.cycles} cycles, '
                 f'{self.subgoals} subgoals, {self.mode_changes} mode changes, '
                 f'min clearance {self.min_clearance_m:.3f} m, contacts {self.contacts}, '
