@@ -647,3 +647,37 @@ def test_a_corner_node_stands_on_its_spans_outermost_point_and_clears_all_of_it(
         assert np.hypot(*(span - node).T).min() >= d - 1e-12
     # a span of one point is that point
     assert outermost_points(points, np.array([7]), np.array([7]), normals[:1])[0] == 7
+
+
+def test_dropped_nodes_leave_the_arrays_between_searches_and_no_chain_changes(monkeypatch):
+    # Range noise makes nodes come and go with every scan; without compaction the arrays
+    # keep every node ever made. With it they hold at most the live nodes and as many
+    # dropped ones (or COMPACT_MIN_DROPPED), and the live nodes, their order and every
+    # chain planned are those of the arrays that keep everything.
+    import nav_subgoal.planner.subgoal_graph as module
+    wall = np.concatenate((polyline((0.0, -3.0), (0.0, 0.5)), polyline((0.0, 1.1), (0.0, 3.0)),
+                           circle((-1.0, 1.5), 0.3)))
+    poses = [Pose2D(-2.0 + 0.02 * k, -1.0 + 0.01 * k, 0.05 * k) for k in range(60)]
+    goal = np.array([2.0, -1.0])
+    runs = {}
+    for minimum in (10**9, 16):
+        monkeypatch.setattr(module, 'COMPACT_MIN_DROPPED', minimum)
+        memory, graph, opf = explore(wall, poses[:30], noise_sigma_m=0.01, seed=4)
+        first = graph.plan(np.array([poses[29].x_m, poses[29].y_m]), goal, P, opf)
+        bound_ok = []
+        for k, pose in enumerate(poses[30:], start=30):
+            scan = noisy(cast(pose, wall, beams=720), 0.01, np.random.default_rng(k))
+            opf = build_obstacle_point_field(scan, pose, P)
+            update = memory.update(scan, opf, P)
+            added = graph.add_scan(opf, build_boundary_field(opf, P), P, update)
+            bound_ok.append(graph.stored_count <= added + max(minimum, 2 * graph.node_count))
+        c = np.array([poses[-1].x_m, poses[-1].y_m])
+        runs[minimum] = (first, graph.plan(c, goal, P, opf), graph.nodes_xy.copy(),
+                         graph.stored_count, all(bound_ok))
+    kept, compacted = runs[10**9], runs[16]
+    assert compacted[3] < kept[3] / 2          # nodes came and went, and were let go
+    assert compacted[4]                          # the bound held after every scan
+    np.testing.assert_array_equal(compacted[2], kept[2])
+    for a, b in zip(compacted[:2], kept[:2]):
+        assert a.found and b.found
+        np.testing.assert_array_equal(a.waypoints_xy, b.waypoints_xy)

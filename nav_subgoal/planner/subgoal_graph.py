@@ -102,6 +102,10 @@ _START, _GOAL = -1, -2   # edge-cache ids of C and G
 WITNESS_SLOTS = 4          # blocking points kept per node during a search (the first: its anchor)
 CACHE_REACH_SLACK = 0.5   # a safe lane is cached with the cells within r + max u + 0.5 r
 CACHE_MAX_EDGES = 500_000  # blocked edges remembered across searches (then forgotten at once)
+# Dropped nodes are removed from the node arrays between searches once there are this many
+# and at least as many as live ones (nodes come and go with every scan: without it the arrays
+# grow by the nodes dropped, about 10 a scan in a maze, for as long as the robot runs).
+COMPACT_MIN_DROPPED = 1024
 
 
 @dataclass(frozen=True)
@@ -146,6 +150,10 @@ class SubgoalGraph:
         self._xy = np.zeros((0, 2))
         self._anchor = np.zeros(0, dtype=np.int64)      # memory cell key of the anchor point
         self._alive = np.zeros(0, dtype=bool)
+        # per node, its serial number: the edge cache's id of it (never reused, so that the
+        # arrays can drop dead nodes without touching the cache)
+        self._serial = np.zeros(0, dtype=np.int64)
+        self._next_serial = 0
         # per node, its (anchor cell of ANCHOR_CELL_FACTOR r, normal direction bin) key
         self._key = np.zeros(0, dtype=np.int64)
         # per node, an upper bound of max(r + u_i + epsilon - |node O_i|) over the remembered
@@ -167,11 +175,17 @@ class SubgoalGraph:
         """Return the number of live nodes."""
         return int(self._alive.sum())
 
+    @property
+    def stored_count(self) -> int:
+        """Return the number of nodes held in the arrays, live or dropped (see compact)."""
+        return int(self._alive.size)
+
     def clear(self) -> None:
         """Forget every node and cached edge."""
         self._xy = np.zeros((0, 2))
         self._anchor = np.zeros(0, dtype=np.int64)
         self._alive = np.zeros(0, dtype=bool)
+        self._serial = np.zeros(0, dtype=np.int64)
         self._key = np.zeros(0, dtype=np.int64)
         self._crowding = np.zeros(0)
         self._cache.clear()
@@ -189,6 +203,7 @@ class SubgoalGraph:
         self._drop_stale(update, params)
         returns = _own_returns(opf, params, self.memory)
         self._drop_crowded_by_scan(returns, params)
+        self._compact()
         xy, normals, anchors, anchor_xy = self._candidates(opf, obf, params, reading_sigma_m)
         if xy.shape[0] == 0:
             return 0
@@ -210,7 +225,26 @@ class SubgoalGraph:
             self._key = np.concatenate((self._key, keys[fresh[new]]))
             self._crowding = np.concatenate((self._crowding, crowding[new]))
             self._alive = np.concatenate((self._alive, np.ones(added, dtype=bool)))
+            self._serial = np.concatenate((self._serial, self._next_serial + np.arange(added)))
+            self._next_serial += added
         return added
+
+    def _compact(self) -> None:
+        """Remove the dropped nodes from the arrays, between searches (bounded memory).
+
+        Only when no search runs (a search holds node indices) and the dropped nodes are at
+        least COMPACT_MIN_DROPPED and as many as the live ones, so that the copy costs O(1)
+        per node dropped. The live nodes keep their order and their serials, the cache's
+        ids, so nothing a search decides changes.
+        """
+        dropped = self._alive.size - int(self._alive.sum())
+        if self._search is not None or dropped < max(COMPACT_MIN_DROPPED,
+                                                       self._alive.size - dropped):
+            return
+        keep = self._alive
+        self._xy, self._anchor, self._key = self._xy[keep], self._anchor[keep], self._key[keep]
+        self._crowding, self._serial = self._crowding[keep], self._serial[keep]
+        self._alive = np.ones(self._xy.shape[0], dtype=bool)
 
     def _drop_stale(self, update: MemoryUpdate, params: PlannerParams) -> None:
         """Drop the nodes whose anchor was cleared, and those new points crowd (see below).
@@ -576,7 +610,7 @@ class SubgoalGraph:
         parent = np.full(m + 2, -1, dtype=np.int64)
         best[start] = 0.0
         heap = [(float(h[start]), start)]
-        cache_id = np.concatenate((ids, [_START, _GOAL])).tolist()
+        cache_id = np.concatenate((self._serial[ids], [_START, _GOAL])).tolist()
         expansions = 0
         while heap:
             f, n = heapq.heappop(heap)
