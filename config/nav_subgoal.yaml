@@ -30,7 +30,7 @@ planner_node:
     speckle_filter: false     # true: lone returns (dust, reflections) are no obstacle points
     memory: false             # true: plan over everything seen (README: memory mode)
     memory_on_repeat: false   # true, memory off: plan over memory once the path repeats itself (rule 13)
-    memory_replan_s: 2.0      # memory mode: re-plan the chain at least this often, s
+    memory_replan_s: 2.0      # memory mode: re-plan this long after the last search, s
     memory_spacing_factor: 0.125  # thinning cell = factor * r
     memory_radius_m: 50.0
     memory_max_points: 200000     # an integer

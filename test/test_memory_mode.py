@@ -191,6 +191,45 @@ def test_a_search_spread_over_cycles_holds_the_robot_still_meanwhile_and_reaches
     assert any(o.reason.startswith('planning over memory') for o in r['outputs'])
 
 
+def test_the_periodic_re_plan_counts_from_the_end_of_the_last_search():
+    # memory_replan_s after the last search ended, not after it began: a search that spans
+    # more than memory_replan_s (1 step per scan here, 15-130 scans a search) would otherwise
+    # start the next at once, and the robot would search for ever (bench maze 3 did: 400
+    # steps in every scan for 57 s). A search may still start sooner where the chain is
+    # spoilt, so the test is on the median wait.
+    scene = np.concatenate([box(x, y, x + 0.4, y + 0.4) for x, y in (
+        (1.0, -0.3), (2.0, 0.4), (2.2, -1.0), (3.2, -0.2), (4.0, 0.8), (4.3, -0.9))])
+    p = MEMORY.with_changes(memory_search_steps=1, memory_replan_s=0.5)
+    nav = Navigator(p)
+    events, cycle = [], [0]
+    advance, start = nav._graph.advance_search, nav._graph.start_search
+
+    def counted_advance(max_steps):
+        plan = advance(max_steps)
+        if plan is not None:
+            events.append(('end', cycle[0]))
+        return plan
+
+    def counted_start(*args, **kwargs):
+        events.append(('start', cycle[0]))
+        return start(*args, **kwargs)
+
+    nav._graph.advance_search, nav._graph.start_search = counted_advance, counted_start
+    step = nav.step
+
+    def counted_step(*args, **kwargs):
+        cycle[0] += 1
+        return step(*args, **kwargs)
+
+    nav.step = counted_step
+    nav.set_goal(6.0, 0.0)
+    r = drive(nav, scene, Pose2D(), max_steps=1500)
+    assert r['final'] is Mode.GOAL_REACHED and not r['contact'], r['outputs'][-1].reason
+    waits = [b[1] - a[1] for a, b in zip(events, events[1:]) if a[0] == 'end' and b[0] == 'start']
+    assert len(waits) >= 4
+    assert np.median(waits) >= p.memory_replan_s / 0.1 - 1, waits
+
+
 def test_a_search_spread_over_cycles_still_proves_a_walled_off_goal_unreachable():
     # Each search spans several scans: the verdict counts agreeing searches, and the scans
     # a search spans in between neither break the streak of VERDICT_SCANS nor add to it.

@@ -425,8 +425,8 @@ class Navigator:
 
         The chain is re-planned when there is none, when its first segment [C S_1] is no
         longer safe for the memory and the scan, when new or cleared points near it spoil it,
-        after a stall, and every ``memory_replan_s`` (a shorter chain may have appeared). A
-        search longer than ``memory_search_steps`` goes on over the next cycles.
+        after a stall, and ``memory_replan_s`` after a search ended (a shorter chain may have
+        appeared). A search longer than ``memory_search_steps`` goes on over the next cycles.
         """
         p, g, graph = self._params, self._goal, self._graph
         stall = self._watch.stalled(self._clock_s)
@@ -544,16 +544,18 @@ class Navigator:
         fresh = not graph.searching
         if fresh:
             self._replan_needed = False
-            self._chain_time_s = self._clock_s
             graph.start_search(c, self._goal, p, opf)
         plan = graph.advance_search(p.memory_search_steps)
+        if plan is not None:
+            # memory_replan_s counts from the end of a search: one that spans more than that
+            # would otherwise start the next at once, and the robot search for ever
+            self._chain_time_s = self._clock_s
         if plan is None or fresh or not plan.found:
             return plan
         rest = _joined(graph, p, c, opf, plan.waypoints_xy)
         if rest is not None:
             return replace(plan, waypoints_xy=rest, length_m=chain_length_m(c, rest),
                            center_xy=c)
-        self._chain_time_s = self._clock_s
         graph.start_search(c, self._goal, p, opf)      # the next cycles run it
         return None
 

@@ -68,7 +68,8 @@ class PlannerParams:
     max_reversals: int = 2
     # memory True: plan over everything seen (issue 12), a remembered obstacle field and a
     # safe subgoal graph; False: the paper's memoryless Alg. 3. The chain is re-planned when its
-    # first segment becomes unsafe, when new points spoil it, and every memory_replan_s.
+    # first segment becomes unsafe, when new points spoil it, and memory_replan_s after the
+    # last search ended.
     memory: bool = False
     # Rule 13, memory False: when the memoryless path comes back a second time to a place,
     # going the same way, no closer to the goal, the run plans over memory from there on

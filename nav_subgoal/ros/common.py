@@ -75,7 +75,8 @@ FIELD_DOCS: dict[str, tuple[str, tuple[float, float] | None]] = {
     'speckle_filter': ("Drop a return that neither neighbouring beam's return joins (eq. 4): "
                        'dust, reflections, spurious echoes; false: every return (the paper).',
                        None),
-    'memory_replan_s': ('Memory mode: re-plan the chain at least this often, s.', (0.05, 3600.0)),
+    'memory_replan_s': ('Memory mode: re-plan the chain this long after the last search '
+                        'ended, s.', (0.05, 3600.0)),
     'memory_spacing_factor': ('Remembered obstacle field: thinning cell = factor * r (one point '
                               'per cell; <= rho_factor / 2).', (0.01, 10.0)),
     'memory_radius_m': ('Remembered points farther than this from the robot are forgotten, m.',
