@@ -465,6 +465,59 @@ def test_a_wall_seen_whole_only_from_several_places_is_a_proven_verdict():
         result.reason
 
 
+def narrow_gap_told(index, max_time_s, **changes):
+    fam = FAMILIES['stress_noisy']
+    case = generate_case('stress_noisy', index)
+    assert case.world.name.endswith('_narrow_gap')
+    laser = case_laser(case, fam)
+    params = case_params(case, fam).with_changes(range_noise_sigma_m=laser.noise_sigma_m,
+                                                 **changes)
+    return run_closed_loop(case.world, params, laser, max_time_s=max_time_s,
+                           seed=case.noise_seed, control_period_s=fam.control_period_s)
+
+
+@pytest.mark.parametrize('index', [10, 21])
+def test_told_the_noise_a_proof_uses_each_returns_own_margin(index):
+    # sigma 2 cm told, 2 % dropouts: a wall whose gap is 1.5 body radii. A proof with the
+    # discs shrunk by one reading's 3 sigma (6 cm of r = 0.13 m) leaves the gap open, so
+    # following shuttled along the wall for the 300 s; the returns averaged over many scans
+    # (rule 9: 3 sigma / sqrt(n)) close it with discs of r less their own margin. Without
+    # the averaging every return has one reading's margin, and no proof comes.
+    result = narrow_gap_told(index, 80.0)
+    assert result.outcome == 'unreachable' and result.contacts == 0, result.summary_line()
+    assert 'wall the goal off' in result.reason or 'closed, even with every u_i = 0' in \
+        result.reason
+    assert narrow_gap_told(index, 80.0, range_average_s=0.0).outcome == 'timeout'
+
+
+def test_a_proof_shrinks_each_disc_by_its_returns_own_margin():
+    # A square room round G whose west wall, facing C, has a gap of 0.165 m (< 2 r = 0.26 m).
+    # Discs of r less one reading's 3 sigma (6 cm) leave the gap open; returns averaged to a
+    # margin of 1 cm close it, even if some returns far from the gap keep 6 cm; but not if
+    # the gap's own edges do.
+    params = PlannerParams(range_noise_sigma_m=0.02)
+    nav = Navigator(params)
+    nav.set_goal(2.0, 0.0)
+    t = np.arange(-1.0, 1.0, 0.01)
+    south, north = np.arange(-1.0, -0.075, 0.01), np.arange(0.085, 1.0, 0.01)
+    west = np.concatenate((south, north))
+    wall = np.vstack((np.column_stack((np.ones_like(west), west)),
+                      np.column_stack((np.full_like(t, 3.0), t)),
+                      np.column_stack((t + 2.0, np.full_like(t, -1.0))),
+                      np.column_stack((t + 2.0, np.full_like(t, 1.0)))))
+    c = np.array([0.0, 0.0])
+    raw = np.full(wall.shape[0], params.range_noise_margin_m)
+    assert not nav._walled_off_by(wall, c, noise_margin_m=raw)
+    assert not nav._walled_off_by(wall, c)     # no margins given: one reading's, for all
+    averaged = np.full(wall.shape[0], 0.01)
+    assert nav._walled_off_by(wall, c, noise_margin_m=averaged)
+    far = np.abs(wall[:, 1]) > 0.5
+    assert nav._walled_off_by(wall, c, noise_margin_m=np.where(far, raw, averaged))
+    edges = np.zeros(wall.shape[0], dtype=bool)
+    edges[[south.size - 1, south.size]] = True       # the gap's two edge returns
+    assert not nav._walled_off_by(wall, c, noise_margin_m=np.where(edges, raw, averaged))
+
+
 @pytest.mark.parametrize('name', ['stress_corridor', 'stress_slot'])
 @pytest.mark.parametrize('strategy', STRATEGIES)
 def test_a_passage_2_2_r_wide_seen_from_3_m_is_the_way_not_a_verdict(name, strategy):

@@ -32,6 +32,26 @@ def test_a_gap_wider_than_2r_opens_the_ring(gap_m):
     assert not separated(ring(gap_rad=gap_m), R, [3.0, 0.0], [0.0, 0.0], CELL)
 
 
+def test_each_disc_has_its_own_radius_and_a_cell_its_points_smallest():
+    # A gap of 0.19 m (< 2 R = 0.26 m): discs of R close it, discs of R - 6 cm leave it open.
+    # With R - 6 cm only at the gap's two edges, those shrink and the gap opens; with
+    # R - 6 cm everywhere but near the gap, the ring stays closed.
+    points = ring(gap_rad=0.16)
+    angle = np.abs(np.arctan2(points[:, 1], points[:, 0]))
+    radii = np.full(points.shape[0], R)
+    assert separated(points, radii, [3.0, 0.0], [0.0, 0.0], CELL)
+    assert not separated(points, radii - 0.06, [3.0, 0.0], [0.0, 0.0], CELL)
+    edges = angle <= angle.min() + 1e-9
+    assert edges.sum() == 2
+    assert not separated(points, np.where(edges, R - 0.06, R), [3.0, 0.0], [0.0, 0.0], CELL)
+    assert separated(points, np.where(angle < 0.3, R, R - 0.06), [3.0, 0.0], [0.0, 0.0], CELL)
+    # a cell takes the smallest radius of its points: the edges' small discs open the gap
+    # although each shares its cell with a point of radius R (the same return, read twice)
+    twice = np.vstack((points, points[edges]))
+    radii = np.concatenate((np.where(edges, R - 0.06, R), np.full(2, R)))
+    assert not separated(twice, radii, [3.0, 0.0], [0.0, 0.0], CELL)
+
+
 def test_nested_rings_wall_off_each_annulus():
     both = np.vstack((ring(1.0), ring(2.0, n=800)))
     assert separated(both, R, [1.5, 0.0], [0.0, 0.0], CELL)

@@ -270,7 +270,8 @@ class Navigator:
         self._stalled_at: np.ndarray | None = None      # memory mode: C at the last stall
         self._walled_off = False
         self._verdict_scans, self._verdict_cycle = 0, -2
-        self._views: list[tuple[np.ndarray, np.ndarray]] = []   # (C, its scan's points)
+        # (C, its scan's points, their noise margins or None)
+        self._views: list[tuple[np.ndarray, np.ndarray, np.ndarray | None]] = []
         self._views_wall: str | None = None
         self._path = RunPath(PATH_PLACE_RADII * p.effective_radius_m)     # rule 13
         self._repeat: PathRepeat | None = None          # rule 13 engaged: memory from here
@@ -980,7 +981,8 @@ class Navigator:
             reason = (f'the blocking boundary set is closed: the way toward ({s[0]:.2f}, '
                       f'{s[1]:.2f}) is closed by the uncertainty of its returns even seen from '
                       f'{float(np.hypot(*(s - c))):.2f} m, as close as is safe')
-        if self._walled_off_by(opf.points_xy, c, SCAN_SEPARATION_CELL_RADII):
+        if self._walled_off_by(opf.points_xy, c, SCAN_SEPARATION_CELL_RADII,
+                               noise_margin_m=opf.noise_margin_m):
             return _Closed(reason)
         # Turn in place to look round (a target behind, within the subgoal tolerance, so
         # that it is re-planned every cycle); a partial scanner's scan memory fills in.
@@ -998,12 +1000,13 @@ class Navigator:
         return True when one was added.
         """
         spacing = PROOF_VIEW_SPACING_RADII * self._params.effective_radius_m
-        if opf.size == 0 or any(float(np.hypot(*(v - c))) < spacing for v, _ in self._views):
+        if opf.size == 0 or any(float(np.hypot(*(v - c))) < spacing for v, _, _ in self._views):
             return False
         # one point per cell of r / 4 (fewer discs can only open a wall)
         cells = np.floor(opf.points_xy / (VIEW_CELL_RADII * self._params.effective_radius_m))
-        keep = np.unique(cells, axis=0, return_index=True)[1]
-        self._views.append((c.copy(), opf.points_xy[np.sort(keep)]))
+        keep = np.sort(np.unique(cells, axis=0, return_index=True)[1])
+        margins = None if opf.noise_margin_m is None else opf.noise_margin_m[keep]
+        self._views.append((c.copy(), opf.points_xy[keep], margins))
         del self._views[:-PROOF_VIEWS]
         return True
 
@@ -1015,11 +1018,13 @@ class Navigator:
         """
         if len(self._views) < 2:
             return None
-        points = np.vstack([pts for _, pts in self._views])
+        points = np.vstack([pts for _, pts, _ in self._views])
+        margins = None if any(m is None for _, _, m in self._views) else \
+            np.concatenate([m for _, _, m in self._views])
         # discs of the body alone: the body cannot pass, whatever the safety clearance, and
         # the noise of many scans together has that clearance more to close a gap with
         if not self._walled_off_by(points, c, VIEW_PROOF_CELL_RADII,
-                                   self._params.body_radius_m):
+                                   self._params.body_radius_m, margins):
             return None
         return (f'the returns seen from {len(self._views)} places along the way wall the goal '
                 'off (a closed chain of overlapping discs of the body radius separates the '
@@ -1027,12 +1032,15 @@ class Navigator:
 
     def _walled_off_by(self, points_xy: np.ndarray, c: np.ndarray,
                        cell_radii: float = SEPARATION_CELL_RADII,
-                       radius_m: float | None = None) -> bool:
+                       radius_m: float | None = None,
+                       noise_margin_m: np.ndarray | None = None) -> bool:
         """Return True if discs round the points separate C from the goal (separation.py).
 
-        The discs have radius ``radius_m`` (default r: those of every u_i = 0), less the
-        range noise margin (a return may lie 3 sigma short), shrunk if need be to keep C and
-        G outside them: a smaller disc can only open a wall, so a True is a proof.
+        The discs have radius ``radius_m`` (default r: those of every u_i = 0) less the range
+        noise margin (a return may lie 3 sigma short): each return's own (``noise_margin_m``,
+        rule 9's k sigma / sqrt(n) of the readings averaged) or else one reading's; all
+        shrunk if need be to keep C and G outside them. A smaller disc can only open a wall,
+        so a True is a proof.
         """
         p, g = self._params, self._goal
         if points_xy.shape[0] == 0:
@@ -1040,8 +1048,13 @@ class Navigator:
         nearest = min(float(np.min(np.hypot(*(points_xy - c).T))),
                       float(np.min(np.hypot(*(points_xy - g).T))))
         radius_m = p.effective_radius_m if radius_m is None else radius_m
-        r = min(radius_m - p.range_noise_margin_m, nearest * (1.0 - DISC_MARGIN))
-        return r > 0.0 and separated(points_xy, r, c, g, cell_radii * r)
+        outside = nearest * (1.0 - DISC_MARGIN)
+        margin = p.range_noise_margin_m if noise_margin_m is None else noise_margin_m
+        radii = np.minimum(radius_m - margin, outside)
+        # gathering cells as wide as the discs of one margin for all, or of none
+        cell_m = cell_radii * min(radius_m - (margin if noise_margin_m is None else 0.0),
+                                  outside)
+        return cell_m > 0.0 and separated(points_xy, radii, c, g, cell_m)
 
     def _exact_subgoal(self, opf: ObstaclePointField,
                        c: np.ndarray) -> tuple[np.ndarray, np.ndarray | None] | None:

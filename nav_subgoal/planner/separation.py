@@ -23,14 +23,17 @@ FULL_TURN_RAD = 2.0 * math.pi
 _NEIGHBOURS = np.array([(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1)], dtype=np.int64)
 
 
-def _centroids(points_xy: np.ndarray, cell_m: float) -> np.ndarray:
-    """Return one centroid per occupied cell of side cell_m."""
+def _centroids(points_xy: np.ndarray, cell_m: float,
+               radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return one centroid per occupied cell of side cell_m, and its points' least radius."""
     ij = np.floor(points_xy / cell_m).astype(np.int64)
     _, inverse, counts = np.unique(ij, axis=0, return_inverse=True, return_counts=True)
     inverse = inverse.reshape(-1)
     sums = np.zeros((counts.size, 2))
     np.add.at(sums, inverse, points_xy)
-    return sums / counts[:, None]
+    smallest = np.full(counts.size, np.inf)
+    np.minimum.at(smallest, inverse, radii)
+    return sums / counts[:, None], smallest
 
 
 def _overlaps(xy: np.ndarray, reach_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -96,19 +99,28 @@ def _forest(n: int, i: np.ndarray, j: np.ndarray, sweeps: np.ndarray) -> tuple[n
         in_tree[edge[take]] = True
 
 
-def separated(points_xy: np.ndarray, radius_m: float, a_xy: np.ndarray, b_xy: np.ndarray,
-              cell_m: float) -> bool:
+def separated(points_xy: np.ndarray, radius_m: float | np.ndarray, a_xy: np.ndarray,
+              b_xy: np.ndarray, cell_m: float) -> bool:
     """Return True if the discs (O_i, radius_m) wall A off from B (module docstring).
 
-    A and B must lie outside every disc. ``cell_m`` (< radius_m * sqrt 2) is the gathering
-    cell; the discs shrink by cell_m / sqrt 2, so a cell of radius_m / 4 keeps 82 % of r.
+    ``radius_m``: one radius for every disc, or one per point. A and B must lie outside every
+    disc. ``cell_m`` is the gathering cell; the discs shrink by cell_m / sqrt 2 (a cell of
+    r / 4 keeps 82 % of r), and a cell's disc has its points' smallest radius, so that it lies
+    inside their discs' union; a disc that the shrinking leaves empty is left out.
     """
     points = np.asarray(points_xy, dtype=float).reshape(-1, 2)
-    shrunk = radius_m - cell_m / math.sqrt(2.0)
-    if points.shape[0] < 3 or shrunk <= 0.0:
+    radii = np.broadcast_to(np.asarray(radius_m, dtype=float), points.shape[:1])
+    if points.shape[0] < 3:
         return False
-    xy = _centroids(points, cell_m)
-    i, j = _overlaps(xy, 2.0 * shrunk)
+    xy, smallest = _centroids(points, cell_m, radii)
+    shrunk = smallest - cell_m / math.sqrt(2.0)
+    keep = shrunk > 0.0
+    xy, shrunk = xy[keep], shrunk[keep]
+    if xy.shape[0] < 3:
+        return False
+    i, j = _overlaps(xy, 2.0 * float(shrunk.max()))
+    near = np.hypot(*(xy[i] - xy[j]).T) < shrunk[i] + shrunk[j]
+    i, j = i[near], j[near]
     if i.size < 3:
         return False
     centres = np.array([a_xy, b_xy], dtype=float)                   # (2, 2)
