@@ -23,11 +23,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('world', nargs='?', default=None,
                         help='world YAML (ours or a map_server map); default: the built-in '
                              'default world')
-    parser.add_argument('--params', default=None, metavar='FILE.yaml',
+    parser.add_argument('--params-file', default=None, metavar='FILE.yaml',
                         help="planner parameters from a ROS 2 parameter file, planner_node's "
                              'section (or /**), as --ros-args --params-file reads it, e.g. '
-                             "config/nav_subgoal.yaml; over the world's robot keys, under the "
-                             'options below')
+                             "config/nav_subgoal.yaml; over the world's robot keys")
+    parser.add_argument('-p', '--param', action='append', default=[], metavar='NAME:=VALUE',
+                        help='planner parameter, e.g. -p memory_search_steps:=200, over the '
+                             'file; the options below apply over both')
     parser.add_argument('--memory', action=argparse.BooleanOptionalAction, default=None,
                         help='plan over everything seen (memory mode, issue 12), or not '
                              "(the paper's memoryless Alg. 3); default: the parameter's")
@@ -86,26 +88,6 @@ def _check(name: str, value, *, low: float | None = None, positive: bool = False
         raise ValueError(f'{name}: must be >= {low}, got {value!r}')
 
 
-def _file_params(path: str) -> dict:
-    """Return the planner values of a ROS 2 parameter file; ValueError for a bad one."""
-    import yaml
-
-    from nav_subgoal.planner.params import planner_changes_from_ros_parameters
-    try:
-        document = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as err:
-        detail = ' '.join(str(err).split())     # the error's one line
-        raise ValueError(f'--params: cannot read {path}: {detail}') from None
-    try:
-        changes, others = planner_changes_from_ros_parameters(document)
-    except ValueError as err:
-        raise ValueError(f'--params {path}: {err}') from None
-    if others:
-        print(f'--params {path}: not planner parameters, not used here: {", ".join(others)}',
-              file=sys.stderr)
-    return changes
-
-
 def run(args: argparse.Namespace) -> int:
     """Run one closed-loop simulation; return 0 whatever the outcome."""
     from nav_subgoal.sim.runner import laser_for_world, params_for_world, run_closed_loop
@@ -128,11 +110,12 @@ def run(args: argparse.Namespace) -> int:
         if values is not None and not all(math.isfinite(v) for v in values):
             raise ValueError(f'{name}: values must be finite, got {values}')
     world = load_world(args.world if args.world else default_world_path())
-    from_file = _file_params(args.params) if args.params else {}
+    from nav_subgoal.bag.replay_cli import overrides
+    from_args = overrides(args)
     flags = dict(body_radius_m=args.radius, strategy=args.strategy,
                  goal_tolerance_m=args.goal_tolerance, max_linear_speed_mps=args.max_speed,
                  memory=args.memory)
-    params = params_for_world(world, **{**from_file, **{k: v for k, v in flags.items()
+    params = params_for_world(world, **{**from_args, **{k: v for k, v in flags.items()
                                                         if v is not None}})
     laser = laser_for_world(world, max_range_m=args.max_range, beams=args.beams,
                             fov_deg=args.fov, noise_sigma_m=args.noise,

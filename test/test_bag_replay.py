@@ -307,3 +307,30 @@ def test_a_sqlite3_rosbag2_directory_replays_like_the_same_scans_in_mcap():
     assert a.scans_processed == b.scans_processed == 15 and b.scans_rejected == 0
     assert commands(d / 'a') == commands(d / 'b')
     assert a.modes == b.modes and a.boundaries_per_scan_median == b.boundaries_per_scan_median
+
+
+def test_cli_parameters_from_a_file_and_p_reach_the_replay(tmp_path, capsys):
+    # --params-file (planner_node's section) over the bag's recorded parameters, -p over the
+    # file; a whole-number parameter takes a whole number (-p memory_search_steps:=300 was
+    # refused as 300.0 before).
+    from nav_subgoal.bag.recorder import params_from_custom_data
+    from nav_subgoal.cli import main
+    path = tmp_path / 'params.yaml'
+    path.write_text('planner_node:\n  ros__parameters:\n    strategy: right\n'
+                    '    memory_search_steps: 200\n    odom_frame: odom\n')
+    out = tmp_path / 'o'
+    assert main(['replay', str(BAGS / 'default_world'), '--out', str(out), '--params-file',
+                 str(path), '-p', 'memory_search_steps:=300', '-p', 'side_hysteresis_m:=0.1',
+                 '--markers-rate', '0']) == 0
+    assert 'not used here: odom_frame' in capsys.readouterr()[1]
+    with open_bag(out) as bag:
+        params = params_from_custom_data(bag.custom_data)
+    assert params.strategy == 'right' and params.memory_search_steps == 300
+    assert params.side_hysteresis_m == 0.1
+    for bad, message in ((['-p', 'memory_search_steps:=2.5'], 'must be a whole number'),
+                         (['-p', 'nope:=1'], 'expected NAME:=VALUE'),
+                         (['-p', 'memory:=yes'], 'must be true or false'),
+                         (['--params-file', str(tmp_path / 'none.yaml')], 'cannot read')):
+        assert main(['replay', str(BAGS / 'default_world'), '--no-out', *bad]) == 2
+        err = capsys.readouterr()[1]
+        assert err.startswith('nav-subgoal replay: error: ') and message in err, err

@@ -166,7 +166,7 @@ def test_a_ros_parameter_file_reaches_the_run_under_the_options(tmp_path, capsys
         'fake_laser_node': {'ros__parameters': {'beams': 5}},
     })
     default = str(WORLDS / 'default.yaml')
-    assert main(['sim', default, '--params', path, '--json', '-', '--max-time', '3',
+    assert main(['sim', default, '--params-file', path, '--json', '-', '--max-time', '3',
                  '--quiet']) == 0
     out, err = capsys.readouterr()
     summary = json.loads(out)
@@ -174,7 +174,7 @@ def test_a_ros_parameter_file_reaches_the_run_under_the_options(tmp_path, capsys
     assert 'not used here: odom_frame' in err and 'beams' not in err
     assert 'default [right, memory]:' in err
     # The options apply over the file.
-    assert main(['sim', default, '--params', path, '--no-memory', '--strategy', 'closer',
+    assert main(['sim', default, '--params-file', path, '--no-memory', '--strategy', 'closer',
                  '--json', '-', '--max-time', '3', '--quiet']) == 0
     summary = json.loads(capsys.readouterr()[0])
     assert summary['strategy'] == 'closer' and summary['memory'] is False
@@ -185,7 +185,7 @@ def test_the_shipped_parameter_file_sets_every_planner_parameter(capsys):
     config = Path(__file__).resolve().parents[1] / 'config' / 'nav_subgoal.yaml'
     changes, _ = planner_changes_from_ros_parameters(yaml.safe_load(config.read_text()))
     assert set(changes) == set(PlannerParams().as_dict())
-    assert main(['sim', str(WORLDS / 'default.yaml'), '--params', str(config), '--json', '-',
+    assert main(['sim', str(WORLDS / 'default.yaml'), '--params-file', str(config), '--json', '-',
                  '--max-time', '2', '--quiet']) == 0
     assert json.loads(capsys.readouterr()[0])['memory'] is changes['memory']
 
@@ -199,7 +199,7 @@ def test_the_shipped_parameter_file_sets_every_planner_parameter(capsys):
 ])
 def test_a_bad_parameter_file_exits_2_with_one_line(tmp_path, document, message, capsys):
     path = _params_file(tmp_path, document)
-    assert main(['sim', str(WORLDS / 'default.yaml'), '--params', path]) == 2
+    assert main(['sim', str(WORLDS / 'default.yaml'), '--params-file', path]) == 2
     out, err = capsys.readouterr()
     assert out == '' and err.startswith('nav-subgoal sim: error: ') and message in err
     assert len(err.strip().splitlines()) == 1
@@ -209,7 +209,19 @@ def test_an_unreadable_parameter_file_exits_2_with_one_line(tmp_path, capsys):
     path = tmp_path / 'bad.yaml'
     path.write_text('planner_node:\n  ros__parameters: [\n')
     for name in (str(path), str(tmp_path / 'missing.yaml')):
-        assert main(['sim', str(WORLDS / 'default.yaml'), '--params', name]) == 2
+        assert main(['sim', str(WORLDS / 'default.yaml'), '--params-file', name]) == 2
         err = capsys.readouterr()[1]
-        assert err.startswith('nav-subgoal sim: error: --params: cannot read')
+        assert err.startswith('nav-subgoal sim: error: --params-file: cannot read')
         assert len(err.strip().splitlines()) == 1
+
+
+def test_p_assignments_reach_the_run_over_the_file(tmp_path, capsys):
+    path = _params_file(tmp_path, {'planner_node': {'ros__parameters': {
+        'strategy': 'left', 'memory': True}}})
+    assert main(['sim', str(WORLDS / 'default.yaml'), '--params-file', path, '-p',
+                 'strategy:=right', '-p', 'memory_search_steps:=50', '--json', '-',
+                 '--max-time', '2', '--quiet']) == 0
+    summary = json.loads(capsys.readouterr()[0])
+    assert summary['strategy'] == 'right' and summary['memory'] is True
+    assert main(['sim', str(WORLDS / 'default.yaml'), '-p', 'memory_search_steps:=5.5']) == 2
+    assert 'memory_search_steps must be a whole number' in capsys.readouterr()[1]

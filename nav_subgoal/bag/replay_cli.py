@@ -16,8 +16,10 @@ import json
 from pathlib import Path
 import sys
 
+import yaml
+
 from nav_subgoal.bag.offline import default_output_path, replay
-from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.params import parse_assignments, planner_changes_from_ros_parameters
 from nav_subgoal.storage.reader import BagError, open_bag
 from nav_subgoal.storage.writer import COMPRESSIONS
 
@@ -44,9 +46,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--json', metavar='FILE|-', default=None,
                         help="write the summary as JSON to FILE, or to stdout with '-' "
                              '(then stdout holds only the JSON)')
+    parser.add_argument('--params-file', default=None, metavar='FILE.yaml',
+                        help="planner parameters from a ROS 2 parameter file (planner_node's "
+                             "section, or /**), over the bag's recorded ones")
     parser.add_argument('-p', '--param', action='append', default=[], metavar='NAME:=VALUE',
-                        help='planner parameter, e.g. -p strategy:=right (default: the '
-                             "bag's recorded parameters, else the defaults)")
+                        help='planner parameter, e.g. -p strategy:=right, over the file '
+                             "(default: the bag's recorded parameters, else the defaults)")
     parser.add_argument('--markers-rate', type=float, default=5.0, metavar='HZ',
                         help='markers per second of bag time in the output (0 = none; '
                              'default 5, as planner_node)')
@@ -60,31 +65,39 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='only print what the bag holds (like ros2 bag info) and exit')
 
 
-def parse_params(items: list[str]) -> dict:
-    """Parse ``NAME:=VALUE`` (or NAME=VALUE) planner parameters; ValueError names the bad one."""
-    known = PlannerParams().as_dict()
-    out = {}
-    for item in items:
-        name, sep, value = item.partition(':=')
-        if not sep:
-            name, sep, value = item.partition('=')
-        name = name.strip()
-        if not sep or name not in known:
-            raise ValueError(f'-p {item}: expected NAME:=VALUE with NAME one of the planner '
-                             f'parameters ({", ".join(known)})')
-        if isinstance(known[name], str):
-            out[name] = value
-            continue
-        if isinstance(known[name], bool):
-            if value.strip().lower() not in ('true', 'false'):
-                raise ValueError(f'-p {item}: {name} must be true or false')
-            out[name] = value.strip().lower() == 'true'
-            continue
+def load_ros_parameter_file(path: str, node_name: str = 'planner_node') -> tuple[dict, list[str]]:
+    """Return (PlannerParams values, other names) of a ROS 2 parameter file on disk.
+
+    See planner.params.planner_changes_from_ros_parameters; ValueError, in one line, for a
+    file that cannot be read or is not a parameter file.
+    """
+    try:
+        with open(path, encoding='utf-8') as stream:
+            document = yaml.safe_load(stream)
+    except (OSError, yaml.YAMLError) as err:
+        detail = ' '.join(str(err).split())     # the error's one line
+        raise ValueError(f'cannot read {path}: {detail}') from None
+    try:
+        return planner_changes_from_ros_parameters(document, node_name)
+    except ValueError as err:
+        raise ValueError(f'{path}: {err}') from None
+
+
+def overrides(args: argparse.Namespace) -> dict:
+    """Return the planner values of ``--params-file`` and ``-p`` (the latter on top).
+
+    ValueError (exit code 2) for a file or an item that is not one.
+    """
+    changes = {}
+    if args.params_file:
         try:
-            out[name] = float(value)
-        except ValueError:
-            raise ValueError(f'-p {item}: {name} must be a number') from None
-    return out
+            changes, others = load_ros_parameter_file(args.params_file)
+        except ValueError as err:
+            raise ValueError(f'--params-file: {err}') from None
+        if others:
+            print(f'--params-file {args.params_file}: not planner parameters, not used here: '
+                  f'{", ".join(others)}', file=sys.stderr)
+    return {**changes, **parse_assignments(args.param)}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -98,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
         out = None if args.no_out else (args.out or default_output_path(args.bag))
         summary = replay(args.bag, scan_topic=args.scan_topic, odom_topic=args.odom_topic,
                          goal_topic=args.goal_topic, goal=args.goal,
-                         param_overrides=parse_params(args.param), out=out,
+                         param_overrides=overrides(args), out=out,
                          overwrite=args.overwrite, markers_rate_hz=args.markers_rate,
                          compression=args.compression, gap_s=args.gap,
                          progress=None if quiet else (lambda s: print(s, file=sys.stderr)))

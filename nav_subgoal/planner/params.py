@@ -264,3 +264,40 @@ def _flattened(values: dict, prefix: str = ''):
             yield from _flattened(value, f'{prefix}{name}.')
         else:
             yield f'{prefix}{name}', value
+
+
+def parse_assignments(items: list[str]) -> dict:
+    """Return the PlannerParams values of ``NAME:=VALUE`` items (``-p`` of ros2 run's --ros-args).
+
+    NAME=VALUE is taken too. Values are typed as the field is: text, true / false, a whole
+    number for the INTEGER_FIELDS, else a number; unvalidated (``with_changes`` validates).
+    Raises ValueError naming the bad item.
+    """
+    known = PlannerParams().as_dict()
+    out = {}
+    for item in items:
+        name, sep, value = item.partition(':=')
+        if not sep:
+            name, sep, value = item.partition('=')
+        name, value = name.strip(), value.strip()
+        if not sep or name not in known:
+            raise ValueError(f'-p {item}: expected NAME:=VALUE with NAME one of the planner '
+                             f'parameters ({", ".join(known)})')
+        if isinstance(known[name], str):
+            out[name] = value
+        elif isinstance(known[name], bool):
+            if value.lower() not in ('true', 'false'):
+                raise ValueError(f'-p {item}: {name} must be true or false')
+            out[name] = value.lower() == 'true'
+        elif name in INTEGER_FIELDS:
+            try:
+                out[name] = int(value)
+            except ValueError:
+                raise ValueError(f'-p {item}: {name} must be a whole number') from None
+        else:
+            try:
+                out[name] = float(value)
+            except ValueError:
+                raise ValueError(f'-p {item}: {name} must be a number') from None
+    return out
+
