@@ -107,6 +107,33 @@ def test_the_command_line_passes_tell_noise_and_the_subsets_to_the_suite():
     assert not suite_config(parser.parse_args([])).tell_noise
 
 
+def test_a_parameter_file_and_p_reach_the_variants_under_the_robot_and_the_variant(tmp_path):
+    import argparse
+    from nav_subgoal.bench.cli import add_arguments, suite_config
+    from nav_subgoal.bench.suite import run_case
+    path = tmp_path / 'params.yaml'
+    path.write_text('planner_node:\n  ros__parameters:\n    body_radius_m: 0.5\n'
+                    '    strategy: right\n    progress_timeout_s: 7.0\n'
+                    '    side_hysteresis_m: 0.2\n')
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    cfg = suite_config(parser.parse_args(['--params-file', str(path), '-p',
+                                          'side_hysteresis_m:=0.3']))
+    assert cfg.nav_changes == {'body_radius_m': 0.5, 'strategy': 'right',
+                               'progress_timeout_s': 7.0, 'side_hysteresis_m': 0.3}
+    fam = FAMILIES['stress']
+    case = generate_case('stress', 0)
+    _, result = run_case(case, fam, 'nav_subgoal-left', keep_result=True,
+                         nav_changes=cfg.nav_changes)
+    used = result.params
+    assert used.progress_timeout_s == 7.0 and used.side_hysteresis_m == 0.3
+    assert used.strategy == 'left'                          # the variant's own
+    assert used.body_radius_m == fam.robot()['body_radius_m']   # the family's robot
+    _, baseline = run_case(case, fam, 'bug2', keep_result=True, nav_changes=cfg.nav_changes)
+    assert baseline.params.progress_timeout_s == PlannerParams().progress_timeout_s
+    assert suite_config(parser.parse_args([])).nav_changes == {}
+
+
 def record(expected, outcome, path=10.0, optimum=5.0, contacts=0, ms=(1.0,)):
     return RunRecord(planner='p', family='f', case_id='c', expected=expected, outcome=outcome,
                      reason='', path_length_m=path, time_s=2.0 * path, optimum_m=optimum,
@@ -156,5 +183,9 @@ def test_worlds_dir_adds_user_worlds_labelled_like_generated_ones(tmp_path):
 def test_bad_bench_options_exit_2(capsys):
     assert main(['bench', '--jobs', '-1']) == 2
     assert 'error' in capsys.readouterr().err
+    assert main(['bench', '-p', 'memory_search_steps:=1.5']) == 2
+    assert 'must be a whole number' in capsys.readouterr().err
+    assert main(['bench', '-p', 'side_hysteresis_m:=-1']) == 2
+    assert 'side_hysteresis_m: must be >= 0' in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(['bench', '--planners', 'nonsense'])

@@ -42,6 +42,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--failures', default=None, metavar='DIR',
                         help='write a plot of every failed run into DIR')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+    parser.add_argument('--params-file', default=None, metavar='FILE.yaml',
+                        help="the nav_subgoal variants' parameters from a ROS 2 parameter file "
+                             "(planner_node's section, or /**); each family's robot and each "
+                             "variant's strategy and memory apply over it")
+    parser.add_argument('-p', '--param', action='append', default=[], metavar='NAME:=VALUE',
+                        help='a nav_subgoal parameter, e.g. -p progress_timeout_s:=5.0, over '
+                             'the file')
     parser.add_argument('--tell-noise', action='store_true',
                         help="set the nav_subgoal variants' range_noise_sigma_m to the laser's "
                              "noise sigma (default: 0, the paper's eq. 2)")
@@ -50,6 +57,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def suite_config(args: argparse.Namespace, extra_cases: list | None = None,
                  extra_families: dict | None = None) -> SuiteConfig:
     """Return the SuiteConfig that the parsed options ask for."""
+    from nav_subgoal.bag.replay_cli import overrides
     from nav_subgoal.bench.suite import SuiteConfig
 
     return SuiteConfig(quick=args.quick, seed=args.seed, jobs=args.jobs, planners=args.planners,
@@ -57,7 +65,8 @@ def suite_config(args: argparse.Namespace, extra_cases: list | None = None,
                        failures_dir=Path(args.failures) if args.failures else None,
                        extra_cases=list(extra_cases or []),
                        extra_families=dict(extra_families or {}),
-                       progress=not args.no_progress, tell_noise=args.tell_noise)
+                       progress=not args.no_progress, tell_noise=args.tell_noise,
+                       nav_changes=overrides(args))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -82,7 +91,8 @@ def run(args: argparse.Namespace) -> int:
     text = (markdown_table(table) + '\n\n' + families_table(result) + '\n\n' +
             f'{len(result.records)} runs of {len(result.cases)} worlds in '
             f'{result.wall_s:.0f} s (worlds drawn and labelled in {result.generate_s:.0f} s), '
-            f'seed {args.seed}{", quick" if args.quick else ""}\n')
+            f'seed {args.seed}{", quick" if args.quick else ""}'
+            + ''.join(f', {k} {v}' for k, v in cfg.nav_changes.items()) + '\n')
     json_only = args.json == '-'
     if args.json:
         out = write_json(table, args.json)

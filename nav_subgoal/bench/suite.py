@@ -42,10 +42,13 @@ def planner_names() -> list[str]:
     return list(NAV_VARIANTS) + list(BASELINES)
 
 
-def case_params(case: BenchCase, fam: Family) -> PlannerParams:
-    """Return the PlannerParams of the family's robot (the world's robot keys on top)."""
+def case_params(case: BenchCase, fam: Family, base_changes: dict | None = None) -> PlannerParams:
+    """Return the PlannerParams of the family's robot (the world's robot keys on top).
+
+    ``base_changes`` (a user's parameter file, ``-p``) apply first: the robot is the bench's.
+    """
     changes = {**fam.robot(), **case.world.robot}
-    return PlannerParams().with_changes(**changes)
+    return PlannerParams().with_changes(**(base_changes or {})).with_changes(**changes)
 
 
 def case_laser(case: BenchCase, fam: Family) -> LaserSettings:
@@ -69,17 +72,21 @@ def mounted_params(params: PlannerParams, laser: LaserSettings) -> PlannerParams
 
 
 def run_case(case: BenchCase, fam: Family, planner: str, *, keep_result: bool = False,
-             tell_noise: bool = False) -> tuple[RunRecord, RunResult | None]:
+             tell_noise: bool = False,
+             nav_changes: dict | None = None) -> tuple[RunRecord, RunResult | None]:
     """Run one planner on one world; return its record (and the full result if asked).
 
     With ``tell_noise`` the nav_subgoal variants are set up for the laser's range noise
     (``range_noise_sigma_m`` = its sigma), as the README tells a user with a noisy scanner to.
+    ``nav_changes``: PlannerParams values for the nav_subgoal variants, under the family's
+    robot and the variant's own.
     """
     params = case_params(case, fam)
     laser = case_laser(case, fam)
     obj = None
     if planner in NAV_VARIANTS:
-        params = variant_params(params, planner, laser, tell_noise=tell_noise)
+        params = variant_params(case_params(case, fam, nav_changes), planner, laser,
+                                tell_noise=tell_noise)
     elif planner in BASELINES:
         obj = BASELINES[planner](mounted_params(params, laser), case.world.bounds)
     else:
@@ -110,6 +117,8 @@ class SuiteConfig:
     extra_families: dict[str, Family] = field(default_factory=dict)
     progress: bool = True
     tell_noise: bool = False           # nav_subgoal gets range_noise_sigma_m = the laser's
+    # PlannerParams values for the nav_subgoal variants (a parameter file, -p)
+    nav_changes: dict = field(default_factory=dict)
 
 
 class ProgressBar:
@@ -157,11 +166,11 @@ def _init_worker(families: dict[str, Family]) -> None:
     _WORKER_FAMILIES.update(families)
 
 
-def _run(item: tuple[BenchCase, str, str | None, bool]) -> RunRecord:
-    case, planner, failures_dir, tell_noise = item
+def _run(item: tuple[BenchCase, str, str | None, bool, dict]) -> RunRecord:
+    case, planner, failures_dir, tell_noise, nav_changes = item
     fam = _WORKER_FAMILIES.get(case.family) or FAMILIES[case.family]
     record, result = run_case(case, fam, planner, keep_result=failures_dir is not None,
-                              tell_noise=tell_noise)
+                              tell_noise=tell_noise, nav_changes=nav_changes)
     if failures_dir is not None and not record.success:
         record.failure_plot = str(plot_failure(case, fam, record, result, Path(failures_dir)))
     return record
@@ -197,6 +206,7 @@ def run_suite(cfg: SuiteConfig) -> SuiteResult:
     for name in cfg.families or ():
         if name not in FAMILIES:
             raise ValueError(f'unknown family {name!r} (known: {", ".join(FAMILIES)})')
+    PlannerParams().with_changes(**cfg.nav_changes)      # a bad value: its error, before any run
     families = {**FAMILIES, **cfg.extra_families}
     plan = suite_plan(cfg.quick, cfg.families)
     bar = ProgressBar(len(plan), 'worlds', cfg.progress)
@@ -211,7 +221,8 @@ def run_suite(cfg: SuiteConfig) -> SuiteResult:
         Path(cfg.failures_dir).mkdir(parents=True, exist_ok=True)
     failures = str(cfg.failures_dir) if cfg.failures_dir is not None else None
     # Longest runs first (the time limit is a fair proxy), so that the pool ends together.
-    items = sorted(((c, p, failures, cfg.tell_noise) for c in cases for p in planners),
+    items = sorted(((c, p, failures, cfg.tell_noise, cfg.nav_changes)
+                    for c in cases for p in planners),
                    key=lambda it: -families[it[0].family].max_time_s)
     bar = ProgressBar(len(items), 'runs  ', cfg.progress)
     records = _map(_run, items, jobs, bar, families)
