@@ -14,6 +14,7 @@ import math
 from pathlib import Path
 import sys
 
+from nav_subgoal.bag.replay_cli import add_parameter_arguments, overrides
 from nav_subgoal.planner.params import STRATEGIES
 from nav_subgoal.planner.types import Pose2D
 
@@ -23,13 +24,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('world', nargs='?', default=None,
                         help='world YAML (ours or a map_server map); default: the built-in '
                              'default world')
-    parser.add_argument('--params-file', default=None, metavar='FILE.yaml',
-                        help="planner parameters from a ROS 2 parameter file, planner_node's "
-                             'section (or /**), as --ros-args --params-file reads it, e.g. '
-                             "config/nav_subgoal.yaml; over the world's robot keys")
-    parser.add_argument('-p', '--param', action='append', default=[], metavar='NAME:=VALUE',
-                        help='planner parameter, e.g. -p memory_search_steps:=200, over the '
-                             'file; the options below apply over both')
+    add_parameter_arguments(parser, "e.g. config/nav_subgoal.yaml, over the world's robot "
+                                    'keys; the options below apply over both')
     parser.add_argument('--memory', action=argparse.BooleanOptionalAction, default=None,
                         help='plan over everything seen (memory mode, issue 12), or not '
                              "(the paper's memoryless Alg. 3); default: the parameter's")
@@ -110,7 +106,6 @@ def run(args: argparse.Namespace) -> int:
         if values is not None and not all(math.isfinite(v) for v in values):
             raise ValueError(f'{name}: values must be finite, got {values}')
     world = load_world(args.world if args.world else default_world_path())
-    from nav_subgoal.bag.replay_cli import overrides
     from_args = overrides(args)
     flags = dict(body_radius_m=args.radius, strategy=args.strategy,
                  goal_tolerance_m=args.goal_tolerance, max_linear_speed_mps=args.max_speed,

@@ -46,12 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--json', metavar='FILE|-', default=None,
                         help="write the summary as JSON to FILE, or to stdout with '-' "
                              '(then stdout holds only the JSON)')
-    parser.add_argument('--params-file', default=None, metavar='FILE.yaml',
-                        help="planner parameters from a ROS 2 parameter file (planner_node's "
-                             "section, or /**), over the bag's recorded ones")
-    parser.add_argument('-p', '--param', action='append', default=[], metavar='NAME:=VALUE',
-                        help='planner parameter, e.g. -p strategy:=right, over the file '
-                             "(default: the bag's recorded parameters, else the defaults)")
+    add_parameter_arguments(parser, "over the bag's recorded parameters (else the defaults)")
     parser.add_argument('--markers-rate', type=float, default=5.0, metavar='HZ',
                         help='markers per second of bag time in the output (0 = none; '
                              'default 5, as planner_node)')
@@ -81,6 +76,15 @@ def load_ros_parameter_file(path: str, node_name: str = 'planner_node') -> tuple
         return planner_changes_from_ros_parameters(document, node_name)
     except ValueError as err:
         raise ValueError(f'{path}: {err}') from None
+
+
+def add_parameter_arguments(parser: argparse.ArgumentParser, applies: str) -> None:
+    """Declare ``--params-file`` and ``-p`` (read by :func:`overrides`); ``applies``: over what."""
+    parser.add_argument('--params-file', default=None, metavar='FILE.yaml',
+                        help='planner parameters from a ROS 2 parameter file, as --ros-args '
+                             f"--params-file reads it (planner_node's section, or /**), {applies}")
+    parser.add_argument('-p', '--param', action='append', default=[], metavar='NAME:=VALUE',
+                        help='a planner parameter, e.g. -p strategy:=right, over the file')
 
 
 def overrides(args: argparse.Namespace) -> dict:

@@ -11,6 +11,8 @@ from pathlib import Path
 import sys
 from typing import TYPE_CHECKING
 
+from nav_subgoal.bag.replay_cli import add_parameter_arguments, overrides
+
 if TYPE_CHECKING:                      # the suite is imported when a bench runs, not at startup
     from nav_subgoal.bench.suite import SuiteConfig
 
@@ -42,13 +44,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--failures', default=None, metavar='DIR',
                         help='write a plot of every failed run into DIR')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
-    parser.add_argument('--params-file', default=None, metavar='FILE.yaml',
-                        help="the nav_subgoal variants' parameters from a ROS 2 parameter file "
-                             "(planner_node's section, or /**); each family's robot and each "
-                             "variant's strategy and memory apply over it")
-    parser.add_argument('-p', '--param', action='append', default=[], metavar='NAME:=VALUE',
-                        help='a nav_subgoal parameter, e.g. -p progress_timeout_s:=5.0, over '
-                             'the file')
+    add_parameter_arguments(parser, "for the nav_subgoal variants; each family's robot and "
+                                    "each variant's strategy and memory apply over them")
     parser.add_argument('--tell-noise', action='store_true',
                         help="set the nav_subgoal variants' range_noise_sigma_m to the laser's "
                              "noise sigma (default: 0, the paper's eq. 2)")
@@ -57,7 +54,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def suite_config(args: argparse.Namespace, extra_cases: list | None = None,
                  extra_families: dict | None = None) -> SuiteConfig:
     """Return the SuiteConfig that the parsed options ask for."""
-    from nav_subgoal.bag.replay_cli import overrides
     from nav_subgoal.bench.suite import SuiteConfig
 
     return SuiteConfig(quick=args.quick, seed=args.seed, jobs=args.jobs, planners=args.planners,
