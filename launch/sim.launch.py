@@ -4,6 +4,7 @@ Start fake_laser_node and planner_node with config/nav_subgoal.yaml and a world.
     ros2 launch nav_subgoal sim.launch.py
     ros2 launch nav_subgoal sim.launch.py rviz:=true
     ros2 launch nav_subgoal sim.launch.py world:=/path/to/world.yaml namespace:=robot1
+    ros2 launch nav_subgoal sim.launch.py params_file:=/path/to/my_robot.yaml
 
 fake_laser_node publishes the world's goal once (publish_goal), so the robot drives off at
 once; send other goals with RViz's 2D Goal Pose tool (fixed frame: odom). ``rviz:=true`` also
@@ -25,16 +26,20 @@ from launch_ros.actions import Node
 def generate_launch_description():
     """Return the launch description: two nodes (and rviz2 when asked), one parameter file."""
     share = get_package_share_directory('nav_subgoal')
-    params_file = os.path.join(share, 'config', 'nav_subgoal.yaml')
+    default_params = os.path.join(share, 'config', 'nav_subgoal.yaml')
     rviz_config = os.path.join(share, 'config', 'nav_subgoal.rviz')
     default_world = os.path.join(share, 'config', 'worlds', 'default.yaml')
     world = LaunchConfiguration('world')
+    params_file = LaunchConfiguration('params_file')
     namespace = LaunchConfiguration('namespace')
     use_sim_time = LaunchConfiguration('use_sim_time')
     cmd_vel = LaunchConfiguration('cmd_vel_topic')
     return LaunchDescription([
         DeclareLaunchArgument('world', default_value=default_world,
                               description='world YAML or map_server map YAML'),
+        DeclareLaunchArgument('params_file', default_value=default_params,
+                              description='parameter file of both nodes (sections planner_node '
+                                          'and fake_laser_node, or /**)'),
         DeclareLaunchArgument('namespace', default_value='',
                               description='namespace of both nodes and their topics'),
         DeclareLaunchArgument('use_sim_time', default_value='false',

@@ -107,6 +107,14 @@ def test_launch_file_compiles_and_names_installed_executables():
     arguments = {c.args[0].value: ast.unparse(_keywords(c)['default_value']) for c in calls
                  if getattr(c.func, 'id', '') == 'DeclareLaunchArgument'}
     assert arguments['rviz'] == "'false'"
+    # both nodes read the params_file argument, the installed config/nav_subgoal.yaml by default
+    assert arguments['params_file'] == 'default_params'
+    for exe in ours:
+        assert ast.unparse(nodes[exe]['parameters'].elts[0]) == 'params_file'
+    assigned = {n.targets[0].id: n.value for n in ast.walk(tree) if isinstance(n, ast.Assign)
+                and isinstance(n.targets[0], ast.Name)}
+    assert ast.unparse(assigned['params_file']) == "LaunchConfiguration('params_file')"
+    assert [a.value for a in assigned['default_params'].args[1:]] == ['config', 'nav_subgoal.yaml']
     condition = nodes['rviz2']['condition']
     assert condition.func.id == 'IfCondition'
     assert ast.unparse(condition.args[0]) == "LaunchConfiguration('rviz')"

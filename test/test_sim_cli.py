@@ -225,3 +225,15 @@ def test_p_assignments_reach_the_run_over_the_file(tmp_path, capsys):
     assert summary['strategy'] == 'right' and summary['memory'] is True
     assert main(['sim', str(WORLDS / 'default.yaml'), '-p', 'memory_search_steps:=5.5']) == 2
     assert 'memory_search_steps must be a whole number' in capsys.readouterr()[1]
+
+
+def test_a_parameter_file_may_nest_the_namespace_as_ros_2_files_do():
+    from nav_subgoal.planner.params import planner_changes_from_ros_parameters
+    nested = {'/robot1': {'planner_node': {'ros__parameters': {'strategy': 'left',
+                                                                'odom_frame': 'odom'}},
+                          'fake_laser_node': {'ros__parameters': {'beams': 5}}},
+              '/**': {'ros__parameters': {'strategy': 'right', 'memory': True}}}
+    assert planner_changes_from_ros_parameters(nested) == (
+        {'strategy': 'left', 'memory': True}, ['odom_frame'])     # the node's own over /**
+    flat = {'/robot1/planner_node': {'ros__parameters': {'strategy': 'left'}}}
+    assert planner_changes_from_ros_parameters(flat) == ({'strategy': 'left'}, [])

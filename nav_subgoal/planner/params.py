@@ -228,25 +228,25 @@ def planner_changes_from_ros_parameters(document: object, node_name: str = 'plan
     """Return (PlannerParams values, other names) of a parsed ROS 2 parameter file.
 
     The file is what ``--ros-args --params-file`` reads: ``{node: {ros__parameters: {...}}}``,
-    where node is the node's name, its fully qualified name (``/ns/planner_node``) or a
-    wildcard (``/**``). Wildcard sections apply first, the node's own after them. The values
-    of PlannerParams fields are returned, unvalidated (``with_changes`` validates them); the
-    other parameter names (the node's topics and frames, another node's) are listed, sorted.
-    Raises ValueError when the document is not a parameter file.
+    where node is the node's name, its fully qualified name (``/ns/planner_node``, or nested:
+    ``{/ns: {planner_node: ...}}``) or a wildcard (``/**``). Wildcard sections apply first,
+    the node's own (in any namespace) after them. The values of PlannerParams fields are
+    returned, unvalidated (``with_changes`` validates them); the other parameter names (the
+    node's topics and frames) are listed, sorted. Raises ValueError when the document is not
+    a parameter file.
     """
     if not isinstance(document, dict):
         raise ValueError('a ROS 2 parameter file maps node names to {ros__parameters: {...}}')
     known = {f.name for f in fields(PlannerParams)}
-    wildcard = [k for k in document if k in ROS_WILDCARD_NODES]
-    own = [k for k in document if k not in ROS_WILDCARD_NODES
-           and str(k).rstrip('/').rsplit('/', 1)[-1] == node_name]
+    sections = list(_sections(document))
+    wildcard = [(k, v) for k, v in sections if k in ROS_WILDCARD_NODES]
+    own = [(k, v) for k, v in sections if k not in ROS_WILDCARD_NODES
+           and k.rstrip('/').rsplit('/', 1)[-1] == node_name]
     if not wildcard and not own:
         raise ValueError(f"no section for {node_name} (nor /**) among the file's nodes: "
-                         f'{", ".join(sorted(map(str, document))) or "none"}')
+                         f'{", ".join(sorted(k for k, _ in sections)) or "none"}')
     changes, others = {}, set()
-    for key in wildcard + own:
-        section = document[key]
-        values = section.get('ros__parameters') if isinstance(section, dict) else None
+    for key, values in wildcard + own:
         if not isinstance(values, dict):
             raise ValueError(f'{key}: expected a ros__parameters mapping')
         for name, value in _flattened(values):
@@ -255,6 +255,19 @@ def planner_changes_from_ros_parameters(document: object, node_name: str = 'plan
             else:
                 others.add(name)
     return changes, sorted(others)
+
+
+def _sections(document: dict, namespace: str = ''):
+    """Yield (node name, its ros__parameters) of a parameter file, namespaces nested or not."""
+    for key, value in document.items():
+        name = f'{namespace.rstrip("/")}/{str(key).lstrip("/")}' if namespace else str(key)
+        if isinstance(value, dict) and 'ros__parameters' in value:
+            yield name, value['ros__parameters']
+        elif isinstance(value, dict) and value and all(isinstance(v, dict)
+                                                       for v in value.values()):
+            yield from _sections(value, name)              # a namespace
+        else:
+            raise ValueError(f'{name}: expected a ros__parameters mapping')
 
 
 def _flattened(values: dict, prefix: str = ''):
