@@ -300,7 +300,10 @@ def test_laser_node_killed_and_restarted_mid_run_stops_then_resumes():
             zero = next(t for t, m in cmds if t > last_scan and not moving([(t, m)]))
             assert zero - last_scan <= 0.3, zero - last_scan
             assert not moving([c for c in cmds if c[0] > zero])
-            assert 'scan is stale' in status()['reason'] and status()['outcome'] == 'stopped'
+            # the status says why (it may reach the probe after the zero command: a CI run
+            # under load read 'moving toward the goal' 1 s after the kill, the robot stopped)
+            assert probe.spin_until(lambda: 'scan is stale' in status().get('reason', '')
+                                    and status().get('outcome') == 'stopped', 5.0), status()
             laser = _laser(domain)                  # restarted: the robot at the start again
             assert probe.spin_until(lambda: status().get('outcome') == 'reached', 60.0), \
                 (status(), planner.output()[-3000:])
