@@ -105,6 +105,12 @@ def test_the_command_line_passes_tell_noise_and_the_subsets_to_the_suite():
     assert cfg.tell_noise and cfg.families == ['stress_noisy'] and cfg.jobs == 1
     assert cfg.planners == ['nav_subgoal-memory'] and cfg.progress and not cfg.quick
     assert not suite_config(parser.parse_args([])).tell_noise
+    # "worlds" names the --worlds DIR cases: alone it draws no family, beside others only those
+    assert suite_config(parser.parse_args(['--worlds', 'd', '--families', 'worlds'])) \
+        .families == []
+    assert suite_config(parser.parse_args(['--worlds', 'd', '--families', 'maze', 'worlds'])) \
+        .families == ['maze']
+    assert suite_config(parser.parse_args(['--worlds', 'd'])).families is None
 
 
 def test_a_parameter_file_and_p_reach_the_variants_under_the_robot_and_the_variant(tmp_path):
@@ -185,6 +191,8 @@ def test_bad_bench_options_exit_2(capsys):
     assert 'error' in capsys.readouterr().err
     assert main(['bench', '-p', 'memory_search_steps:=1.5']) == 2
     assert 'must be a whole number' in capsys.readouterr().err
+    assert main(['bench', '--families', 'worlds']) == 2
+    assert '--families worlds: needs --worlds DIR' in capsys.readouterr().err
     assert main(['bench', '-p', 'side_hysteresis_m:=-1']) == 2
     assert 'side_hysteresis_m: must be >= 0' in capsys.readouterr().err
     with pytest.raises(SystemExit):

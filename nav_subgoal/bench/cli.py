@@ -20,6 +20,7 @@ if TYPE_CHECKING:                      # the suite is imported when a bench runs
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Declare the options of ``nav-subgoal bench``."""
     from nav_subgoal.bench.suite import planner_names
+    from nav_subgoal.bench.userworlds import USER_FAMILY
     from nav_subgoal.bench.worlds import FAMILIES
 
     parser.add_argument('--quick', action='store_true',
@@ -32,11 +33,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         choices=planner_names(),
                         help=f'planners to run (default all: {", ".join(planner_names())})')
     parser.add_argument('--families', nargs='+', default=None, metavar='F',
-                        choices=list(FAMILIES),
-                        help=f'families to run (default all: {", ".join(FAMILIES)})')
+                        choices=[*FAMILIES, USER_FAMILY.name],
+                        help=f'families to run (default all: {", ".join(FAMILIES)}); '
+                             f'"{USER_FAMILY.name}" alone: only the worlds of --worlds DIR')
     parser.add_argument('--worlds', default=None, metavar='DIR',
                         help='also run every world YAML in DIR (ours or map_server maps with '
-                             'start and goal keys) as family "worlds"')
+                             f'start and goal keys) as family "{USER_FAMILY.name}"')
     parser.add_argument('--json', default=None, metavar='FILE|-',
                         help='write {"results": [...]} to FILE, or only it to stdout with -')
     parser.add_argument('--png', default=None, metavar='FILE',
@@ -56,8 +58,13 @@ def suite_config(args: argparse.Namespace, extra_cases: list | None = None,
     """Return the SuiteConfig that the parsed options ask for."""
     from nav_subgoal.bench.suite import SuiteConfig
 
+    from nav_subgoal.bench.userworlds import USER_FAMILY
+
+    # the drawn families asked for ("worlds" names the --worlds DIR cases, added in any case)
+    families = None if args.families is None else \
+        [name for name in args.families if name != USER_FAMILY.name]
     return SuiteConfig(quick=args.quick, seed=args.seed, jobs=args.jobs, planners=args.planners,
-                       families=args.families,
+                       families=families,
                        failures_dir=Path(args.failures) if args.failures else None,
                        extra_cases=list(extra_cases or []),
                        extra_families=dict(extra_families or {}),
@@ -70,10 +77,12 @@ def run(args: argparse.Namespace) -> int:
     from nav_subgoal.bench.report import families_table, markdown_table, plot_summary, rows, \
         write_json
     from nav_subgoal.bench.suite import run_suite
-    from nav_subgoal.bench.userworlds import load_user_cases
+    from nav_subgoal.bench.userworlds import load_user_cases, USER_FAMILY
 
     if args.jobs < 0:
         raise ValueError(f'--jobs: must be >= 0, got {args.jobs}')
+    if args.families and USER_FAMILY.name in args.families and not args.worlds:
+        raise ValueError(f'--families {USER_FAMILY.name}: needs --worlds DIR')
     extra_cases, extra_families, skipped = [], {}, []
     if args.worlds:
         extra_cases, extra_families, skipped = load_user_cases(Path(args.worlds))
