@@ -7,7 +7,9 @@ navigator steps; the bag recorder of sim runs uses it too, so a recorded run rep
 bit):
 
 - the pose of a scan is the newest odometry logged before it; a bag with no odometry topic
-  has the robot standing still at the origin;
+  moves the robot by /tf (odom -> base_link or base_footprint, :mod:`nav_subgoal.bag.tf_tree`),
+  and one with neither has the robot standing still at the origin; the scanner's mount on
+  /tf_static becomes the laser_* parameters, under the user's;
 - the goal is ``goal`` when given, else each goal_pose message of the bag as it comes (odom
   or base_link frame, as planner_node accepts them);
 - dt is the difference of header stamps, else of log times, clamped to 0.5 s (planner_node's
@@ -41,7 +43,11 @@ from nav_subgoal.ros.conversions import OUTCOME_BY_MODE, status_text
 from nav_subgoal.ros.markers import markers_cdr, planner_markers
 from nav_subgoal.storage.reader import BagError, ODOMETRY, open_bag, POSE_STAMPED, typestore
 from nav_subgoal.storage.writer import BagWriter
+from nav_subgoal.bag.tf_tree import laser_mount, TF_MESSAGE, TfTree
 
+BASE_FRAMES = ('base_link', 'base_footprint')   # the robot's frame on /tf, tried in turn
+TF_LOOKAHEAD = 200        # /tf messages read before the replay for the mount and base frame
+_NO_POSE = object()       # a /tf message that did not move the odom -> base chain
 STOP_AFTER_S = 0.2        # planner_node's scan_timeout_s: when the watchdog stops the robot
 CHUNK_SCANS = 32          # scans whose fields are built in one vectorised pass (cache-sized)
 
@@ -94,6 +100,7 @@ class ReplaySummary:
     wall_s: float = 0.0
     speed_x_real_time: float = 0.0
     rejections: list = field(default_factory=list)    # the first reasons, for the log
+    laser_mount: str = ''           # where the scanner's mount came from (/tf_static), or why not
 
     def to_dict(self) -> dict:
         """Return the summary as a JSON-ready dict (non-finite numbers as null)."""
@@ -106,7 +113,9 @@ class ReplaySummary:
                 f'{self.wall_s:.2f} s ({self.speed_x_real_time:.0f}x real time); final mode '
                 f'{self.final_mode or "none"}; planner {self.planner_ms_median:.2f}/'
                 f'{self.planner_ms_p99:.2f} ms (median/p99); boundaries/scan '
-                f'{self.boundaries_per_scan_median:g}'
+                f'{self.boundaries_per_scan_median:g}; odometry '
+                f'{self.odom_topic or "none (the robot stands at the origin)"}'
+                + (f'; laser mount: {self.laser_mount}' if self.laser_mount else '')
                 + (f'; output {self.output}' if self.output else ''))
 
 
@@ -163,20 +172,29 @@ def replay(bag_path: Path | str, *, scan_topic: str = '/scan', odom_topic: str |
     path = Path(bag_path)
     with open_bag(path) as bag:
         scan_topic = bag.scan_topic(scan_topic)
-        if odom_topic and odom_topic in bag.topics and bag.topics[odom_topic].msgtype != ODOMETRY:
+        if odom_topic and odom_topic in bag.topics and \
+                bag.topics[odom_topic].msgtype not in (ODOMETRY, TF_MESSAGE):
             raise BagError(path, f"topic '{odom_topic}' is a {bag.topics[odom_topic].msgtype}, "
-                                 f'not a {ODOMETRY}')
+                                 f'not a {ODOMETRY} (or {TF_MESSAGE})')
         odom = odom_topic if odom_topic in bag.topics else None
+        # the motion from /tf when the bag has no such odometry topic (odom_topic None: none)
+        tf = _TfSource(bag, scan_topic, odom, motion=odom_topic is not None)
+        if odom is None and tf.base_frame is not None:
+            odom = tf.topic                     # the motion from /tf (odom -> base_link)
         goals = goal_topic if (goal is None and goal_topic in bag.topics and
                                bag.topics[goal_topic].msgtype == POSE_STAMPED) else None
         try:
             base = params if params is not None else params_from_custom_data(bag.custom_data)
         except ValueError as error:
             raise BagError(path, str(error)) from None
+        base = base.with_changes(**tf.mount) if tf.mount else base
         params = base.with_changes(**param_overrides) if param_overrides else base
-        feed = PlannerFeed(params, goal_xy=goal, odom_expected=odom is not None, gap_s=gap_s)
+        feed = PlannerFeed(params, goal_xy=goal, odom_expected=odom is not None, gap_s=gap_s,
+                           base_frame=tf.base_frame or 'base_link')
         summary = ReplaySummary(str(path), str(out) if out is not None else None, scan_topic,
-                                odom)
+                                odom if odom != tf.topic or odom is None else
+                                f'{odom} ({tf.odom_frame} -> {tf.base_frame})',
+                                laser_mount=tf.note)
         writer = None
         if out is not None:
             check_output_path(path, out)
@@ -184,8 +202,9 @@ def replay(bag_path: Path | str, *, scan_topic: str = '/scan', odom_topic: str |
                                custom_data={**params_custom_data(params),
                                             'nav_subgoal.replayed_from': str(path)})
         try:
-            _run(bag, feed, summary, writer, [t for t in (goals, odom, scan_topic) if t],
-                 markers_rate_hz, progress)
+            topics = [t for t in (goals, odom, tf.static_topic, scan_topic) if t]
+            _run(bag, feed, summary, writer, list(dict.fromkeys(topics)), markers_rate_hz,
+                 progress, tf if odom == tf.topic else None)
         except BaseException:
             if writer is not None:
                 writer.abort()
@@ -198,9 +217,78 @@ def replay(bag_path: Path | str, *, scan_topic: str = '/scan', odom_topic: str |
         return summary
 
 
+def _is_tf(bag, topic: str | None) -> bool:
+    return topic is not None and topic in bag.topics and bag.topics[topic].msgtype == TF_MESSAGE
+
+
+class _TfSource:
+    """A bag's /tf and /tf_static: the scanner's mount, and the robot's motion without /odom.
+
+    The mount (base frame -> the scan's frame_id) becomes laser_x_m / laser_y_m /
+    laser_yaw_rad, under the user's parameters. The motion is the chain odom -> ... -> base
+    frame (base_link, else base_footprint), used when the bag has no odometry topic (or when
+    the odometry topic asked for is a TFMessage topic).
+    """
+
+    def __init__(self, bag, scan_topic: str, odom_topic: str | None, *, motion: bool = True,
+                 odom_frame: str = 'odom'):
+        self.tree = TfTree()
+        self.odom_frame = odom_frame
+        self.static_topic = '/tf_static' if _is_tf(bag, '/tf_static') else None
+        if _is_tf(bag, odom_topic):
+            self.topic = odom_topic
+        else:
+            self.topic = '/tf' if motion and odom_topic is None and _is_tf(bag, '/tf') \
+                else None
+        dynamic = self.topic or ('/tf' if _is_tf(bag, '/tf') else None)
+        ahead = [t for t in (self.static_topic, dynamic) if t]
+        read = 0
+        for m in bag.messages(ahead) if ahead else ():
+            read += m.topic != self.static_topic
+            if read > TF_LOOKAHEAD:
+                break
+            self.tree.add(bag.decode(m))
+        self.base_frame = next((b for b in BASE_FRAMES
+                                if self.tree.chain(odom_frame, b) is not None), None) \
+            if self.topic else None
+        self.mount: dict = {}
+        self.note = ''
+        if ahead:
+            first = next(iter(bag.messages([scan_topic])), None)
+            laser = _frame_of(bag, first)
+            if laser:
+                self.mount, self.note = laser_mount(self.tree, self.base_frame or BASE_FRAMES[0],
+                                                    laser)
+        if self.topic and self.base_frame is None:
+            self.note += (f'; no {odom_frame} -> {" or ".join(BASE_FRAMES)} chain on '
+                          f'{self.topic} (frames: {", ".join(self.tree.frames) or "none"})')
+
+    def pose(self, msg) -> Pose2D | None | object:
+        """Take a /tf message; the base frame's pose in odom if it moved it, else _NO_POSE."""
+        updated = self.tree.add(msg)
+        if self.base_frame is None:
+            return _NO_POSE
+        frames = self.tree.chain(self.odom_frame, self.base_frame)
+        if frames is None or not updated.intersection(frames[:-1]):
+            return _NO_POSE
+        pose = self.tree.lookup(self.odom_frame, self.base_frame).planar()
+        return pose if all(math.isfinite(v) for v in (pose.x_m, pose.y_m, pose.yaw_rad)) \
+            else None
+
+
+def _frame_of(bag, message) -> str:
+    """Return the header frame_id of a scan message ('' when it does not decode)."""
+    if message is None:
+        return ''
+    try:
+        return str(bag.decode(message).header.frame_id).lstrip('/')
+    except BagError:         # a scan that does not decode is reported by the replay itself
+        return ''
+
+
 def _run(bag, feed: PlannerFeed, summary: ReplaySummary, writer: BagWriter | None,
-         topics: list[str], markers_rate_hz: float, progress) -> None:
-    """Run the replay loop (see replay)."""
+         topics: list[str], markers_rate_hz: float, progress, tf: _TfSource | None) -> None:
+    """Run the replay loop (see replay); ``tf``: the robot's motion from /tf."""
     scan_topic = summary.scan_topic
     if writer is not None:
         for topic in topics:
@@ -222,7 +310,7 @@ def _run(bag, feed: PlannerFeed, summary: ReplaySummary, writer: BagWriter | Non
     first_ns = last_ns = None
     next_markers_ns = 0
     next_progress = time.monotonic() + 2.0
-    for m, item, fields in _prepared(bag, feed, topics, scan_topic):
+    for m, item, fields in _prepared(bag, feed, topics, scan_topic, tf):
         if first_ns is None:
             first_ns = m.log_time_ns
         last_ns = m.log_time_ns
@@ -231,6 +319,9 @@ def _run(bag, feed: PlannerFeed, summary: ReplaySummary, writer: BagWriter | Non
         if m.topic != scan_topic:
             if m.msgtype == ODOMETRY:
                 feed.odom_pose(item)
+            elif m.msgtype == TF_MESSAGE:
+                if item is not _NO_POSE:    # a message that moved the odom -> base chain
+                    feed.odom_pose(item)
             else:
                 feed.goal(item)
             continue
@@ -302,7 +393,7 @@ def _run(bag, feed: PlannerFeed, summary: ReplaySummary, writer: BagWriter | Non
 
 
 def _prepared(bag, feed: PlannerFeed, topics: list[str], scan_topic: str,
-              chunk_scans: int = CHUNK_SCANS):
+              tf: _TfSource | None = None, chunk_scans: int = CHUNK_SCANS):
     """Yield (message, decoded item, Perception or None) in log-time order.
 
     The item is the pose of an odometry message (None when unusable), the LaserScan of a scan
@@ -317,12 +408,13 @@ def _prepared(bag, feed: PlannerFeed, topics: list[str], scan_topic: str,
         chunk.append(m)
         scans += m.topic == scan_topic
         if scans >= chunk_scans:
-            yield from _prepare_chunk(bag, feed, chunk, scan_topic)
+            yield from _prepare_chunk(bag, feed, chunk, scan_topic, tf)
             chunk, scans = [], 0
-    yield from _prepare_chunk(bag, feed, chunk, scan_topic)
+    yield from _prepare_chunk(bag, feed, chunk, scan_topic, tf)
 
 
-def _prepare_chunk(bag, feed: PlannerFeed, chunk: list, scan_topic: str) -> list:
+def _prepare_chunk(bag, feed: PlannerFeed, chunk: list, scan_topic: str,
+                   tf: _TfSource | None) -> list:
     pose = feed.pose
     items: list = []
     scans: list[LaserScan] = []
@@ -340,6 +432,9 @@ def _prepare_chunk(bag, feed: PlannerFeed, chunk: list, scan_topic: str) -> list
         elif m.msgtype == ODOMETRY:
             item = odom_pose_or_none(msg)
             pose = item if item is not None else pose
+        elif m.msgtype == TF_MESSAGE:
+            item = tf.pose(msg) if tf is not None else _NO_POSE
+            pose = item if item is not None and item is not _NO_POSE else pose
         else:
             item = msg
         items.append(item)

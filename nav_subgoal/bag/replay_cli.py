@@ -31,8 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='LaserScan topic (default /scan; the only LaserScan topic of the '
                              'bag when it has no /scan)')
     parser.add_argument('--odom-topic', default='/odom',
-                        help='nav_msgs/Odometry topic (default /odom); without one the robot '
-                             'stands at the origin')
+                        help='nav_msgs/Odometry (or tf2_msgs/TFMessage) topic (default /odom); '
+                             'a bag without it moves the robot by /tf (odom -> base_link or '
+                             'base_footprint), else the robot stands at the origin')
     parser.add_argument('--goal-topic', default='/goal_pose',
                         help='PoseStamped goal topic used when --goal is not given')
     parser.add_argument('--goal', nargs=2, type=float, metavar=('X', 'Y'), default=None,
