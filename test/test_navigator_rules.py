@@ -490,6 +490,16 @@ def test_told_the_noise_a_proof_uses_each_returns_own_margin(index):
     assert narrow_gap_told(index, 80.0, range_average_s=0.0).outcome == 'timeout'
 
 
+def test_over_memory_told_the_noise_a_proof_uses_each_remembered_points_own_margin():
+    # The same wall over memory: the remembered points keep the margin of the averaged reading
+    # their place came from (ObstacleMemory.noise_margin_m). With one reading's 3 sigma for
+    # every remembered point the walls proof came only after 31 s and 5.6 m of driving.
+    result = narrow_gap_told(21, 10.0, memory=True)
+    assert result.outcome == 'unreachable' and result.contacts == 0, result.summary_line()
+    assert 'over everything seen' in result.reason and 'wall it off' in result.reason
+    assert result.time_s < 5.0
+
+
 def test_a_proof_shrinks_each_disc_by_its_returns_own_margin():
     # A square room round G whose west wall, facing C, has a gap of 0.165 m (< 2 r = 0.26 m).
     # Discs of r less one reading's 3 sigma (6 cm) leave the gap open; returns averaged to a

@@ -77,6 +77,33 @@ def test_the_range_terms_of_the_parameters_are_in_the_kept_term():
     assert memory.angular_m.min() >= 0.02
 
 
+def test_each_return_keeps_its_own_noise_term_and_its_place_keeps_the_first_readings():
+    told = P.with_changes(range_noise_sigma_m=0.02)          # one reading's 3 sigma = 0.06 m
+    memory = ObstacleMemory(told)
+    pose = Pose2D(1.0, 0.0)
+    scan = cast(pose, WALL)
+    opf = build_obstacle_point_field(scan, pose, told)
+    assert opf.noise_margin_m is None                        # not averaged: one reading's
+    memory.update(scan, opf, told)
+    np.testing.assert_allclose(memory.noise_margin_m, 0.06)
+    first_xy, first_terms = memory.points_xy.copy(), memory.angular_m.copy()
+    # rule 9's averages (k sigma / sqrt(n)): a sharper term, the place and its margin as kept
+    averaged = replace(opf, noise_margin_m=np.full(opf.size, 0.015))
+    memory.update(scan, averaged, told)
+    np.testing.assert_allclose(memory.points_xy, first_xy)
+    np.testing.assert_allclose(memory.angular_m, first_terms - 0.045, atol=1e-12)
+    np.testing.assert_allclose(memory.noise_margin_m, 0.06)
+    # a cell first seen averaged keeps that reading's term and margin
+    fresh = ObstacleMemory(told)
+    fresh.update(scan, averaged, told)
+    np.testing.assert_allclose(fresh.noise_margin_m, 0.015)
+    np.testing.assert_allclose(fresh.angular_m, first_terms - 0.045, atol=1e-12)
+    # untold, every margin is 0 and the term is the paper's r_i delta
+    plain = ObstacleMemory(P)
+    see(plain, pose, WALL)
+    assert np.all(plain.noise_margin_m == 0.0) and plain.noise_margin_m.size == plain.size
+
+
 def test_a_moved_obstacle_is_cleared_and_nodes_behind_it_stay():
     memory = ObstacleMemory(P)
     crate = box(0.8, -0.2, 1.2, 0.2)

@@ -585,7 +585,7 @@ class Navigator:
                           f'again at the gap near ({key[0]:.2f}, {key[1]:.2f})')
                 return reach[None, :]
         points = np.vstack((self._remembered.points_xy, opf.points_xy))
-        if self._walled_off_by(points, c):
+        if self._walled_off_by(points, c, noise_margin_m=self._margins_over_memory(opf)):
             if self._repeat is not None and not p.memory:
                 # Rule 13's run keeps the memoryless mode's verdicts only: the remembered
                 # field keeps every first reading of a cell, noise and all, and its wall of
@@ -602,6 +602,17 @@ class Navigator:
         self._say("no chain over memory, and no wall proven: following the paper's Alg. 3 "
                   'for a while')
         return None
+
+    def _margins_over_memory(self, opf: ObstaclePointField) -> np.ndarray:
+        """Return the noise margins of the remembered points, then of the scan's (rule 4).
+
+        Each remembered point keeps the margin of the reading its place came from (rule 9's
+        k sigma / sqrt(n)), each return of the scan its own; one reading's k sigma where the
+        scan has none (no averaging); all 0 when the noise is not told.
+        """
+        scan = np.full(opf.size, self._params.range_noise_margin_m) \
+            if opf.noise_margin_m is None else opf.noise_margin_m
+        return np.concatenate((self._remembered.noise_margin_m, scan))
 
     def _brake_at(self, opf: ObstaclePointField, c: np.ndarray, s: np.ndarray) -> bool:
         """Return True unless S is a subgoal past which the lane is safe to stop in (rule 7).

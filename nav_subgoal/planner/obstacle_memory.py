@@ -11,9 +11,11 @@ returns of every scan as an obstacle point field of its own, so that the subgoal
 - **The smallest u kept.** Eq. 2's u_i = min(r_i delta, |C O_i| - r) has an angular term
   that belongs to the observation and a safety term that belongs to the robot's current
   centre C. Each cell keeps the observation with the smallest angular term (the model of
-  :func:`obstacle_points.uncertainty` with |C O_i| = inf, so any range-noise term the
-  parameters add is in it); a closer look sharpens it (the point keeps its place in its cell,
-  so that nodes and lanes built on it stay valid).
+  :func:`obstacle_points.uncertainty` with |C O_i| = inf, so any range-noise term is in it:
+  each return's own, rule 9's k sigma / sqrt(n) of the readings it averages); a closer look
+  sharpens it (the point keeps its place in its cell, so that nodes and lanes built on it stay
+  valid). Each point also keeps the noise term of the reading its place came from
+  (``noise_margin_m``), which rule 4's proofs shrink its disc by.
   :meth:`ObstacleMemory.field` recomputes the safety term from the current C, as eq. 2 does.
 - **Ray clearing.** A remembered point whose bearing from the sensor lies between two beams
   that both passed beyond it by more than a margin (its own angular term, the beam's at that
@@ -54,14 +56,17 @@ SQRT2 = math.sqrt(2.0)
 _TINY = 1e-300                    # stands in for a zero segment length (no division by 0)
 
 
-def angular_term(range_m: np.ndarray, delta_rad: float, params: PlannerParams) -> np.ndarray:
+def angular_term(range_m: np.ndarray, delta_rad: float, params: PlannerParams,
+                 noise_m: np.ndarray | None = None) -> np.ndarray:
     """Return eq. 2's first term for returns at range_m: u_i with |C O_i| = inf.
 
     It belongs to the observation (r_i delta and the parameters' range terms), not to where the
-    robot is now; :func:`obstacle_points.uncertainty` is the one model of it.
+    robot is now; :func:`obstacle_points.uncertainty` is the one model of it. ``noise_m``:
+    each return's own noise term (rule 9's k sigma / sqrt(n), ObstaclePointField.noise_margin_m)
+    in place of one reading's k sigma.
     """
     range_m = np.asarray(range_m, dtype=float)
-    return uncertainty(range_m, np.full(range_m.shape, np.inf), delta_rad, params)
+    return uncertainty(range_m, np.full(range_m.shape, np.inf), delta_rad, params, noise_m)
 
 
 def cell_indices(points_xy: np.ndarray, spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -172,6 +177,7 @@ class ObstacleMemory:
         self._keys = np.zeros(0, dtype=np.int64)
         self._xy = np.zeros((0, 2))
         self._angular = np.zeros(0)
+        self._noise = np.zeros(0)
         self._angular_max: float | None = None
         self._updates = 0
         # per coarse cell, the last update that inserted / removed points there (sorted keys)
@@ -203,6 +209,17 @@ class ObstacleMemory:
     def angular_m(self) -> np.ndarray:
         """Return each point's smallest angular term of eq. 2 (r_i delta + range terms)."""
         return _read_only(self._angular)
+
+    @property
+    def noise_margin_m(self) -> np.ndarray:
+        """Return each point's range noise term: that of the reading its place came from.
+
+        Rule 9's k sigma / sqrt(n) of the return first kept in its cell (one reading's k sigma
+        when it was not averaged; 0 when the noise is not told). A sharper look changes the
+        angular term, not the point's place, so not this: it bounds how far the kept point
+        itself may lie short (rule 4's proofs shrink each disc by it).
+        """
+        return _read_only(self._noise)
 
     @property
     def angular_max_m(self) -> float:
@@ -238,6 +255,7 @@ class ObstacleMemory:
         self._keys = np.zeros(0, dtype=np.int64)
         self._xy = np.zeros((0, 2))
         self._angular = np.zeros(0)
+        self._noise = np.zeros(0)
         self._angular_max = None
         self._updates += 1
         self._stamp('removed', changed)
@@ -491,12 +509,14 @@ class ObstacleMemory:
         if own <= 0:
             return 0, 0, np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
         p = opf.points_xy[:own]
-        angular = angular_term(opf.range_m[:own], opf.angular_resolution_rad, params)
+        noise = np.full(own, params.range_noise_margin_m) if opf.noise_margin_m is None \
+            else np.asarray(opf.noise_margin_m[:own], dtype=float)
+        angular = angular_term(opf.range_m[:own], opf.angular_resolution_rad, params, noise)
         keys = cell_keys(*cell_indices(p, self._spacing))
         order = np.lexsort((angular, keys))          # per cell, the smallest term first
         keys, first = np.unique(keys[order], return_index=True)
         pick = order[first]
-        p, angular = p[pick], angular[pick]
+        p, angular, noise = p[pick], angular[pick], noise[pick]
         pos = np.searchsorted(self._keys, keys)
         old = pos < self._keys.size
         old[old] = self._keys[pos[old]] == keys[old]
@@ -512,6 +532,7 @@ class ObstacleMemory:
             self._keys = np.insert(self._keys, pos[new], keys[new])
             self._xy = np.insert(self._xy, pos[new], p[new], axis=0)
             self._angular = np.insert(self._angular, pos[new], angular[new])
+            self._noise = np.insert(self._noise, pos[new], noise[new])
         return int(new.sum()), int(at.size), keys[new], keys[sharper]
 
     def _bound(self, center_xy: np.ndarray, params: PlannerParams, removed) -> int:
@@ -537,8 +558,8 @@ class ObstacleMemory:
     def _remove(self, indices: np.ndarray) -> None:
         keep = np.ones(self._keys.size, dtype=bool)
         keep[indices] = False
-        self._keys, self._xy, self._angular = self._keys[keep], self._xy[keep], \
-            self._angular[keep]
+        self._keys, self._xy, self._angular, self._noise = self._keys[keep], self._xy[keep], \
+            self._angular[keep], self._noise[keep]
 
     def _stamp(self, kind: str, coarse: np.ndarray) -> None:
         """Record that points were inserted or removed in the coarse cells in this update."""

@@ -357,7 +357,8 @@ class SubgoalGraph:
         if runs.count == 0:
             return empty
         # the observation's angular term (>= the memory's smallest), as the nodes' u
-        angular = angular_term(opf.range_m, opf.angular_resolution_rad, params)
+        angular = angular_term(opf.range_m, opf.angular_resolution_rad, params,
+                               opf.noise_margin_m)
         step = _arc_step(params.memory_corner_step_rad)
         # range noise read off the scan's own boundaries: chords long enough that it does not
         # read as turning, and a level it takes the heading back over is held (README: corner
@@ -993,8 +994,9 @@ def _own_returns(opf: ObstaclePointField, params: PlannerParams,
     keys = memory.cell_keys_of(opf.points_xy[:own])
     order = np.argsort(keys, kind='stable')
     return _KeyedPoints(opf.points_xy[:own][order],
-                        angular_term(opf.range_m[:own], opf.angular_resolution_rad,
-                                     params)[order], keys[order])
+                        angular_term(opf.range_m[:own], opf.angular_resolution_rad, params,
+                                     None if opf.noise_margin_m is None
+                                     else opf.noise_margin_m[:own])[order], keys[order])
 
 
 def _node_keys(near: np.ndarray, bins: np.ndarray) -> np.ndarray:
