@@ -186,11 +186,51 @@ def test_worlds_dir_adds_user_worlds_labelled_like_generated_ones(tmp_path):
     assert result.records[0].outcome == 'unreachable'
 
 
+def _bare_map(folder, name, cells):
+    """Write a map_server map (PGM, 0.05 m cells, origin 0) with no start or goal key."""
+    rows, cols = cells.shape
+    (folder / f'{name}.pgm').write_bytes(b'P5\n%d %d\n255\n' % (cols, rows) + cells.tobytes())
+    (folder / f'{name}.yaml').write_text(f'image: {name}.pgm\nresolution: 0.05\n'
+                                         'origin: [0.0, 0.0, 0.0]\nnegate: 0\n'
+                                         'occupied_thresh: 0.65\nfree_thresh: 0.196\n')
+
+
+def test_a_map_without_a_goal_gets_reachable_start_goal_pairs_in_its_known_free_space(tmp_path):
+    from nav_subgoal.bench.userworlds import PAIR_MIN_SPAN, START_CLEARANCE_FACTOR
+    room = np.full((80, 120), 254, dtype=np.uint8)         # 6 x 4 m, walls round, a block
+    room[:2, :] = room[-2:, :] = room[:, :2] = room[:, -2:] = 0
+    room[30:50, 40:50] = 0
+    room[:, 80:] = 205                                     # the east third unknown (outside)
+    _bare_map(tmp_path, 'room', room)
+    cells = np.full((40, 40), 0, dtype=np.uint8)           # 2 x 2 m, all but a slot occupied
+    cells[17:23, 2:38] = 254                               # 0.3 m wide: the body, no more
+    _bare_map(tmp_path, 'slot', cells)
+    cases, families, skipped = load_user_cases(tmp_path, pairs=2, seed=0)
+    assert [c.kind for c in cases] == ['room_0', 'room_1']
+    assert any(line.startswith('slot.yaml: no goal key, and no reachable') for line in skipped)
+    fam = families['worlds']
+    need = START_CLEARANCE_FACTOR * (fam.effective_radius_m + fam.margin_m)
+    for case in cases:
+        start, goal = np.array(case.world.start.xy), np.array(case.world.goal)
+        assert case.expected == 'reached' and math.isfinite(case.optimum_m)
+        assert np.hypot(*(goal - start)) >= PAIR_MIN_SPAN * math.hypot(6.0, 4.0)
+        assert case.world.clearance_upto(np.stack([start, goal]), 1.0).min() >= need - 0.05
+        assert start[0] < 4.0 and goal[0] < 4.0                # never in the unknown third
+    again, _, _ = load_user_cases(tmp_path, pairs=2, seed=0)
+    other, _, _ = load_user_cases(tmp_path, pairs=2, seed=1)
+    assert [c.world.goal for c in again] == [c.world.goal for c in cases]
+    assert [c.world.goal for c in other] != [c.world.goal for c in cases]
+    none, _, skipped = load_user_cases(tmp_path, pairs=0)
+    assert none == [] and any('no goal key (and --pairs 0)' in line for line in skipped)
+
+
 def test_bad_bench_options_exit_2(capsys):
     assert main(['bench', '--jobs', '-1']) == 2
     assert 'error' in capsys.readouterr().err
     assert main(['bench', '-p', 'memory_search_steps:=1.5']) == 2
     assert 'must be a whole number' in capsys.readouterr().err
+    assert main(['bench', '--worlds', '.', '--pairs', '-1']) == 2
+    assert '--pairs: must be >= 0' in capsys.readouterr().err
     assert main(['bench', '--families', 'worlds']) == 2
     assert '--families worlds: needs --worlds DIR' in capsys.readouterr().err
     assert main(['bench', '-p', 'side_hysteresis_m:=-1']) == 2

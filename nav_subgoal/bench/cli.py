@@ -20,7 +20,7 @@ if TYPE_CHECKING:                      # the suite is imported when a bench runs
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Declare the options of ``nav-subgoal bench``."""
     from nav_subgoal.bench.suite import planner_names
-    from nav_subgoal.bench.userworlds import USER_FAMILY
+    from nav_subgoal.bench.userworlds import PAIRS_PER_MAP, USER_FAMILY
     from nav_subgoal.bench.worlds import FAMILIES
 
     parser.add_argument('--quick', action='store_true',
@@ -37,8 +37,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f'families to run (default all: {", ".join(FAMILIES)}); '
                              f'"{USER_FAMILY.name}" alone: only the worlds of --worlds DIR')
     parser.add_argument('--worlds', default=None, metavar='DIR',
-                        help='also run every world YAML in DIR (ours or map_server maps with '
-                             f'start and goal keys) as family "{USER_FAMILY.name}"')
+                        help='also run every world YAML in DIR (ours or map_server maps) as '
+                             f'family "{USER_FAMILY.name}"; one without a goal key gets '
+                             '--pairs start/goal pairs drawn in its free space')
+    parser.add_argument('--pairs', type=int, default=PAIRS_PER_MAP, metavar='N',
+                        help='start/goal pairs drawn (with --seed) on each --worlds map that '
+                             f'has no goal key (default {PAIRS_PER_MAP}; 0: skip such maps)')
     parser.add_argument('--json', default=None, metavar='FILE|-',
                         help='write {"results": [...]} to FILE, or only it to stdout with -')
     parser.add_argument('--png', default=None, metavar='FILE',
@@ -85,7 +89,10 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f'--families {USER_FAMILY.name}: needs --worlds DIR')
     extra_cases, extra_families, skipped = [], {}, []
     if args.worlds:
-        extra_cases, extra_families, skipped = load_user_cases(Path(args.worlds))
+        if args.pairs < 0:
+            raise ValueError(f'--pairs: must be >= 0, got {args.pairs}')
+        extra_cases, extra_families, skipped = load_user_cases(Path(args.worlds),
+                                                               pairs=args.pairs, seed=args.seed)
         for line in skipped:
             print(f'nav-subgoal bench: skipped {line}', file=sys.stderr)
     cfg = suite_config(args, extra_cases, extra_families)

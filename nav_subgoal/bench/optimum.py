@@ -149,12 +149,17 @@ def _trim_to_tolerance(path: np.ndarray, goal_xy: np.ndarray, tolerance_m: float
 
 def ground_truth(world: World, start_xy, goal_xy, *, body_radius_m: float,
                  effective_radius_m: float, goal_tolerance_m: float, margin_m: float,
-                 resolution_m: float) -> GroundTruth:
-    """Return the verdict on (world, start, goal) and the body disc's optimum when reachable."""
+                 resolution_m: float, grid: FineGrid | None = None) -> GroundTruth:
+    """Return the verdict on (world, start, goal) and the body disc's optimum when reachable.
+
+    ``grid``: the world's FineGrid at ``resolution_m`` with clearance capped at r + margin +
+    2 cells or more, to label several pairs on one world without building it again.
+    """
     start_xy = np.asarray(start_xy, dtype=float)
     goal_xy = np.asarray(goal_xy, dtype=float)
     big = effective_radius_m + margin_m
-    grid = FineGrid(world, resolution_m, big + 2.0 * resolution_m)
+    if grid is None or grid.resolution_m != float(resolution_m):
+        grid = FineGrid(world, resolution_m, big + 2.0 * resolution_m)
     res = grid.resolution_m
     reach = None
     if float(world.clearance_upto(np.stack([start_xy, goal_xy]), big + res).min()) >= big:

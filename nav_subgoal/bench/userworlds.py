@@ -1,20 +1,34 @@
-"""``--worlds DIR``: the user's own worlds (our YAML or map_server maps with start and goal).
+"""``--worlds DIR``: the user's own worlds (our YAML or map_server maps).
 
-Every ``*.yaml`` in DIR that loads as a world with a goal becomes a case of the family
-``worlds``: the PlannerParams defaults and LaserSettings defaults, with the world's own
-``robot`` and ``laser`` keys on top, 300 s. Each is labelled like a generated world; one whose
-label is ambiguous (reachable for the body but not for r with the margin) or that does not load
-is skipped with the reason.
+Every ``*.yaml`` in DIR that loads as a world becomes cases of the family ``worlds``: the
+PlannerParams defaults and LaserSettings defaults, with the world's own ``robot`` and ``laser``
+keys on top, 300 s. A world with a goal is one case. A world without one (a public map as
+map_server reads it has no start or goal) gets ``pairs`` start/goal pairs drawn from its known
+free space (:func:`draw_start_goal`, seeded by the suite seed and the file name): both where a
+disc of START_CLEARANCE_FACTOR (r + margin) fits, the goal at least PAIR_MIN_SPAN of the
+bounds' diagonal from the start, and the pair reachable. Each case is labelled like a generated
+world; one whose label is ambiguous (reachable for the body but not for r with the margin), or
+a world that does not load or has no such pair, is skipped with the reason.
 """
 from __future__ import annotations
 
 from dataclasses import replace
+import math
 from pathlib import Path
+import zlib
 
-from nav_subgoal.bench.optimum import AMBIGUOUS, REACHABLE
+import numpy as np
+
+from nav_subgoal.bench.optimum import AMBIGUOUS, FineGrid, GroundTruth, ground_truth, REACHABLE
 from nav_subgoal.bench.worlds import BenchCase, Family, label_case
 from nav_subgoal.planner.params import PlannerParams
-from nav_subgoal.sim.world import load_world, WorldError
+from nav_subgoal.planner.types import Pose2D
+from nav_subgoal.sim.world import load_world, World, WorldError
+
+PAIRS_PER_MAP = 3             # start/goal pairs drawn on a world that has no goal
+PAIR_MIN_SPAN = 0.3           # a drawn goal lies this part of the bounds' diagonal from the start
+PAIR_ATTEMPTS = 20            # draws per pair before the world is given up
+START_CLEARANCE_FACTOR = 1.5  # drawn starts and goals clear every obstacle by 1.5 (r + margin)
 
 USER_FAMILY = Family('worlds', 'worlds from --worlds DIR (their robot and laser keys)', None,
                      body_radius_m=PlannerParams.body_radius_m,
@@ -23,8 +37,56 @@ USER_FAMILY = Family('worlds', 'worlds from --worlds DIR (their robot and laser 
                      goal_tolerance_m=PlannerParams.goal_tolerance_m, full=0, quick=0)
 
 
-def load_user_cases(directory: Path) -> tuple[list[BenchCase], dict[str, Family], list[str]]:
-    """Return the labelled cases of DIR, the family they run in, and what was skipped, why."""
+def draw_start_goal(world: World, fam: Family, rng: np.random.Generator,
+                    grid: FineGrid | None = None) -> tuple[Pose2D, np.ndarray, GroundTruth] | None:
+    """Return a reachable start pose, goal and ground truth drawn on a world, or None.
+
+    Start and goal are centres of cells of the labelling grid whose clearance is at least
+    START_CLEARANCE_FACTOR (r + margin) and, on a map, that the map knows to be free (not
+    unknown: a map's outside is often unknown space); the goal at least PAIR_MIN_SPAN of the
+    bounds' diagonal from the start; the start's yaw uniform. ``grid``: the world's FineGrid at
+    the family's labelling resolution, built here when not given.
+    """
+    need = START_CLEARANCE_FACTOR * (fam.effective_radius_m + fam.margin_m)
+    res = fam.label_resolution_m
+    grid = grid if grid is not None else FineGrid(world, res, need + 2.0 * res)
+    cells = np.argwhere(grid.clearance >= need)
+    centres = grid.centres(cells)
+    if world.grid is not None and world.grid.unknown is not None and centres.size:
+        col_row = np.floor(world.grid.to_cells(centres)).astype(np.int64)
+        rows, cols = world.grid.unknown.shape
+        inside = (col_row[:, 0] >= 0) & (col_row[:, 0] < cols) & (col_row[:, 1] >= 0) & \
+            (col_row[:, 1] < rows)
+        known = inside.copy()
+        known[inside] = ~world.grid.unknown[col_row[inside, 1], col_row[inside, 0]]
+        centres = centres[known]
+    if centres.shape[0] < 2:
+        return None
+    x0, y0, x1, y1 = world.bounds
+    span = PAIR_MIN_SPAN * math.hypot(x1 - x0, y1 - y0)
+    for _ in range(PAIR_ATTEMPTS):
+        start = centres[rng.integers(centres.shape[0])]
+        far = centres[np.hypot(*(centres - start).T) >= span]
+        if far.shape[0] == 0:
+            continue
+        goal = far[rng.integers(far.shape[0])]
+        truth = ground_truth(world, start, goal, body_radius_m=fam.body_radius_m,
+                             effective_radius_m=fam.effective_radius_m,
+                             goal_tolerance_m=fam.goal_tolerance_m, margin_m=fam.margin_m,
+                             resolution_m=res, grid=grid)
+        if truth.verdict == REACHABLE:
+            yaw = float(rng.uniform(-math.pi, math.pi))
+            return Pose2D(float(start[0]), float(start[1]), yaw), goal, truth
+    return None
+
+
+def load_user_cases(directory: Path, *, pairs: int = PAIRS_PER_MAP,
+                    seed: int = 0) -> tuple[list[BenchCase], dict[str, Family], list[str]]:
+    """Return the labelled cases of DIR, the family they run in, and what was skipped, why.
+
+    ``pairs``: start/goal pairs drawn on each world without a goal (0: such worlds are
+    skipped); ``seed``: the suite seed they are drawn with.
+    """
     directory = Path(directory)
     if not directory.is_dir():
         raise ValueError(f'--worlds: {directory} is not a directory')
@@ -35,13 +97,33 @@ def load_user_cases(directory: Path) -> tuple[list[BenchCase], dict[str, Family]
         except WorldError as error:
             skipped.append(f'{path.name}: {error}')
             continue
-        if world.goal is None:
-            skipped.append(f'{path.name}: no goal key')
-            continue
         params = PlannerParams().with_changes(**{**USER_FAMILY.robot(), **world.robot})
         fam = replace(USER_FAMILY, body_radius_m=params.body_radius_m,
                       safety_clearance_m=params.safety_clearance_m,
                       goal_tolerance_m=params.goal_tolerance_m)
+        if world.goal is None:
+            if pairs <= 0:
+                skipped.append(f'{path.name}: no goal key (and --pairs 0)')
+                continue
+            rng = np.random.default_rng((seed, zlib.crc32(path.name.encode('utf-8'))))
+            grid = FineGrid(world, fam.label_resolution_m,
+                            START_CLEARANCE_FACTOR * (fam.effective_radius_m + fam.margin_m)
+                            + 2.0 * fam.label_resolution_m)
+            for k in range(pairs):
+                drawn = draw_start_goal(world, fam, rng, grid)
+                if drawn is None:
+                    skipped.append(f'{path.name}: no goal key, and no reachable start/goal pair '
+                                   f'{PAIR_MIN_SPAN:g} of its diagonal apart found in '
+                                   f'{PAIR_ATTEMPTS} draws (pair {k + 1} of {pairs})')
+                    break
+                start, goal, truth = drawn
+                pair = replace(world, start=start, goal=(float(goal[0]), float(goal[1])),
+                               name=f'worlds_{path.stem}_{k}')
+                cases.append(BenchCase(case_id=pair.name, family='worlds', index=len(cases),
+                                       world=pair, expected='reached', truth=truth,
+                                       noise_seed=len(cases), kind=f'{path.stem}_{k}',
+                                       meta={'drawn': True}))
+            continue
         truth = label_case(world, fam)
         if truth.verdict == AMBIGUOUS:
             skipped.append(f'{path.name}: ambiguous: the body disc can reach the goal but a disc '
