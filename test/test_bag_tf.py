@@ -53,7 +53,7 @@ def test_the_laser_mount_is_read_level_and_refused_tilted_or_upside_down():
                  _stamped('laser_mount', 'laser', 0.0, 0.0, math.pi / 2)))
     mount, note = laser_mount(tree, 'base_link', 'laser')
     assert mount == pytest.approx({'laser_x_m': 0.2, 'laser_y_m': -0.05,
-                                   'laser_yaw_rad': math.pi / 2}) and '/tf_static' in note
+                                   'laser_yaw_rad': math.pi / 2}) and 'transforms' in note
     tree.add(_tf(_stamped('laser_mount', 'laser', 0.0, 0.0, 0.0, roll=math.pi)))
     mount, note = laser_mount(tree, 'base_link', 'laser')
     assert mount == {} and 'not mounted level' in note

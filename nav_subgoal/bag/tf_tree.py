@@ -141,4 +141,4 @@ def laser_mount(tree: TfTree, base_frame: str, laser_frame: str) -> tuple[dict, 
     pose = mount.planar()
     return ({'laser_x_m': pose.x_m, 'laser_y_m': pose.y_m, 'laser_yaw_rad': pose.yaw_rad},
             f'{laser_frame} at ({pose.x_m:.3f}, {pose.y_m:.3f}) m, {pose.yaw_rad:.3f} rad on '
-            f'{base_frame}, from /tf_static')
+            f"{base_frame}, from the bag's transforms")
