@@ -1,4 +1,5 @@
 """``nav-subgoal bench``: the quick suite end to end (table, JSON, PNG, failures), --worlds."""
+from dataclasses import replace
 import json
 import math
 from pathlib import Path
@@ -222,6 +223,20 @@ def test_a_map_without_a_goal_gets_reachable_start_goal_pairs_in_its_known_free_
     assert [c.world.goal for c in other] != [c.world.goal for c in cases]
     none, _, skipped = load_user_cases(tmp_path, pairs=0)
     assert none == [] and any('no goal key (and --pairs 0)' in line for line in skipped)
+    # the map is closed at its bounds, as its ground truth is; the time limit grows with the
+    # optimum, and the runs take it
+    from nav_subgoal.bench.suite import case_time_limit_s, run_case
+    from nav_subgoal.bench.userworlds import TIME_LIMIT_FACTOR
+    for case in cases:
+        assert case.world.walls
+        assert case_time_limit_s(case, fam) == max(
+            fam.max_time_s, TIME_LIMIT_FACTOR * case.optimum_m / fam.max_speed_mps)
+    longer, families, _ = load_user_cases(tmp_path, pairs=2, seed=0, max_time_s=900.0)
+    assert families['worlds'].max_time_s == 900.0
+    assert [case_time_limit_s(c, families['worlds']) for c in longer] == [900.0, 900.0]
+    short = replace(cases[0], meta={**cases[0].meta, 'max_time_s': 0.5})
+    record, _ = run_case(short, fam, 'nav_subgoal-closer')
+    assert record.outcome == 'timeout' and record.time_s <= 0.5 + 1e-9
 
 
 def test_bad_bench_options_exit_2(capsys):
@@ -231,6 +246,8 @@ def test_bad_bench_options_exit_2(capsys):
     assert 'must be a whole number' in capsys.readouterr().err
     assert main(['bench', '--worlds', '.', '--pairs', '-1']) == 2
     assert '--pairs: must be >= 0' in capsys.readouterr().err
+    assert main(['bench', '--worlds', '.', '--max-time', '0']) == 2
+    assert '--max-time: must be > 0' in capsys.readouterr().err
     assert main(['bench', '--families', 'worlds']) == 2
     assert '--families worlds: needs --worlds DIR' in capsys.readouterr().err
     assert main(['bench', '-p', 'side_hysteresis_m:=-1']) == 2

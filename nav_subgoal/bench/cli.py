@@ -40,6 +40,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='also run every world YAML in DIR (ours or map_server maps) as '
                              f'family "{USER_FAMILY.name}"; one without a goal key gets '
                              '--pairs start/goal pairs drawn in its free space')
+    parser.add_argument('--max-time', type=float, default=USER_FAMILY.max_time_s, metavar='S',
+                        help='time limit of each --worlds case, s (default '
+                             f'{USER_FAMILY.max_time_s:g}; at least 4 x its optimum at full '
+                             'speed)')
     parser.add_argument('--pairs', type=int, default=PAIRS_PER_MAP, metavar='N',
                         help='start/goal pairs drawn (with --seed) on each --worlds map that '
                              f'has no goal key (default {PAIRS_PER_MAP}; 0: skip such maps)')
@@ -91,8 +95,8 @@ def run(args: argparse.Namespace) -> int:
     if args.worlds:
         if args.pairs < 0:
             raise ValueError(f'--pairs: must be >= 0, got {args.pairs}')
-        extra_cases, extra_families, skipped = load_user_cases(Path(args.worlds),
-                                                               pairs=args.pairs, seed=args.seed)
+        extra_cases, extra_families, skipped = load_user_cases(
+            Path(args.worlds), pairs=args.pairs, seed=args.seed, max_time_s=args.max_time)
         for line in skipped:
             print(f'nav-subgoal bench: skipped {line}', file=sys.stderr)
     cfg = suite_config(args, extra_cases, extra_families)

@@ -71,6 +71,11 @@ def mounted_params(params: PlannerParams, laser: LaserSettings) -> PlannerParams
                                laser_yaw_rad=laser.mount_yaw_rad)
 
 
+def case_time_limit_s(case: BenchCase, fam: Family) -> float:
+    """Return a case's time limit: its own (a user world's meta), else its family's."""
+    return float(case.meta.get('max_time_s', fam.max_time_s))
+
+
 def run_case(case: BenchCase, fam: Family, planner: str, *, keep_result: bool = False,
              tell_noise: bool = False,
              nav_changes: dict | None = None) -> tuple[RunRecord, RunResult | None]:
@@ -91,7 +96,7 @@ def run_case(case: BenchCase, fam: Family, planner: str, *, keep_result: bool = 
         obj = BASELINES[planner](mounted_params(params, laser), case.world.bounds)
     else:
         raise ValueError(f'unknown planner {planner!r} (known: {", ".join(planner_names())})')
-    result = run_closed_loop(case.world, params, laser, max_time_s=fam.max_time_s,
+    result = run_closed_loop(case.world, params, laser, max_time_s=case_time_limit_s(case, fam),
                              seed=case.noise_seed, control_period_s=fam.control_period_s,
                              planner=obj, planner_timer=time.thread_time)
     record = RunRecord(planner=planner, family=case.family, case_id=case.case_id,
@@ -223,7 +228,7 @@ def run_suite(cfg: SuiteConfig) -> SuiteResult:
     # Longest runs first (the time limit is a fair proxy), so that the pool ends together.
     items = sorted(((c, p, failures, cfg.tell_noise, cfg.nav_changes)
                     for c in cases for p in planners),
-                   key=lambda it: -families[it[0].family].max_time_s)
+                   key=lambda it: -case_time_limit_s(it[0], families[it[0].family]))
     bar = ProgressBar(len(items), 'runs  ', cfg.progress)
     records = _map(_run, items, jobs, bar, families)
     rank = {c.case_id: k for k, c in enumerate(cases)}

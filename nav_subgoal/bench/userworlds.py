@@ -2,13 +2,15 @@
 
 Every ``*.yaml`` in DIR that loads as a world becomes cases of the family ``worlds``: the
 PlannerParams defaults and LaserSettings defaults, with the world's own ``robot`` and ``laser``
-keys on top, 300 s. A world with a goal is one case. A world without one (a public map as
-map_server reads it has no start or goal) gets ``pairs`` start/goal pairs drawn from its known
-free space (:func:`draw_start_goal`, seeded by the suite seed and the file name): both where a
-disc of START_CLEARANCE_FACTOR (r + margin) fits, the goal at least PAIR_MIN_SPAN of the
-bounds' diagonal from the start, and the pair reachable. Each case is labelled like a generated
-world; one whose label is ambiguous (reachable for the body but not for r with the margin), or
-a world that does not load or has no such pair, is skipped with the reason.
+keys on top, 300 s (``max_time_s``) or TIME_LIMIT_FACTOR x the optimum's time at full speed; a
+map is closed at its bounds (walls), as its ground truth is. A world with a goal is one case. A
+world without one (a public map as map_server reads it has no start or goal) gets ``pairs``
+start/goal pairs drawn from its known free space (:func:`draw_start_goal`, seeded by the suite
+seed and the file name): both where a disc of START_CLEARANCE_FACTOR (r + margin) fits, the
+goal at least PAIR_MIN_SPAN of the bounds' diagonal from the start, and the pair reachable.
+Each case is labelled like a generated world; one whose label is ambiguous (reachable for the
+body but not for r with the margin), or a world that does not load or has no such pair, is
+skipped with the reason.
 """
 from __future__ import annotations
 
@@ -29,6 +31,7 @@ PAIRS_PER_MAP = 3             # start/goal pairs drawn on a world that has no go
 PAIR_MIN_SPAN = 0.3           # a drawn goal lies this part of the bounds' diagonal from the start
 PAIR_ATTEMPTS = 20            # draws per pair before the world is given up
 START_CLEARANCE_FACTOR = 1.5  # drawn starts and goals clear every obstacle by 1.5 (r + margin)
+TIME_LIMIT_FACTOR = 4.0       # a reachable case may take 4 x optimum / max speed, if over 300 s
 
 USER_FAMILY = Family('worlds', 'worlds from --worlds DIR (their robot and laser keys)', None,
                      body_radius_m=PlannerParams.body_radius_m,
@@ -80,13 +83,29 @@ def draw_start_goal(world: World, fam: Family, rng: np.random.Generator,
     return None
 
 
-def load_user_cases(directory: Path, *, pairs: int = PAIRS_PER_MAP,
-                    seed: int = 0) -> tuple[list[BenchCase], dict[str, Family], list[str]]:
+def time_limit_s(truth: GroundTruth, max_speed_mps: float, floor_s: float) -> float:
+    """Return a user case's time limit: ``floor_s``, or TIME_LIMIT_FACTOR x the optimum's time.
+
+    A large map's optimum can alone take most of 300 s (75 m at 0.4 m/s is 190 s), and a robot
+    that has to find its way takes a few times that.
+    """
+    if truth.verdict != REACHABLE or not math.isfinite(truth.optimum_m):
+        return floor_s
+    return max(floor_s, TIME_LIMIT_FACTOR * truth.optimum_m / max_speed_mps)
+
+
+def load_user_cases(directory: Path, *, pairs: int = PAIRS_PER_MAP, seed: int = 0,
+                    max_time_s: float = USER_FAMILY.max_time_s,
+                    ) -> tuple[list[BenchCase], dict[str, Family], list[str]]:
     """Return the labelled cases of DIR, the family they run in, and what was skipped, why.
 
     ``pairs``: start/goal pairs drawn on each world without a goal (0: such worlds are
-    skipped); ``seed``: the suite seed they are drawn with.
+    skipped); ``seed``: the suite seed they are drawn with; ``max_time_s``: each case's time
+    limit (at least TIME_LIMIT_FACTOR x its optimum's time at full speed).
     """
+    if not max_time_s > 0.0:
+        raise ValueError(f'--max-time: must be > 0, got {max_time_s}')
+    family = replace(USER_FAMILY, max_time_s=float(max_time_s))
     directory = Path(directory)
     if not directory.is_dir():
         raise ValueError(f'--worlds: {directory} is not a directory')
@@ -97,6 +116,11 @@ def load_user_cases(directory: Path, *, pairs: int = PAIRS_PER_MAP,
         except WorldError as error:
             skipped.append(f'{path.name}: {error}')
             continue
+        if world.grid is not None and not world.walls:
+            # A map's bounds close it: the ground truth plans inside them only, so a robot
+            # that drove round the map's outside would beat the "optimum" (nothing is known
+            # beyond a map).
+            world = replace(world, walls=True)
         params = PlannerParams().with_changes(**{**USER_FAMILY.robot(), **world.robot})
         fam = replace(USER_FAMILY, body_radius_m=params.body_radius_m,
                       safety_clearance_m=params.safety_clearance_m,
@@ -119,10 +143,11 @@ def load_user_cases(directory: Path, *, pairs: int = PAIRS_PER_MAP,
                 start, goal, truth = drawn
                 pair = replace(world, start=start, goal=(float(goal[0]), float(goal[1])),
                                name=f'worlds_{path.stem}_{k}')
+                limit = time_limit_s(truth, params.max_linear_speed_mps, family.max_time_s)
                 cases.append(BenchCase(case_id=pair.name, family='worlds', index=len(cases),
                                        world=pair, expected='reached', truth=truth,
                                        noise_seed=len(cases), kind=f'{path.stem}_{k}',
-                                       meta={'drawn': True}))
+                                       meta={'drawn': True, 'max_time_s': limit}))
             continue
         truth = label_case(world, fam)
         if truth.verdict == AMBIGUOUS:
@@ -134,5 +159,7 @@ def load_user_cases(directory: Path, *, pairs: int = PAIRS_PER_MAP,
         cases.append(BenchCase(case_id=world.name, family='worlds', index=len(cases),
                                world=world,
                                expected='reached' if truth.verdict == REACHABLE else 'unreachable',
-                               truth=truth, noise_seed=len(cases), kind=path.stem))
-    return cases, {'worlds': USER_FAMILY}, skipped
+                               truth=truth, noise_seed=len(cases), kind=path.stem,
+                               meta={'max_time_s': time_limit_s(
+                                   truth, params.max_linear_speed_mps, family.max_time_s)}))
+    return cases, {'worlds': family}, skipped
