@@ -61,7 +61,7 @@ def test_the_laser_mount_is_read_level_and_refused_tilted_or_upside_down():
     assert laser_mount(tree, 'base_link', 'base_link') == ({}, 'the scan is in base_link')
 
 
-def _as_tf_bag(src, out, *, mount_x_m=0.0, keep_odom=False):
+def _as_tf_bag(src, out, *, mount_x_m=0.0, keep_odom=False, odom_frame='odom'):
     """Rewrite a sim bag: each /odom as /tf odom -> base_footprint, the rest on /tf_static."""
     store = typestore()
     writer = BagWriter(out)
@@ -83,7 +83,7 @@ def _as_tf_bag(src, out, *, mount_x_m=0.0, keep_odom=False):
             odom = store.deserialize_cdr(bytes(data), 'nav_msgs/msg/Odometry')
             p, q = odom.pose.pose.position, odom.pose.pose.orientation
             yaw = 2.0 * math.atan2(q.z, q.w)
-            msg = _tf(_stamped('odom', 'base_footprint', p.x, p.y, yaw, log_ns))
+            msg = _tf(_stamped(odom_frame, 'base_footprint', p.x, p.y, yaw, log_ns))
             writer.write('/tf', log_ns, bytes(store.serialize_cdr(msg, TF_MESSAGE)))
         else:
             writer.write(topic, log_ns, bytes(data))
@@ -111,6 +111,12 @@ def test_a_bag_without_odometry_moves_the_robot_by_its_tf():
     none = replay(d / 'tf_bag', odom_topic=None, out=d / 'c')
     assert none.odom_topic is None
     assert not np.allclose(_commands(d / 'c'), _commands(d / 'a'))
+    # a /tf without the odom frame moves nothing, and the summary says why
+    other = replay(_as_tf_bag(src, d / 'map_bag', odom_frame='map'), out=None)
+    assert other.odom_topic is None and other.scans_without_odom == 0
+    assert other.laser_mount.startswith('laser at (0.000, 0.000) m')
+    assert '; no odom -> base_link or base_footprint chain on /tf (frames: base_footprint, ' \
+        'base_link, laser, map)' in other.laser_mount
 
 
 def test_the_scanners_mount_on_tf_static_reaches_the_planner_under_the_users_parameters():

@@ -100,7 +100,7 @@ class ReplaySummary:
     wall_s: float = 0.0
     speed_x_real_time: float = 0.0
     rejections: list = field(default_factory=list)    # the first reasons, for the log
-    laser_mount: str = ''           # where the scanner's mount came from (/tf_static), or why not
+    laser_mount: str = ''           # where the scanner's mount came from, or why not (and /tf's)
 
     def to_dict(self) -> dict:
         """Return the summary as a JSON-ready dict (non-finite numbers as null)."""
@@ -260,8 +260,9 @@ class _TfSource:
                 self.mount, self.note = laser_mount(self.tree, self.base_frame or BASE_FRAMES[0],
                                                     laser)
         if self.topic and self.base_frame is None:
-            self.note += (f'; no {odom_frame} -> {" or ".join(BASE_FRAMES)} chain on '
-                          f'{self.topic} (frames: {", ".join(self.tree.frames) or "none"})')
+            self.note = '; '.join(filter(None, (
+                self.note, f'no {odom_frame} -> {" or ".join(BASE_FRAMES)} chain on '
+                           f'{self.topic} (frames: {", ".join(self.tree.frames) or "none"})')))
 
     def pose(self, msg) -> Pose2D | None | object:
         """Take a /tf message; the base frame's pose in odom if it moved it, else _NO_POSE."""

@@ -313,4 +313,3 @@ def parse_assignments(items: list[str]) -> dict:
             except ValueError:
                 raise ValueError(f'-p {item}: {name} must be a number') from None
     return out
-
