@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scenes import bend, cast, drive, opf_from_points, polyline
 
-from nav_subgoal.bench.suite import case_laser, case_params
+from nav_subgoal.bench.suite import case_laser, case_params, mounted_params, variant_params
 from nav_subgoal.bench.worlds import FAMILIES, generate_case
 from nav_subgoal.planner.episode import (FollowingEpisode, FULL_TURN_RAD, MAX_PATH_PLACES,
                                          ProgressWatch, RunPath, VisitedPlaces)
@@ -541,6 +541,25 @@ def run_case(family, index, strategy):
     params = case_params(case, fam).with_changes(strategy=strategy)
     return run_closed_loop(case.world, params, case_laser(case, fam), max_time_s=fam.max_time_s,
                            seed=case.noise_seed, control_period_s=fam.control_period_s)
+
+
+@pytest.mark.parametrize('strategy,seed', [('right', 104), ('closer', 100)])
+def test_rule_4c_a_lap_round_the_goal_is_no_verdict_without_a_wall_of_returns(strategy, seed):
+    # The noisy spiral (bench stress_noisy 5) with other noise seeds: the follower passed the
+    # mouth of the way in, went once round the goal outside the inner turns, and the lap test
+    # called the reachable goal unreachable (7 of 30 runs over seeds 100-109; these two at
+    # 190 s and 241 s). The returns seen do not wall the goal off, so the lap is no proof:
+    # following goes the other way, and the robot gets in.
+    fam = FAMILIES['stress_noisy']
+    case = generate_case('stress_noisy', 5)
+    laser = case_laser(case, fam)
+    params = mounted_params(variant_params(case_params(case, fam), f'nav_subgoal-{strategy}',
+                                           laser), laser)
+    nav = RecordingNavigator(params)
+    result = run_closed_loop(case.world, params, laser, max_time_s=fam.max_time_s, seed=seed,
+                             control_period_s=fam.control_period_s, planner=nav)
+    assert result.outcome == 'reached' and result.contacts == 0, result.summary_line()
+    assert any('do not wall the goal off' in reason for reason in nav.reasons)
 
 
 def test_a_2_2_r_corridor_is_entered_by_an_exit_midway_across_its_mouth():

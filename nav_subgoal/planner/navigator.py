@@ -15,8 +15,10 @@ Readings (../shared/paper-notes.md) and our rules (README, "Readings"):
   side is closed; the following direction is reversed at most ``max_reversals`` times a run.
 - Unreachable only when proven: a blocking set that is closed even with every u_i = 0 (a set
   closed only by the uncertainty of far returns is approached and looked at again), the goal
-  inside an obstacle's expanded circle, or a lap of the followed boundary (a full turn around
-  the goal back to where following began, never closer than d_min).
+  inside an obstacle's expanded circle, or the returns seen from the places followed from
+  walling the goal off. A lap of the followed boundary (a full turn around the goal back to
+  where following began, never closer than d_min) is no proof by itself: following goes the
+  other way, or on (rule 4 (c), :meth:`_unproven_lap`).
 - A stall (neither d(C, G) nor the position changing for ``stall_timeout_s``, staying within
   ``CONFINED_RADII`` r of one place that long without getting closer, or more than a full
   turn in place) makes the robot follow the other way, or re-plan from the last OPAS.
@@ -376,9 +378,7 @@ class Navigator:
                 self._start_following(c, d, self._side, self._plan.subgoal_xy
                                       if self._plan is not None else self._goal, pose.yaw_rad)
             elif self._episode.lap_complete(c, self._lap_return_m):
-                return self._finish(Mode.UNREACHABLE, 'boundary following went round the '
-                                    'goal without getting closer than d_min: '
-                                    + self._episode.evidence(), opf, obf, d)
+                self._unproven_lap(c, d, pose.yaw_rad)                  # rule 4 (c)
             else:
                 self._leave_island(c, d, pose.yaw_rad)                   # rule 12
         if not over_memory and p.memory_on_repeat:                      # rule 13
@@ -695,6 +695,26 @@ class Navigator:
         self._say(f'{why}: following the other way ({self._reversals} of '
                   f'{self._params.max_reversals} reversals)')
         return True
+
+    def _unproven_lap(self, c: np.ndarray, d: float, yaw_rad: float) -> None:
+        """Rule 4 (c): a lap round the goal is no verdict without the returns seen to prove it.
+
+        A lap of the followed boundary round the goal, never closer than d_min, proves the goal
+        unreachable only where the follower traced that boundary. The memoryless follower
+        goes from exit to exit, and under range noise it can pass the mouth of the way in
+        (bench `stress_noisy` 5, a spiral, with `right`: after a reversal it went once round
+        the goal outside the spiral's inner turns, and called it unreachable at 219 s). The
+        proof is the returns seen from the places followed from (rule 4 (a'), tried at every
+        place kept); a lap without it follows the other way from here, d_min kept, while the
+        run's reversals last, else following goes on with the lap test begun anew.
+        """
+        why = ('boundary following went round the goal without getting closer than d_min ('
+               + self._episode.evidence() + '), but the returns seen do not wall the goal off')
+        subgoal = self._plan.subgoal_xy if self._plan is not None else self._goal
+        if not self._reverse(c, d, subgoal, yaw_rad, why):
+            self._start_following(c, d, self._side, subgoal, yaw_rad, d_min=self._d_min)
+            self._say(f'{why}: following on')
+        self._replan_needed = True
 
     def _leave_island(self, c: np.ndarray, d: float, yaw_rad: float) -> bool:
         """Rule 12: end an episode whose path went once round the followed boundary, not G.
