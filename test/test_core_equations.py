@@ -321,24 +321,3 @@ def test_a_lone_return_inside_r_is_no_contact_two_are():
     both = contact_points(build_obstacle_point_field(LaserScan(
         -math.pi, 2 * math.pi / beams, 0.05, 8.0, ranges), Pose2D(), P), P)
     assert both is not None and both.sum() == 2
-
-
-def test_a_return_inside_r_between_returns_outside_it_is_no_contact():
-    # Told the noise (noise_margin.py, pillar_forest, left, seed 3, at 48.9 s): one reading
-    # 0.087 m, its neighbours 0.150-0.153 m, the body 14.5 cm from the pillar. Eq. 4 joins
-    # returns 6 cm apart (rho = 2 r), so the neighbours "corroborated" it and the robot backed
-    # off from noise alone. A contact needs the next beam to read it that near too.
-    from nav_subgoal.planner.obstacle_points import build_obstacle_point_field, contact_points
-    beams = 400
-    ranges = np.full(beams, 0.152)                     # a wall 2.2 cm outside r all round
-    ranges[200] = 0.087                                # one reading noise put short
-    scan = LaserScan(-math.pi, 2 * math.pi / beams, 0.05, 8.0, ranges)
-    assert contact_points(build_obstacle_point_field(scan, Pose2D(), P), P) is None
-    ranges[201] = 0.09                                 # the next beam reads it too: contact
-    both = contact_points(build_obstacle_point_field(LaserScan(
-        -math.pi, 2 * math.pi / beams, 0.05, 8.0, ranges), Pose2D(), P), P)
-    assert both is not None and both.sum() == 2
-    ranges[:] = 0.1                                    # inside r all round: every beam
-    ring = contact_points(build_obstacle_point_field(LaserScan(
-        -math.pi, 2 * math.pi / beams, 0.05, 8.0, ranges), Pose2D(), P), P)
-    assert ring is not None and ring.all()

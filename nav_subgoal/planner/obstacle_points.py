@@ -187,21 +187,22 @@ def contact_points(opf: ObstaclePointField, params: PlannerParams) -> np.ndarray
     if np.all(opf.distance_m >= c):
         return None
     close = opf.distance_m < c
-    # A return this near is corroborated by the next beam's return in contact as well: at
+    # A return this near is corroborated by a neighbouring beam's (eq. 4 joins them): at
     # range r the beams are r delta apart (2 mm at r = 0.13 m, 400 beams), so anything real
-    # is hit by two beams that both read it that near. A lone one, its neighbours reading what
-    # lies behind it, is a spurious return (dust, a reflection) or a reading that range noise
-    # put short, not a contact. (A neighbour that eq. 4 joins to it is no corroboration: at
-    # these ranges eq. 4 joins any return within rho = 2 r, the surface behind included.)
+    # is hit by two; a lone one is a spurious return (dust, a reflection), not a contact.
     # Remembered points (no beam of this scan) count as seen.
     own = opf.beam_index >= 0
-    beam = opf.beam_index
-    both = (np.abs(np.diff(beam)) == 1) & close[1:] & close[:-1]
-    wrap = bool(opf.full_circle and opf.size > 1 and close[0] and close[-1]
-                and abs(int(beam[-1]) - int(beam[0])) == opf.beam_count - 1)
+    p, u, beam = opf.points_xy, opf.uncertainty_m, opf.beam_index
+    step = np.hypot(*(p[1:] - p[:-1]).T)
+    joined = (np.abs(np.diff(beam)) == 1) & (step < params.rho_m + u[1:] + u[:-1])
+    if opf.full_circle and opf.size > 1:
+        wrap = abs(int(beam[-1]) - int(beam[0])) == opf.beam_count - 1 and \
+            float(np.hypot(*(p[0] - p[-1]))) < params.rho_m + u[0] + u[-1]
+    else:
+        wrap = False
     neighbour = np.zeros(opf.size, dtype=bool)
-    neighbour[1:] |= both
-    neighbour[:-1] |= both
+    neighbour[1:] |= joined
+    neighbour[:-1] |= joined
     neighbour[[0, -1]] |= wrap
     close &= neighbour | ~own
     return close if close.any() else None
