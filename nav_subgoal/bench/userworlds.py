@@ -40,6 +40,17 @@ USER_FAMILY = Family('worlds', 'worlds from --worlds DIR (their robot and laser 
                      goal_tolerance_m=PlannerParams.goal_tolerance_m, full=0, quick=0)
 
 
+def pair_grid(world: World, fam: Family) -> FineGrid:
+    """Return the labelling grid that start/goal pairs are drawn and labelled on.
+
+    At the family's labelling resolution, its clearance capped two cells above what a drawn
+    start needs (START_CLEARANCE_FACTOR (r + margin)), which also covers the ground truth's.
+    """
+    res = fam.label_resolution_m
+    need = START_CLEARANCE_FACTOR * (fam.effective_radius_m + fam.margin_m)
+    return FineGrid(world, res, need + 2.0 * res)
+
+
 def draw_start_goal(world: World, fam: Family, rng: np.random.Generator,
                     grid: FineGrid | None = None) -> tuple[Pose2D, np.ndarray, GroundTruth] | None:
     """Return a reachable start pose, goal and ground truth drawn on a world, or None.
@@ -52,7 +63,7 @@ def draw_start_goal(world: World, fam: Family, rng: np.random.Generator,
     """
     need = START_CLEARANCE_FACTOR * (fam.effective_radius_m + fam.margin_m)
     res = fam.label_resolution_m
-    grid = grid if grid is not None else FineGrid(world, res, need + 2.0 * res)
+    grid = grid if grid is not None else pair_grid(world, fam)
     cells = np.argwhere(grid.clearance >= need)
     centres = grid.centres(cells)
     if world.grid is not None and world.grid.unknown is not None and centres.size:
@@ -130,9 +141,7 @@ def load_user_cases(directory: Path, *, pairs: int = PAIRS_PER_MAP, seed: int = 
                 skipped.append(f'{path.name}: no goal key (and --pairs 0)')
                 continue
             rng = np.random.default_rng((seed, zlib.crc32(path.name.encode('utf-8'))))
-            grid = FineGrid(world, fam.label_resolution_m,
-                            START_CLEARANCE_FACTOR * (fam.effective_radius_m + fam.margin_m)
-                            + 2.0 * fam.label_resolution_m)
+            grid = pair_grid(world, fam)
             for k in range(pairs):
                 drawn = draw_start_goal(world, fam, rng, grid)
                 if drawn is None:

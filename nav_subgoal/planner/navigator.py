@@ -704,10 +704,10 @@ class Navigator:
         goes from exit to exit, and under range noise it can pass the mouth of the way in
         (bench `stress_noisy` 5, a spiral, over noise seeds 100-109: 7 of 30 runs went once
         round the goal outside its inner turns and called it unreachable, `right` seed 104 at
-        190 s; benchmarks/lap_seeds.py). The
-        proof is the returns seen from the places followed from (rule 4 (a'), tried at every
-        place kept); a lap without it follows the other way from here, d_min kept, while the
-        run's reversals last, else following goes on with the lap test begun anew.
+        190 s; benchmarks/lap_seeds.py). The proof is the returns seen from the places followed
+        from (rule 4 (a'), tried at every place kept); a lap without it follows the other way
+        from here, d_min kept, while the run's reversals last, else following goes on with the
+        lap test begun anew.
         """
         why = ('boundary following went round the goal without getting closer than d_min ('
                + self._episode.evidence() + '), but the returns seen do not wall the goal off')
