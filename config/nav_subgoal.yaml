@@ -36,6 +36,7 @@ planner_node:
     memory_max_points: 200000     # an integer
     memory_corner_step_rad: 0.35
     memory_edge_max_m: 8.0
+    memory_unseen_cost: 0.02  # rule 17: extra cost per metre of an edge through unseen space
     memory_search_steps: 400  # search steps per scan, an integer (0: the whole search at once)
     # Laser mount: pose of the scan's frame in base_link.
     laser_x_m: 0.0

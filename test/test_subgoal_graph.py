@@ -260,12 +260,21 @@ def random_world(seed):
     return memory, graph, opf, free[0], free[1], rng
 
 
+def chain_cost(memory, c, waypoints, params):
+    """Return a chain's cost: each edge's length plus rule 17's cost of its unseen length."""
+    pts = np.vstack((c, waypoints))
+    k = params.memory_unseen_cost
+    return sum(math.hypot(*(b - a)) + k * memory.seen_space.unseen_length_m(a, b)
+               for a, b in zip(pts[:-1], pts[1:]))
+
+
 def reference_length(memory, graph, c, g, params, opf):
     """Plain Dijkstra over every edge, each lane tested against every point (Sec. 3).
 
     Node-to-node edges up to memory_edge_max_m first, then of any length (as plan()); lanes
     from C also against C's scan; u_i of eq. 2 seen from C; nodes within the subgoal
-    tolerance of C left out.
+    tolerance of C left out. An edge costs its length plus memory_unseen_cost times its
+    length through unseen space (rule 17); the cheapest chain's cost is returned.
     """
     r = params.effective_radius_m
     field = memory.field(c, params)
@@ -309,6 +318,10 @@ def reference_length(memory, graph, c, g, params, opf):
             allowed = ~done & safe_from(n)
             if n != start:
                 allowed[:m] &= d[:m] <= limit
+            if params.memory_unseen_cost > 0.0:
+                for k in np.flatnonzero(allowed):
+                    d[k] += params.memory_unseen_cost * memory.seen_space.unseen_length_m(
+                        pts[n], pts[k])
             dist = np.where(allowed, np.minimum(dist, dist[n] + d), dist)
     return math.inf
 
@@ -322,23 +335,28 @@ def cluttered_world(seed):
     return memory, graph, opf, free[0]
 
 
+@pytest.mark.parametrize('unseen_cost', [0.0, 0.25])
 @pytest.mark.parametrize('seed', [6, 7, 8])
-def test_the_chain_is_the_shortest_of_a_brute_force_search(seed):
+def test_the_chain_is_the_cheapest_of_a_brute_force_search(seed, unseen_cost):
     """plan() against Dijkstra with every lane tested against every point, three goals.
 
-    Edges of at most 2 m first, so that both passes of plan() are used.
+    Edges of at most 2 m first, so that both passes of plan() are used. Without rule 17's
+    cost the cheapest chain is the shortest; with it, A*'s heuristic (unseen_radius_m) must
+    stay a lower bound, or the search ends on a dearer chain.
     """
-    params = P.with_changes(memory_edge_max_m=2.0)
+    params = P.with_changes(memory_edge_max_m=2.0, memory_unseen_cost=unseen_cost)
     memory, graph, opf, start = cluttered_world(seed)
     checked = 0
-    for g in (-start, start * [1.0, -1.0], start * [-1.0, 1.0]):
+    # the last goal lies beyond range_max of every pose: unseen space all round it
+    for g in (-start, start * [1.0, -1.0], start * [-1.0, 1.0], np.array([14.0, 0.5])):
         if not np.all(np.hypot(*(memory.points_xy - g).T) > R + 0.1):
             continue
         plan = graph.plan(start, g, params, opf)
         expected = reference_length(memory, graph, start, g, params, opf)
         assert plan.found == math.isfinite(expected)
         if plan.found:
-            assert plan.length_m == pytest.approx(expected, abs=1e-9)
+            assert chain_cost(memory, start, plan.waypoints_xy, params) == \
+                pytest.approx(expected, abs=1e-9)
             checked += len(plan.waypoints_xy) > 1
         again = graph.plan(start, g, params, opf)   # with the witnesses kept from the first
         assert again.found == plan.found and again.length_m == plan.length_m
@@ -480,7 +498,8 @@ def test_cached_safe_lanes_never_outlive_the_points_that_spoil_them(seed):
             expected = reference_length(memory, graph, start, goal, params, opf)
             assert plan.found == math.isfinite(expected)
             if plan.found:
-                assert plan.length_m == pytest.approx(expected, abs=1e-9)
+                assert chain_cost(memory, start, plan.waypoints_xy, params) == \
+                    pytest.approx(expected, abs=1e-9)
                 compared += 1
     assert compared >= 4
 
@@ -681,3 +700,34 @@ def test_dropped_nodes_leave_the_arrays_between_searches_and_no_chain_changes(mo
     for a, b in zip(compacted[:2], kept[:2]):
         assert a.found and b.found
         np.testing.assert_array_equal(a.waypoints_xy, b.waypoints_xy)
+
+
+def test_rule_17_of_two_chains_of_nearly_one_length_the_one_through_seen_space_wins():
+    """A wall between C and G, 5 cm longer above than below; the space above was seen.
+
+    Without rule 17's cost the chain goes below, the shorter way by 5.5 cm, through the
+    wall's shadow that no beam crossed (bench rooms 7 went so through a thick wall's unseen
+    inside); with it, above, where a scan with a 200 deg field of view looked.
+    """
+    wall = polyline((2.0, -1.0), (2.0, 1.05))
+    start, goal = np.array([0.0, 0.0]), np.array([4.0, 0.0])
+    memory = ObstacleMemory(P)
+    graph = SubgoalGraph(memory, P)
+    for pose, fov in ((Pose2D(3.0, 0.7, math.radians(56.0)), math.radians(200.0)),
+                      (Pose2D(*start), 2 * math.pi)):
+        scan = cast(pose, wall, beams=720, fov_rad=fov)
+        opf = build_obstacle_point_field(scan, pose, P)
+        graph.add_scan(opf, build_boundary_field(opf, P), P, memory.update(scan, opf, P))
+    crossings = {}
+    for cost in (0.0, 0.25):
+        plan = graph.plan(start, goal, P.with_changes(memory_unseen_cost=cost), opf)
+        assert plan.found
+        assert_chain_safe(memory, start, plan, opf)
+        pts = np.vstack((start, plan.waypoints_xy))
+        crossings[cost] = [a + (b - a) * ((2.0 - a[0]) / (b[0] - a[0]))
+                           for a, b in zip(pts[:-1], pts[1:]) if a[0] < 2.0 <= b[0]][0][1]
+    assert crossings[0.0] < -1.0 and crossings[0.25] > 1.05
+    below = np.array([[2.0, -1.2], [3.0, -0.6]])
+    above = np.array([[2.0, 1.25], [3.0, 0.6]])
+    seen = memory.seen_space
+    assert seen.unseen_length_m(*below) > seen.unseen_length_m(*above) + 0.25

@@ -31,6 +31,9 @@ returns of every scan as an obstacle point field of its own, so that the subgoal
   the only O(N) step); the radius bound is applied every ``RADIUS_TRIM_EVERY`` updates.
 - **Bound.** Points farther than ``memory_radius_m`` from C are forgotten, and when there are
   more than ``memory_max_points`` the farthest go.
+- **Seen space** (rule 17, seen_space.py): the cells the beams crossed, marked from each new
+  view of the sensor and forgotten beyond ``memory_radius_m`` with the points; the chain
+  search charges an edge for its length outside them.
 """
 from __future__ import annotations
 
@@ -43,6 +46,7 @@ import numpy as np
 from nav_subgoal.planner.obstacle_points import (ObstaclePointField, scan_returns, uncertainty,
                                                  uncertainty_from_term)
 from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.seen_space import SEEN_CELL_FACTOR, SeenSpace
 from nav_subgoal.planner.types import LaserScan, Pose2D
 
 COARSE_BITS = 5                   # a coarse cell is 2^5 x 2^5 thinning cells (0.52 m at s = r/8)
@@ -180,6 +184,7 @@ class ObstacleMemory:
         self._noise = np.zeros(0)
         self._angular_max: float | None = None
         self._updates = 0
+        self._seen = SeenSpace(SEEN_CELL_FACTOR * params.effective_radius_m)
         # per coarse cell, the last update that inserted / removed points there (sorted keys)
         self._stamps = {kind: (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
                         for kind in ('inserted', 'removed')}
@@ -234,6 +239,11 @@ class ObstacleMemory:
         return _read_only(self._keys)
 
     @property
+    def seen_space(self) -> SeenSpace:
+        """Return the cells the beams have crossed (rule 17's seen space)."""
+        return self._seen
+
+    @property
     def update_index(self) -> int:
         """Return the number of updates so far (the stamp of the latest change)."""
         return self._updates
@@ -247,6 +257,7 @@ class ObstacleMemory:
         frozen = copy.copy(self)
         frozen._angular = self._angular.copy()
         frozen._stamps = dict(self._stamps)
+        frozen._seen = self._seen.snapshot()
         return frozen
 
     def clear(self) -> None:
@@ -259,6 +270,7 @@ class ObstacleMemory:
         self._angular_max = None
         self._updates += 1
         self._stamp('removed', changed)
+        self._seen.clear()
 
     # ----------------------------------------------------------------- queries
     def coarse_cells_of(self, points_xy: np.ndarray) -> np.ndarray:
@@ -447,9 +459,12 @@ class ObstacleMemory:
         self._updates += 1
         self._angular_max = None
         removed = [np.zeros(0, dtype=np.int64)]
-        cleared = self._clear_seen_through(ranges, scan, opf, params, removed)
+        ret = scan_returns(ranges, scan)
+        free = _free_ranges(ret, scan)
+        cleared = self._clear_seen_through(ret, free, scan, opf, params, removed)
         inserted, sharpened, new_keys, sharper_keys = self._insert(opf, params)
         forgotten = self._bound(opf.center_xy, params, removed)
+        self._see(ret, free, opf, params)
         removed_keys = np.unique(np.concatenate(removed))
         # a sharper term shrinks a circle: like a removal it can only free lanes
         self._stamp('removed', np.unique(coarse_of(np.concatenate((removed_keys,
@@ -459,17 +474,23 @@ class ObstacleMemory:
         return MemoryUpdate(inserted, sharpened, cleared, forgotten, removed_keys,
                             np.setdiff1d(new_keys, removed_keys), changed, self._updates)
 
-    def _clear_seen_through(self, ranges, scan, opf, params, removed) -> int:
+    def _see(self, ret, free: np.ndarray, opf: ObstaclePointField,
+             params: PlannerParams) -> None:
+        """Mark the cells this scan's beams crossed (rule 17), from a new view only."""
+        sensor = opf.sensor_pose
+        s_xy = np.array([sensor.x_m, sensor.y_m])
+        if self._updates % RADIUS_TRIM_EVERY == 0:
+            self._seen.trim(opf.center_xy, params.memory_radius_m)
+        if not self._seen.is_new_view(s_xy, sensor.yaw_rad):
+            return
+        self._seen.update(s_xy, sensor.yaw_rad, sensor.yaw_rad + ret.angle_min_rad,
+                          ret.delta_rad, free)
+
+    def _clear_seen_through(self, ret, free: np.ndarray, scan, opf, params, removed) -> int:
         """Ray clearing: remove the points both neighbouring beams passed beyond (see above)."""
         if self._keys.size == 0 or opf.beam_count < 2:
             return 0
-        ret = scan_returns(ranges, scan)
         n, delta = ret.beam.size, ret.delta_rad
-        # How far each counter-clockwise beam saw free space (REP 117).
-        free = np.zeros(n)
-        free[ret.valid] = ret.ranges[ret.valid]
-        no_return = np.isposinf(ret.ranges) | (ret.ranges >= scan.range_max_m)
-        free[no_return] = scan.range_max_m
         reach = min(float(free.max()), params.memory_radius_m + self._coarse_m)
         if reach <= scan.range_min_m:
             return 0
@@ -572,6 +593,15 @@ class ObstacleMemory:
             vals[np.searchsorted(keys, old_keys)] = old_vals
         vals[np.searchsorted(keys, coarse)] = self._updates
         self._stamps[kind] = (keys, vals)
+
+
+def _free_ranges(ret, scan: LaserScan) -> np.ndarray:
+    """Return how far each counter-clockwise beam saw free space (REP 117; 0 if invalid)."""
+    free = np.zeros(ret.beam.size)
+    free[ret.valid] = ret.ranges[ret.valid]
+    no_return = np.isposinf(ret.ranges) | (ret.ranges >= scan.range_max_m)
+    free[no_return] = scan.range_max_m
+    return free
 
 
 def _read_only(array: np.ndarray) -> np.ndarray:

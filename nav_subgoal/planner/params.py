@@ -91,6 +91,10 @@ class PlannerParams:
     # around corners and round obstacles).
     memory_corner_step_rad: float = 0.35
     memory_edge_max_m: float = 8.0         # longest node-to-node edge tried first by the search
+    # Rule 17: an edge of the chain search costs its length plus this factor times its length
+    # through space no beam has crossed (planner/seen_space.py); 0: unknown space costs as
+    # seen free space does.
+    memory_unseen_cost: float = 0.02
     # At most this many search steps per cycle (0: the whole search at once); a longer search
     # goes on over the next cycles, and the robot holds still if its chain is not safe meanwhile.
     memory_search_steps: int = 400
@@ -179,7 +183,8 @@ class PlannerParams:
             if getattr(self, name) <= 0.0:
                 raise ParameterError(name, f'must be > 0, got {getattr(self, name)!r}')
         for name in ('safety_clearance_m', 'range_noise_sigma_m', 'range_average_s',
-                     'scan_memory_s', 'side_hysteresis_m', 'max_reversals'):
+                     'scan_memory_s', 'side_hysteresis_m', 'max_reversals',
+                     'memory_unseen_cost'):
             if getattr(self, name) < 0.0:
                 raise ParameterError(name, f'must be >= 0, got {getattr(self, name)!r}')
         if int(self.max_reversals) != self.max_reversals:

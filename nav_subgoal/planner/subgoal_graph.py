@@ -54,7 +54,10 @@ point of the very test it stands for, with its r + u_i from the current C, so th
 those of the full test: only the number of full tests changes.
 
 Search is lazy A* (edges are checked when a node is taken off the open list, which is where
-A* needs them): the shortest safe chain C -> S_1 -> ... -> G with Euclidean costs. Node-to-node
+A* needs them): the cheapest safe chain C -> S_1 -> ... -> G, an edge costing its length plus
+``memory_unseen_cost`` times its length through space no beam has crossed (rule 17,
+seen_space.py; 0: the shortest chain). The heuristic is |n G| plus that factor times the part
+of it inside the unseen disc round G, which every way to G crosses: a lower bound. Node-to-node
 edges are first tried up to ``memory_edge_max_m``; only if that finds no chain are all pairs
 tried, so a verdict never rests on the length limit. When no chain exists, the same search
 with every u_i = 0 (pure r) tells whether only the uncertainty closes the way (issue 10: such
@@ -571,7 +574,7 @@ class SubgoalGraph:
         search = _Witnesses(lanes, px, py, self._anchor[ids], ids.size)
         yield
         for limit in (params.memory_edge_max_m, math.inf):
-            chain, n = yield from self._astar(ids, xy, search, limit)
+            chain, n = yield from self._astar(ids, xy, search, limit, params.memory_unseen_cost)
             expansions += n
             if chain is not None or params.memory_edge_max_m == math.inf:
                 break
@@ -580,7 +583,8 @@ class SubgoalGraph:
             return ChainPlan(True, chain, length, goal_inside, start_inside,
                              expansions=expansions, edge_checks=self.edge_checks - checks0,
                              center_xy=c)
-        relaxed, n = yield from self._astar(ids, xy, search.relaxed(flat), math.inf)
+        relaxed, n = yield from self._astar(ids, xy, search.relaxed(flat), math.inf,
+                                            params.memory_unseen_cost)
         expansions += n
         yield
         gap = self._gap(c, relaxed, params, opf, memory) if relaxed is not None else None
@@ -589,14 +593,19 @@ class SubgoalGraph:
                          relaxed_waypoints_xy=relaxed, gap=gap, expansions=expansions,
                          edge_checks=self.edge_checks - checks0, center_xy=c)
 
-    def _astar(self, ids: np.ndarray, xy: np.ndarray, search: _Witnesses, edge_max: float):
+    def _astar(self, ids: np.ndarray, xy: np.ndarray, search: _Witnesses, edge_max: float,
+               unseen_cost: float = 0.0):
         """Lazy A* (a generator: it yields once per step and returns (chain, expansions)).
 
-        An edge is checked when its far node is taken off the open list.
+        An edge is checked when its far node is taken off the open list, and so is its cost:
+        its length plus ``unseen_cost`` times its length through space no beam has crossed
+        (rule 17, the memory's seen space). The open list holds each node at the cost through
+        its best tentative parent among the closed nodes, the Euclidean length for an edge not
+        yet checked (a lower bound, so the search stays exact).
 
-        Each open node holds its best tentative parent among the closed nodes; when that edge
-        turns out unsafe, the next best closed parent is found (vectorised) and the node goes
-        back on the list, so the result is the shortest chain of safe edges. The points that
+        When a node's edge turns out unsafe, or dearer than its length, the next best closed
+        parent is found (vectorised, each parent at the cost known so far) and the node goes
+        back on the list, so the result is the cheapest chain of safe edges. The points that
         block a node's edges (its witnesses, and every node's anchor point) are tried on its
         other candidate parents at once, before any of them gets the full lane test: a
         witness in a lane is a point of the lane test, so this never changes a verdict.
@@ -605,10 +614,18 @@ class SubgoalGraph:
         m = ids.size
         start, goal = m, m + 1
         px, py = search.px, search.py
+        seen = search.lanes.memory.seen_space
         h = np.hypot(px - xy[goal, 0], py - xy[goal, 1])
+        if unseen_cost > 0.0:          # any way to G crosses the unseen disc round it
+            h += unseen_cost * np.minimum(h, seen.unseen_radius_m(xy[goal]))
         closed = np.zeros(m + 2, dtype=bool)
         best = np.full(m + 2, np.inf)
         parent = np.full(m + 2, -1, dtype=np.int64)
+        charged = np.zeros(m + 2, dtype=bool)  # best[n] holds its edge's full cost
+        extra: dict[int, dict[int, float]] = {}  # per node, the unseen cost of edges checked
+        # per node, a lower bound of its cost through any closed parent but its own: an edge
+        # whose unseen cost keeps it below this needs no search for another parent
+        runner_up = np.full(m + 2, np.inf)
         best[start] = 0.0
         heap = [(float(h[start]), start)]
         cache_id = np.concatenate((self._serial[ids], [_START, _GOAL])).tolist()
@@ -619,41 +636,45 @@ class SubgoalGraph:
                 continue                       # closed already, or a stale entry
             yield                              # one step: this node's edge, or its expansion
             par = int(parent[n])
-            if par >= 0 and not self._edge_ok(par, n, cache_id, search, start):
-                bad = search.bad(n)
-                bad[par] = True
-                cl = np.flatnonzero(closed & ~bad)     # the next best closed parent of n
-                d = np.hypot(px[cl] - px[n], py[cl] - py[n])
-                if n != goal:
-                    ok = (d <= edge_max) | (cl == start)
-                    cl, d = cl[ok], d[ok]
-                best[n], parent[n] = np.inf, -1
-                if cl.size:
-                    blocked = search.prefilter(cl, n)
-                    if blocked.any():
-                        bad[cl[blocked]] = True
-                        cl, d = cl[~blocked], d[~blocked]
-                if cl.size:
-                    cost = best[cl] + d
-                    j = int(np.argmin(cost))
-                    best[n], parent[n] = cost[j], cl[j]
-                    heapq.heappush(heap, (float(cost[j] + h[n]), n))
-                continue
+            if par >= 0 and not charged[n]:
+                known = extra.setdefault(n, {})
+                if unseen_cost > 0.0 and par not in known:     # the edge's cost first
+                    known[par] = unseen_cost * seen.unseen_length_m(search.xy(par),
+                                                                     search.xy(n))
+                    best[n] += known[par]
+                    if best[n] > runner_up[n]:     # another parent may now be cheaper
+                        self._reparent(n, closed, best, parent, charged, runner_up, known,
+                                       search, edge_max, start, goal, h, heap,
+                                       unseen_cost, seen)
+                        continue
+                if not self._edge_ok(par, n, cache_id, search, start):
+                    search.bad(n)[par] = True
+                    self._reparent(n, closed, best, parent, charged, runner_up, known,
+                                   search, edge_max, start, goal, h, heap, unseen_cost, seen)
+                    continue
+                charged[n] = True
+                if heap and best[n] + h[n] > heap[0][0]:
+                    heapq.heappush(heap, (float(best[n] + h[n]), n))
+                    continue                   # no longer the cheapest open node
             closed[n] = True
             if n == goal:
                 break
             expansions += 1
             d = np.hypot(px - px[n], py - py[n])
             gk = best[n] + d
-            better = ~closed & (gk < best)
+            offered = ~closed
             if n != start:
-                better[:m] &= d[:m] <= edge_max
-            better[start] = False
+                offered[:m] &= d[:m] <= edge_max
+            offered[start] = False
+            better = offered & (gk < best)
+            # the parent that loses, or this one, is the other way for the runner-up
+            np.minimum(runner_up, np.where(better, best, gk), out=runner_up, where=offered)
             improved = np.flatnonzero(better)
             if improved.size:                  # edges a known witness blocks are not tried
                 improved = improved[~search.prefilter(improved, n)]
             best[improved] = gk[improved]
             parent[improved] = n
+            charged[improved] = False
             for k, fk in zip(improved.tolist(), (gk[improved] + h[improved]).tolist()):
                 heapq.heappush(heap, (fk, k))  # one push per improved node
         if not closed[goal]:
@@ -664,6 +685,59 @@ class SubgoalGraph:
             path.append(xy[n])
             n = int(parent[n])
         return np.array(path[::-1]), expansions
+
+    @staticmethod
+    def _reparent(n: int, closed: np.ndarray, best: np.ndarray, parent: np.ndarray,
+                  charged: np.ndarray, runner_up: np.ndarray, extra: dict[int, float],
+                  search: _Witnesses, edge_max: float, start: int, goal: int, h: np.ndarray,
+                  heap: list, unseen_cost: float, seen) -> None:
+        """Give node ``n`` its cheapest closed parent not known to be unsafe, and requeue it.
+
+        Each parent at best + length + the unseen cost of its edge (``extra``, per parent),
+        worked out for the cheapest until the cheapest has it: the node's cost is then exact
+        and only the lane test of its edge is left. The runner-up becomes the next cheapest.
+        """
+        px, py = search.px, search.py
+        bad = search.bad(n)
+        cl = np.flatnonzero(closed & ~bad)
+        d = np.hypot(px[cl] - px[n], py[cl] - py[n])
+        if n != goal:
+            ok = (d <= edge_max) | (cl == start)
+            cl, d = cl[ok], d[ok]
+        best[n], parent[n], charged[n], runner_up[n] = np.inf, -1, False, np.inf
+        cost = best[cl] + d
+        exact = np.zeros(cl.size, dtype=bool)
+        if extra:
+            known = np.fromiter(extra.keys(), dtype=np.int64, count=len(extra))
+            pos = np.searchsorted(cl, known)
+            hit = pos < cl.size
+            hit[hit] = cl[pos[hit]] == known[hit]
+            cost[pos[hit]] += np.fromiter(extra.values(), dtype=float, count=len(extra))[hit]
+            exact[pos[hit]] = True
+        # only parents cheaper than the best checked one can win: the witnesses go to those
+        bound = cost[exact].min() if exact.any() else np.inf
+        trial = np.flatnonzero(~exact & (cost < bound))
+        if trial.size:
+            blocked = search.prefilter(cl[trial], n)
+            if blocked.any():
+                bad[cl[trial[blocked]]] = True
+                cost[trial[blocked]] = np.inf
+        if cl.size == 0:
+            return
+        while True:
+            j = int(np.argmin(cost))
+            if exact[j] or unseen_cost <= 0.0 or not np.isfinite(cost[j]):
+                break
+            extra[int(cl[j])] = e = unseen_cost * seen.unseen_length_m(search.xy(int(cl[j])),
+                                                                       search.xy(n))
+            cost[j] += e
+            exact[j] = True
+        if not np.isfinite(cost[j]):
+            return
+        best[n], parent[n] = cost[j], cl[j]
+        if cost.size > 1:
+            runner_up[n] = np.partition(cost, 1)[1]
+        heapq.heappush(heap, (float(cost[j] + h[n]), n))
 
     def _edge_ok(self, par: int, n: int, cache_id: list, search: _Witnesses,
                  start: int) -> bool:

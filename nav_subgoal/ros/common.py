@@ -87,6 +87,9 @@ FIELD_DOCS: dict[str, tuple[str, tuple[float, float] | None]] = {
                                'boundary, rad.', (0.01, math.pi / 2)),
     'memory_edge_max_m': ('Subgoal graph: longest node-to-node edge tried first (all are tried '
                           'before a goal is called unreachable), m.', (0.1, 1.0e6)),
+    'memory_unseen_cost': ('Subgoal graph: an edge costs its length plus this factor times its '
+                           'length through space no beam has crossed (rule 17; 0: as seen).',
+                           (0.0, 100.0)),
     'memory_search_steps': ('Subgoal graph: at most this many search steps per scan (0: the '
                             'whole search at once); the robot holds still while a search '
                             'without a safe chain goes on.', (0, 1_000_000_000)),
