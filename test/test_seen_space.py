@@ -9,7 +9,8 @@ from scenes import cast, polyline
 from nav_subgoal.planner.obstacle_memory import ObstacleMemory
 from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
 from nav_subgoal.planner.params import PlannerParams
-from nav_subgoal.planner.seen_space import SEEN_CELL_FACTOR, SEEN_TURN_RAD, SeenSpace
+from nav_subgoal.planner.seen_space import (SEEN_CELL_FACTOR, SEEN_REACH_CELLS, SEEN_TURN_RAD,
+                                            SeenSpace)
 from nav_subgoal.planner.types import Pose2D
 
 P = PlannerParams()
@@ -133,3 +134,12 @@ def test_a_snapshot_keeps_the_cells_of_its_time():
     ring(seen, (5.0, 0.0), 1.0)
     assert seen.seen(np.array([[5.1, 0.1]]))[0] and not frozen.seen(np.array([[5.1, 0.1]]))[0]
     assert frozen.seen(np.array([[0.1, 0.1]]))[0]
+
+
+def test_cells_are_marked_up_to_the_reach_whatever_the_range():
+    seen = SeenSpace(0.2)
+    ring(seen, (0.1, 0.1), 80.0)                     # a long-range scanner: 80 m free all round
+    reach = SEEN_REACH_CELLS * 0.2
+    assert seen.size <= (2 * SEEN_REACH_CELLS + 1) ** 2
+    assert seen.seen(np.array([[0.1 + reach - 0.3, 0.1]]))[0]
+    assert not seen.seen(np.array([[0.1 + reach + 0.3, 0.1], [20.0, 0.1]])).any()

@@ -14,7 +14,10 @@ lower bound of the cost (:meth:`SeenSpace.unseen_radius_m`), so A* finds the che
 - **Update.** A cell is crossed when its centre lies, seen from the sensor, half a cell
   short of both beams round its bearing: of their returns, or of range_max for a beam with no
   return (REP 117); an invalid beam crosses nothing. The cells within reach are tested at
-  once (a raster of the scan's polygon, not a walk along each beam). The memory updates it
+  once (a raster of the scan's polygon, not a walk along each beam), up to
+  ``SEEN_REACH_CELLS`` cells from the sensor (64 r: 15 m at r = 0.23 m), so that a long-range
+  scanner's update costs as much as a short one's (at most 129 x 129 cells); the space beyond
+  counts as unseen until the robot comes nearer. The memory updates it
   only when the sensor has moved half a cell or turned ``SEEN_TURN_RAD`` since the last
   update, because a scan from the same place sees the same cells.
 - **Bound.** Cells farther from C than ``memory_radius_m`` are forgotten with the points.
@@ -28,6 +31,7 @@ import numpy as np
 
 SEEN_CELL_FACTOR = 1.0            # a seen-space cell is r square
 SEEN_TURN_RAD = math.radians(20.0)  # a turn this large is a new view (a scanner under 360 deg)
+SEEN_REACH_CELLS = 64             # cells are marked up to this many cells from the sensor
 _OFFSET = 1 << 30                 # shifts cell indices to non-negative (+-2^30 cells per axis)
 
 
@@ -90,8 +94,8 @@ class SeenSpace:
         n = free.size
         if n == 0 or not free.max() > 0.5 * self._cell:
             return 0
-        reach = float(free.max())
         c = self._cell
+        reach = min(float(free.max()), SEEN_REACH_CELLS * c)
         lo = np.floor((np.asarray(sensor_xy, dtype=float) - reach) / c).astype(np.int64)
         hi = np.floor((np.asarray(sensor_xy, dtype=float) + reach) / c).astype(np.int64)
         ix = np.arange(lo[0], hi[0] + 1)
@@ -108,7 +112,7 @@ class SeenSpace:
         j0 = np.minimum(j0, n - 1)
         j1 = (j0 + 1) % n
         wedge = np.minimum(free[j0], free[j1])
-        crossed = inside & (dist + 0.5 * c < wedge)
+        crossed = inside & (dist + 0.5 * c < wedge) & (dist <= reach)
         gx, gy = np.nonzero(crossed)
         keys = ((ix[gx] + _OFFSET) << 32) | (iy[gy] + _OFFSET)      # sorted: ix, then iy
         if self._keys.size:
