@@ -67,9 +67,8 @@ class SeenSpace:
     def keys_of(self, points_xy: np.ndarray) -> np.ndarray:
         """Return the key of the cell holding each point."""
         p = np.asarray(points_xy, dtype=float).reshape(-1, 2)
-        ix = np.floor(p[:, 0] / self._cell).astype(np.int64) + _OFFSET
-        iy = np.floor(p[:, 1] / self._cell).astype(np.int64) + _OFFSET
-        return (ix << 32) | iy
+        return _cell_keys(np.floor(p[:, 0] / self._cell).astype(np.int64),
+                          np.floor(p[:, 1] / self._cell).astype(np.int64))
 
     def is_new_view(self, sensor_xy: np.ndarray, sensor_yaw_rad: float) -> bool:
         """Return True if the sensor moved half a cell or turned SEEN_TURN_RAD since the last."""
@@ -114,7 +113,7 @@ class SeenSpace:
         wedge = np.minimum(free[j0], free[j1])
         crossed = inside & (dist + 0.5 * c < wedge) & (dist <= reach)
         gx, gy = np.nonzero(crossed)
-        keys = ((ix[gx] + _OFFSET) << 32) | (iy[gy] + _OFFSET)      # sorted: ix, then iy
+        keys = _cell_keys(ix[gx], iy[gy])                 # sorted: by ix, then by iy
         if self._keys.size:
             pos = np.minimum(np.searchsorted(self._keys, keys), self._keys.size - 1)
             keys = keys[self._keys[pos] != keys]
@@ -171,3 +170,8 @@ class SeenSpace:
         if far.any():
             self._keys = self._keys[~far]
         return int(far.sum())
+
+
+def _cell_keys(ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
+    """Return the key of each cell (ix, iy): ordered by ix, then by iy (see _centres)."""
+    return ((ix + _OFFSET) << 32) | (iy + _OFFSET)
