@@ -15,6 +15,7 @@ from test_ros_planner import (moving, planner_session, RELIABLE, send_goal, star
                                statuses, WALL)
 
 from nav_subgoal.planner.types import Pose2D
+from nav_subgoal.ros import conversions as conv
 import rosutil
 
 
@@ -327,9 +328,15 @@ def test_planner_killed_and_restarted_stops_then_the_new_one_reaches_a_goal_sent
                                          lambda: odom and _speed(odom[-1][1]) > 0.05, 20.0), \
                 planner.output()
             planner.kill()                          # no final zero command from it
-            t_kill = time.monotonic()
-            assert probe.spin_until(lambda: _speed(odom[-1][1]) == 0.0, 2.0)
-            t_stop = next(t for t, m in odom if t > t_kill and _speed(m) == 0.0)
+            # timed by the odometry's stamps (the laser node's system clock), not by when the
+            # probe gets them: a CI run under load delivered them more than 2 s late
+            t_kill = time.time()
+
+            def stopped_at() -> list[float]:
+                return [conv.stamp_to_s(m.header.stamp) for _t, m in odom
+                        if conv.stamp_to_s(m.header.stamp) > t_kill and _speed(m) == 0.0]
+            assert probe.spin_until(lambda: bool(stopped_at()), 10.0)
+            t_stop = min(stopped_at())
             assert t_stop - t_kill < 0.5 + 0.3, t_stop - t_kill       # cmd_vel_timeout_s
             planner = _planner(domain)
             assert _reach(probe, status, pub), (status(), planner.output())
@@ -349,7 +356,6 @@ def _rss_kb(pid: int) -> int:
 
 def test_scans_at_200_hz_for_a_minute_grow_neither_memory_nor_latency():
     from geometry_msgs.msg import TwistStamped
-    from nav_subgoal.ros import conversions as conv
     domain = rosutil.new_domain_id()
     laser = _laser(domain, 'scan_rate_hz:=200.0', 'odom_rate_hz:=200.0',
                    'use_stamped_cmd_vel:=true')
