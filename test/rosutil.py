@@ -242,6 +242,22 @@ class SensorFeeder:
         self.odom_timer = self.node.create_timer(1.0 / odom_hz, self._odom)
 
 
+def odom_speed(msg) -> float:
+    """Return |v| + |w| of a nav_msgs/Odometry: 0.0 when the robot stands still."""
+    return abs(msg.twist.twist.linear.x) + abs(msg.twist.twist.angular.z)
+
+
+def standstill_stamps(odom: list, after_s: float) -> list[float]:
+    """Return the stamps (s) of the collected odometry after ``after_s`` that say standstill.
+
+    Timed by the publisher's stamps (its system clock), not by when the probe got them: a CI
+    run under load delivered odometry more than 2 s late.
+    """
+    from nav_subgoal.ros import conversions as conv
+    stamps = [(conv.stamp_to_s(m.header.stamp), m) for _t, m in odom]
+    return [s for s, m in stamps if s > after_s and odom_speed(m) == 0.0]
+
+
 def goal_msg(x: float, y: float, frame: str = 'odom'):
     """Return a PoseStamped goal."""
     from geometry_msgs.msg import PoseStamped

@@ -17,6 +17,7 @@ from test_ros_planner import (moving, planner_session, RELIABLE, send_goal, star
 from nav_subgoal.planner.types import Pose2D
 from nav_subgoal.ros import conversions as conv
 import rosutil
+from rosutil import odom_speed
 
 
 @dataclass
@@ -266,10 +267,6 @@ def _planner(domain, *extra):
                                       rosutil.node_args(*planner_overrides(world), *extra))
 
 
-def _speed(msg) -> float:
-    return abs(msg.twist.twist.linear.x) + abs(msg.twist.twist.angular.z)
-
-
 def _reach(probe, status, pub, timeout_s=60.0):
     return rosutil.publish_until(probe, pub, rosutil.goal_msg(*GOAL_XY),
                                  lambda: status().get('outcome') == 'reached', timeout_s,
@@ -293,7 +290,8 @@ def test_laser_node_killed_and_restarted_mid_run_stops_then_resumes():
                                          lambda: moving(cmds[-1:]), 20.0), planner.output()
             # moving, and the probe has scans of its own (best effort: under load the first
             # ones can be lost) before the scanner dies
-            assert probe.spin_until(lambda: scans and odom and _speed(odom[-1][1]) > 0.05, 10.0)
+            assert probe.spin_until(lambda: scans and odom and odom_speed(odom[-1][1]) > 0.05,
+                                    10.0)
             laser.kill()                            # SIGKILL: the scanner (and the sim) die
             t_kill = time.monotonic()
             probe.spin_for(1.0)
@@ -325,18 +323,12 @@ def test_planner_killed_and_restarted_stops_then_the_new_one_reaches_a_goal_sent
             _received, status = statuses(probe)
             pub = _goal_pub(probe)
             assert rosutil.publish_until(probe, pub, rosutil.goal_msg(*GOAL_XY),
-                                         lambda: odom and _speed(odom[-1][1]) > 0.05, 20.0), \
+                                         lambda: odom and odom_speed(odom[-1][1]) > 0.05, 20.0), \
                 planner.output()
             planner.kill()                          # no final zero command from it
-            # timed by the odometry's stamps (the laser node's system clock), not by when the
-            # probe gets them: a CI run under load delivered them more than 2 s late
-            t_kill = time.time()
-
-            def stopped_at() -> list[float]:
-                return [conv.stamp_to_s(m.header.stamp) for _t, m in odom
-                        if conv.stamp_to_s(m.header.stamp) > t_kill and _speed(m) == 0.0]
-            assert probe.spin_until(lambda: bool(stopped_at()), 10.0)
-            t_stop = min(stopped_at())
+            t_kill = time.time()                    # the odometry's stamps are system time
+            assert probe.spin_until(lambda: rosutil.standstill_stamps(odom, t_kill), 10.0)
+            t_stop = min(rosutil.standstill_stamps(odom, t_kill))
             assert t_stop - t_kill < 0.5 + 0.3, t_stop - t_kill       # cmd_vel_timeout_s
             planner = _planner(domain)
             assert _reach(probe, status, pub), (status(), planner.output())

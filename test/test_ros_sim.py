@@ -139,15 +139,12 @@ def test_planner_killed_then_fake_laser_stops_the_robot():
     try:
         with rosutil.probe(domain) as probe:
             odom = probe.collect(Odometry, 'odom', 50)
-
-            def speed(msg):
-                return abs(msg.twist.twist.linear.x) + abs(msg.twist.twist.angular.z)
-            assert probe.spin_until(lambda: odom and speed(odom[-1][1]) > 0.05, 20.0), \
-                laser.output() + planner.output()
+            assert probe.spin_until(lambda: odom and rosutil.odom_speed(odom[-1][1]) > 0.05,
+                                    20.0), laser.output() + planner.output()
             planner.kill()                      # SIGKILL: no final zero from the planner
-            t_kill = time.monotonic()
-            assert probe.spin_until(lambda: speed(odom[-1][1]) == 0.0, 2.0)
-            t_stop = next(t for t, m in odom if t > t_kill and speed(m) == 0.0)
+            t_kill = time.time()                # the odometry's stamps are system time
+            assert probe.spin_until(lambda: rosutil.standstill_stamps(odom, t_kill), 10.0)
+            t_stop = min(rosutil.standstill_stamps(odom, t_kill))
             assert t_stop - t_kill < 0.5 + 0.3, t_stop - t_kill
             p0 = odom[-1][1].pose.pose.position
             probe.spin_for(0.5)
