@@ -413,7 +413,7 @@ def test_contact_recovery_when_started_or_pushed_into_a_corner_never_nears_a_wal
 
 def test_drives_while_turning_only_as_far_as_the_lanes_slack_allows():
     from nav_subgoal.planner.controller import (
-        MAX_DRIVING_TURN_RAD,
+        MAX_SLACK_TURN_RAD,
         SLACK_SHARE,
         TURN_GAIN,
         track_segment,
@@ -428,7 +428,7 @@ def test_drives_while_turning_only_as_far_as_the_lanes_slack_allows():
         slack = 0.05
         cmd = track_segment(pose, start, target, p, moving, 0.1, lateral_slack_m=slack)
         excursion = yaw / TURN_GAIN + yaw ** 2 / (2 * p.max_angular_speed_radps)
-        if yaw > MAX_DRIVING_TURN_RAD:
+        if yaw > MAX_SLACK_TURN_RAD:
             assert cmd.linear_mps == 0.0
         else:
             assert 0.0 < cmd.linear_mps <= SLACK_SHARE * slack / excursion + 1e-12
@@ -491,6 +491,87 @@ def test_rounds_the_corners_of_a_box_at_speed_where_the_arc_is_safe():
     speeds = np.hypot(*np.diff(run['path'], axis=0).T) / 0.1
     cruising = speeds[int(np.argmax(speeds >= 0.99 * p.max_linear_speed_mps)):-10]
     assert cruising.size > 50 and cruising.min() >= 0.5 * p.max_linear_speed_mps
+
+
+def test_rule_7_a_checked_turn_while_driving_reaches_max_driving_turn_rad():
+    # Beyond pi/3 the lane's slack allows no drive, but a checked path does up to
+    # max_driving_turn_rad (pi/2); above that, and whenever the check fails, the robot turns
+    # in place.
+    from nav_subgoal.planner.controller import MAX_SLACK_TURN_RAD, predict_path, track_segment
+    p = PlannerParams()
+    v_max = p.max_linear_speed_mps
+    moving = VelocityCommand(v_max, 0.0)
+    start, target = np.zeros(2), np.array([2.0, 0.0])
+    assert MAX_SLACK_TURN_RAD == pytest.approx(math.pi / 3)
+    assert p.max_driving_turn_rad == pytest.approx(math.pi / 2, abs=1e-3)
+
+    def turn(yaw, check, params=p):
+        return track_segment(Pose2D(0.0, 0.0, yaw), start, target, params, moving, 0.1,
+                             lateral_slack_m=1.0, path_is_safe=check)
+    for yaw in (1.1, 1.3, 1.55):
+        checked = []
+        cmd = turn(yaw, lambda path, margin: checked.append(path) or True)
+        assert cmd.linear_mps == pytest.approx(v_max) and cmd.angular_radps < 0.0
+        # what was checked is the path of the law that now drives: 3 s of it, which turn
+        # the robot round toward S
+        path = predict_path(Pose2D(0.0, 0.0, yaw), start, target, p, moving, 0.1, v_max)[0]
+        np.testing.assert_allclose(checked[0], path)
+        assert np.hypot(*(path[-1] - target)) < 1.2
+        assert turn(yaw, lambda path, margin: False).linear_mps == 0.0
+        assert turn(yaw, None).linear_mps == 0.0               # the slack alone: in place
+        # with the limit at pi/3 (the slack's), the robot turns in place there
+        old = p.with_changes(max_driving_turn_rad=math.pi / 3)
+        assert turn(yaw, lambda path, margin: True, old).linear_mps == 0.0
+    beyond = turn(1.7, lambda path, margin: True)
+    assert beyond.linear_mps == 0.0 and beyond.angular_radps < 0.0
+    wider = turn(1.7, lambda path, margin: True, p.with_changes(max_driving_turn_rad=2.0))
+    assert wider.linear_mps > 0.0
+    with pytest.raises(ParameterError, match='max_driving_turn_rad'):
+        p.with_changes(max_driving_turn_rad=math.pi)
+
+
+def test_rule_7_a_turn_while_driving_never_orbits_a_near_subgoal():
+    # A subgoal 0.25 m away at 83 degrees: at top speed the turning circle (0.27 m) would
+    # hold it, and the robot would circle it for ever. The speed is bounded so that the
+    # circle passes by it, and the robot gets there.
+    from nav_subgoal.planner.controller import ORBIT_SHARE, track_segment
+    p = PlannerParams()
+    moving = VelocityCommand(p.max_linear_speed_mps, 0.0)
+    bearing = 1.45
+    start, target = np.zeros(2), 0.25 * np.array([math.cos(bearing), math.sin(bearing)])
+    first = track_segment(Pose2D(), start, target, p, moving, 0.1,
+                          path_is_safe=lambda path, margin: True)
+    assert 0.0 < first.linear_mps <= \
+        ORBIT_SHARE * p.max_angular_speed_radps * 0.25 / (2 * math.sin(bearing)) + 1e-12
+    pose, command = Pose2D(), moving
+    for _ in range(100):
+        command = track_segment(pose, start, target, p, command, 0.1,
+                                path_is_safe=lambda path, margin: True)
+        pose = integrate(pose, command.linear_mps, command.angular_radps, 0.1)
+        if math.hypot(pose.x_m - target[0], pose.y_m - target[1]) <= p.subgoal_tolerance_m:
+            break
+    assert math.hypot(pose.x_m - target[0], pose.y_m - target[1]) <= p.subgoal_tolerance_m
+
+
+@pytest.mark.parametrize('mode', [{'strategy': 'closer'}, {'memory': True}])
+def test_rule_7_rounds_a_right_angled_corridor_bend_without_turning_in_place(mode):
+    # A corridor 1 m wide (the bench's maze_w1) bends left by 90 degrees. Once the robot has
+    # reached its top speed it never stops to turn: at the bend the next subgoal lies 60-90
+    # degrees off its heading, where it used to turn in place (1 to 5 times).
+    walls = np.concatenate([
+        polyline((-0.5, 0.5), (-0.5, -0.5), (3.5, -0.5), (3.5, 3.5), (2.5, 3.5)),
+        polyline((-0.5, 0.5), (2.5, 0.5), (2.5, 3.5))])
+    p = PlannerParams(**mode)
+    nav = Navigator(p)
+    nav.set_goal(3.0, 3.0)
+    run = drive(nav, walls, Pose2D(), max_steps=400, beams=720)
+    assert run['final'] is Mode.GOAL_REACHED
+    assert run['min_clearance'] >= p.effective_radius_m
+    commands = [o.command for o in run['outputs']]
+    first = next(k for k, c in enumerate(commands) if c.linear_mps >= 0.9 * p.max_linear_speed_mps)
+    in_place = [k for k, c in enumerate(commands[first:-1], first)
+                if c.linear_mps == 0.0 and c.angular_radps != 0.0]
+    assert not in_place, in_place
 
 
 def test_passes_a_subgoal_at_speed_only_when_told_the_lane_beyond_it_is_safe():

@@ -18,8 +18,9 @@ from nav_subgoal.planner.types import Pose2D, VelocityCommand, wrap_angle
 
 TURN_GAIN = 2.5      # 1/s, yaw rate per radian of heading error
 LOOKAHEAD_M = 0.25   # look-ahead along the segment while driving
-MAX_DRIVING_TURN_RAD = math.pi / 3   # above this heading error the robot only turns in place
+MAX_SLACK_TURN_RAD = math.pi / 3   # above this heading error the lane's slack allows no drive
 SLACK_SHARE = 0.5    # part of the lane's slack a turn while driving may use
+ORBIT_SHARE = 0.5    # part of the turning radius whose circle would pass through the target
 TURN_SPEED_SHARES = (1.0, 0.5, 0.25)  # of the top speed, tried fastest first on a checked path
 PREDICTION_HORIZON_S = 3.0   # s, how far ahead a turn while driving is predicted and checked
 PREDICTION_STEP_S = 0.05     # s, the step of that prediction after its first control period
@@ -61,10 +62,12 @@ def track_segment(pose: Pose2D, start_xy: np.ndarray, target_xy: np.ndarray,
     small heading error does not carry it out of the checked lane. With a heading error above
     ``heading_tolerance_rad`` it turns in place, unless it may drive while it turns:
     - ``lateral_slack_m`` (how far the disc may leave the segment before its lane stops being
-      safe): the speed is bounded so that the arc's sideways excursion, at most
-      v (|e| / TURN_GAIN + e^2 / (2 omega_max)), stays within half the slack;
-    - ``path_is_safe`` (rule 7): a faster speed, top speed first, whose path predicted by this
-      same law (``predict_path``, the first control period exactly) is safe for the points.
+      safe), up to ``MAX_SLACK_TURN_RAD`` of heading error: the speed is bounded so that the
+      arc's sideways excursion, at most v (|e| / TURN_GAIN + e^2 / (2 omega_max)), stays
+      within half the slack;
+    - ``path_is_safe`` (rule 7), up to ``params.max_driving_turn_rad``: a faster speed, top speed
+      first, whose path predicted by this same law (``predict_path``, the first control
+      period exactly) is safe for the points.
     ``may_drive`` False keeps the robot turning in place (the direction is not yet seen).
     ``brake_at_target`` False: the lane beyond the target is safe for the stopping distance,
     so the robot need not slow down before it (it still never passes it within a period).
@@ -72,28 +75,33 @@ def track_segment(pose: Pose2D, start_xy: np.ndarray, target_xy: np.ndarray,
     facing = wrap_angle(math.atan2(float(target_xy[1]) - pose.y_m,
                                    float(target_xy[0]) - pose.x_m) - pose.yaw_rad)
     e = abs(facing)
-    turn_speed = 0.0
-    if may_drive and params.heading_tolerance_rad < e <= MAX_DRIVING_TURN_RAD:
+    slack_turn = min(MAX_SLACK_TURN_RAD, params.max_driving_turn_rad)
+    turn_speed, max_turn = 0.0, slack_turn
+    if may_drive and params.heading_tolerance_rad < e <= slack_turn:
         excursion_per_mps = e / TURN_GAIN + e * e / (2.0 * params.max_angular_speed_radps)
         turn_speed = max(0.0, SLACK_SHARE * lateral_slack_m / excursion_per_mps)
-        if path_is_safe is not None:
-            for share in TURN_SPEED_SHARES:
-                speed = share * params.max_linear_speed_mps
-                if speed <= turn_speed:
-                    break
-                path_xy, sagitta_m = predict_path(pose, start_xy, target_xy, params, previous,
-                                                  dt_s, speed, brake_at_target)
-                if path_is_safe(path_xy, sagitta_m):
-                    turn_speed = speed
-                    break
+    if may_drive and path_is_safe is not None and \
+            params.heading_tolerance_rad < e <= params.max_driving_turn_rad:
+        for share in TURN_SPEED_SHARES:
+            speed = share * params.max_linear_speed_mps
+            if speed <= turn_speed:
+                break
+            path_xy, sagitta_m = predict_path(pose, start_xy, target_xy, params, previous,
+                                              dt_s, speed, brake_at_target)
+            if path_is_safe(path_xy, sagitta_m):
+                turn_speed, max_turn = speed, params.max_driving_turn_rad
+                break
     return _steer(pose, start_xy, target_xy, params, previous, dt_s, turn_speed, may_drive,
-                  brake_at_target)
+                  brake_at_target, max_turn)
 
 
 def _steer(pose: Pose2D, start_xy: np.ndarray, target_xy: np.ndarray, params: PlannerParams,
            previous: VelocityCommand, dt_s: float, turn_speed_mps: float, may_drive: bool,
-           brake_at_target: bool) -> VelocityCommand:
-    """Return the command of ``track_segment``'s law, given the speed allowed while turning."""
+           brake_at_target: bool, max_turn_rad: float) -> VelocityCommand:
+    """Return the command of ``track_segment``'s law, given the speed allowed while turning.
+
+    Above ``max_turn_rad`` of heading error the robot turns in place whatever that speed.
+    """
     cx, cy = pose.x_m, pose.y_m
     tx, ty = float(target_xy[0]), float(target_xy[1])
     sx, sy = float(start_xy[0]), float(start_xy[1])
@@ -112,8 +120,14 @@ def _steer(pose: Pose2D, start_xy: np.ndarray, target_xy: np.ndarray, params: Pl
     w = TURN_GAIN * error
     v = params.max_linear_speed_mps
     if abs(facing) > params.heading_tolerance_rad:
-        v = min(v, turn_speed_mps) if abs(facing) <= MAX_DRIVING_TURN_RAD else 0.0
+        v = min(v, turn_speed_mps) if abs(facing) <= max_turn_rad else 0.0
         w = TURN_GAIN * facing
+    if abs(facing) > MAX_SLACK_TURN_RAD:
+        # never on a circle that holds the target, which the robot would orbit: the turning
+        # radius v / omega_max stays within ORBIT_SHARE of d / (2 sin e), the largest whose
+        # circle passes by the target
+        v = min(v, ORBIT_SHARE * params.max_angular_speed_radps * distance /
+                (2.0 * math.sin(abs(facing))))
     if not may_drive or v <= 0.0:
         return limit(VelocityCommand(0.0, TURN_GAIN * facing), previous, params, dt_s)
     # Braking so as to stop at the target (v <= sqrt(2 a d)) where the lane ends there, and
@@ -144,7 +158,7 @@ def predict_path(pose: Pose2D, start_xy: np.ndarray, target_xy: np.ndarray,
     path = [(x, y)]
     while True:                  # the first step, the command issued now, is always predicted
         command = _steer(Pose2D(x, y, yaw), start_xy, target_xy, params, command, h,
-                         turn_speed_mps, True, brake_at_target)
+                         turn_speed_mps, True, brake_at_target, params.max_driving_turn_rad)
         v, w = command.linear_mps, command.angular_radps
         if v == 0.0 and w == 0.0:
             break

@@ -53,6 +53,10 @@ class PlannerParams:
     max_linear_accel_mps2: float = 1.0
     max_angular_accel_radps2: float = 4.0
     heading_tolerance_rad: float = 0.05     # turn in place until the heading error is below
+    # Rule 7: above this heading error the robot turns in place; below it, it may drive while
+    # it turns where the path it would take is checked safe (the lane's slack alone allows a
+    # drive up to pi/3).
+    max_driving_turn_rad: float = 1.57        # rad, about pi/2
     strategy: str = 'closer'                # Fig. 12 (c); README: why the default
     # Seconds to remember returns in the sector a <360 degree scanner cannot see (0 = off).
     scan_memory_s: float = 10.0
@@ -176,7 +180,8 @@ class PlannerParams:
         positive = ('body_radius_m', 'exit_clearance_m', 'rho_factor', 'goal_tolerance_m',
                     'subgoal_tolerance_m', 'max_linear_speed_mps', 'max_angular_speed_radps',
                     'max_linear_accel_mps2', 'max_angular_accel_radps2',
-                    'heading_tolerance_rad', 'progress_margin_m', 'progress_timeout_s',
+                    'heading_tolerance_rad', 'max_driving_turn_rad', 'progress_margin_m',
+                    'progress_timeout_s',
                     'stall_timeout_s', 'memory_replan_s', 'memory_spacing_factor',
                     'memory_radius_m', 'memory_corner_step_rad', 'memory_edge_max_m')
         for name in positive:
@@ -204,6 +209,8 @@ class PlannerParams:
             raise ParameterError('memory_corner_step_rad', 'must be <= pi/2')
         if self.heading_tolerance_rad >= math.pi / 2:
             raise ParameterError('heading_tolerance_rad', 'must be < pi/2')
+        if self.max_driving_turn_rad >= math.pi:
+            raise ParameterError('max_driving_turn_rad', 'must be < pi')
         if self.exit_clearance_m >= self.effective_radius_m:
             raise ParameterError('exit_clearance_m',
                                  'must be smaller than the effective radius r')

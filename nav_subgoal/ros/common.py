@@ -53,6 +53,9 @@ FIELD_DOCS: dict[str, tuple[str, tuple[float, float] | None]] = {
     'max_angular_accel_radps2': ('Largest change of yaw rate, rad/s^2.', (0.001, 200.0)),
     'heading_tolerance_rad': ('Turn in place until the heading error is below this, rad.',
                               (0.001, math.pi / 2)),
+    'max_driving_turn_rad': ('Turn in place above this heading error; below it, drive while '
+                             'turning where the predicted path is safe (rule 7), rad.',
+                             (0.001, 3.14)),
     'strategy': ('Which way round a blocking obstacle: ' + ', '.join(STRATEGIES) + '.', None),
     'scan_memory_s': ('How long returns are remembered in the sector a scanner of less than '
                       '360 degrees cannot see (0 = off), s.', (0.0, 3600.0)),
