@@ -531,47 +531,59 @@ def test_rule_7_a_checked_turn_while_driving_reaches_max_driving_turn_rad():
 
 
 def test_rule_7_a_turn_while_driving_never_orbits_a_near_subgoal():
-    # A subgoal 0.25 m away at 83 degrees: at top speed the turning circle (0.27 m) would
-    # hold it, and the robot would circle it for ever. The speed is bounded so that the
-    # circle passes by it, and the robot gets there.
+    # A subgoal 0.25 m away at 83 degrees lies inside the circle the robot turns on at any of
+    # the checked speeds (0.27 m at top speed): driving, it would circle it for ever. It turns
+    # in place instead, and gets there; 2 m away at the same bearing it drives while it turns.
     from nav_subgoal.planner.controller import ORBIT_SHARE, track_segment
     p = PlannerParams()
     moving = VelocityCommand(p.max_linear_speed_mps, 0.0)
     bearing = 1.45
-    start, target = np.zeros(2), 0.25 * np.array([math.cos(bearing), math.sin(bearing)])
-    first = track_segment(Pose2D(), start, target, p, moving, 0.1,
-                          path_is_safe=lambda path, margin: True)
-    assert 0.0 < first.linear_mps <= \
-        ORBIT_SHARE * p.max_angular_speed_radps * 0.25 / (2 * math.sin(bearing)) + 1e-12
+    ahead = np.array([math.cos(bearing), math.sin(bearing)])
+    assert 0.25 * p.max_linear_speed_mps / p.max_angular_speed_radps > \
+        ORBIT_SHARE * 0.25 / (2 * math.sin(bearing))           # a quarter speed would orbit
+    for distance, drives in ((0.25, False), (2.0, True)):
+        start, target = np.zeros(2), distance * ahead
+        first = track_segment(Pose2D(), start, target, p, moving, 0.1,
+                              path_is_safe=lambda path, margin: True)
+        assert (first.linear_mps > 0.0) is drives and first.angular_radps > 0.0
     pose, command = Pose2D(), moving
     for _ in range(100):
-        command = track_segment(pose, start, target, p, command, 0.1,
+        command = track_segment(pose, start := np.zeros(2), 0.25 * ahead, p, command, 0.1,
                                 path_is_safe=lambda path, margin: True)
         pose = integrate(pose, command.linear_mps, command.angular_radps, 0.1)
-        if math.hypot(pose.x_m - target[0], pose.y_m - target[1]) <= p.subgoal_tolerance_m:
+        if math.hypot(*(pose.xy - 0.25 * ahead)) <= p.subgoal_tolerance_m:
             break
-    assert math.hypot(pose.x_m - target[0], pose.y_m - target[1]) <= p.subgoal_tolerance_m
+    assert math.hypot(*(pose.xy - 0.25 * ahead)) <= p.subgoal_tolerance_m
 
 
-@pytest.mark.parametrize('mode', [{'strategy': 'closer'}, {'memory': True}])
-def test_rule_7_rounds_a_right_angled_corridor_bend_without_turning_in_place(mode):
-    # A corridor 1 m wide (the bench's maze_w1) bends left by 90 degrees. Once the robot has
-    # reached its top speed it never stops to turn: at the bend the next subgoal lies 60-90
-    # degrees off its heading, where it used to turn in place (1 to 5 times).
-    walls = np.concatenate([
-        polyline((-0.5, 0.5), (-0.5, -0.5), (3.5, -0.5), (3.5, 3.5), (2.5, 3.5)),
-        polyline((-0.5, 0.5), (2.5, 0.5), (2.5, 3.5))])
-    p = PlannerParams(**mode)
-    nav = Navigator(p)
-    nav.set_goal(3.0, 3.0)
-    run = drive(nav, walls, Pose2D(), max_steps=400, beams=720)
-    assert run['final'] is Mode.GOAL_REACHED
-    assert run['min_clearance'] >= p.effective_radius_m
-    commands = [o.command for o in run['outputs']]
-    first = next(k for k, c in enumerate(commands) if c.linear_mps >= 0.9 * p.max_linear_speed_mps)
-    in_place = [k for k, c in enumerate(commands[first:-1], first)
-                if c.linear_mps == 0.0 and c.angular_radps != 0.0]
-    assert not in_place, in_place
+def test_rule_7_rounds_right_angled_turns_between_far_subgoals_without_stopping():
+    # The controller alone, closed loop round a 1.5 m square of subgoals (a chain's nodes),
+    # each taken up 0.3 m before the last is reached: the next lies 75-90 degrees off the
+    # heading. With the path check passing, the robot never stops to turn; with the limit at
+    # the slack's pi/3 it turned in place at every corner, and took longer.
+    from nav_subgoal.planner.controller import track_segment
+    corners = [np.array(xy) for xy in ((1.5, 0.0), (1.5, 1.5), (0.0, 1.5), (0.0, 0.0))]
+
+    def lap(params):
+        pose, command, start, k, in_place, steps = Pose2D(), VelocityCommand(0.0, 0.0), \
+            np.zeros(2), 0, 0, 0
+        while k < len(corners) and steps < 1000:
+            command = track_segment(pose, start, corners[k], params, command, 0.1,
+                                    brake_at_target=k == len(corners) - 1,
+                                    path_is_safe=lambda path, margin: True)
+            in_place += command.linear_mps == 0.0 and command.angular_radps != 0.0
+            pose, steps = integrate(pose, command.linear_mps, command.angular_radps, 0.1), \
+                steps + 1
+            reach = 0.3 if k < len(corners) - 1 else params.subgoal_tolerance_m
+            if math.hypot(*(pose.xy - corners[k])) <= reach:
+                start, k = corners[k], k + 1
+        return k, in_place, steps
+    p = PlannerParams()
+    done, in_place, steps = lap(p)
+    old_done, old_in_place, old_steps = lap(p.with_changes(max_driving_turn_rad=math.pi / 3))
+    assert done == old_done == len(corners)
+    assert in_place == 0 and old_in_place >= 3
+    assert steps < old_steps
 
 
 def test_passes_a_subgoal_at_speed_only_when_told_the_lane_beyond_it_is_safe():

@@ -67,7 +67,8 @@ def track_segment(pose: Pose2D, start_xy: np.ndarray, target_xy: np.ndarray,
       within half the slack;
     - ``path_is_safe`` (rule 7), up to ``params.max_driving_turn_rad``: a faster speed, top speed
       first, whose path predicted by this same law (``predict_path``, the first control
-      period exactly) is safe for the points.
+      period exactly) is safe for the points; above ``MAX_SLACK_TURN_RAD`` a speed whose
+      turning circle would hold the target is skipped (``_orbits``).
     ``may_drive`` False keeps the robot turning in place (the direction is not yet seen).
     ``brake_at_target`` False: the lane beyond the target is safe for the stopping distance,
     so the robot need not slow down before it (it still never passes it within a period).
@@ -82,10 +83,13 @@ def track_segment(pose: Pose2D, start_xy: np.ndarray, target_xy: np.ndarray,
         turn_speed = max(0.0, SLACK_SHARE * lateral_slack_m / excursion_per_mps)
     if may_drive and path_is_safe is not None and \
             params.heading_tolerance_rad < e <= params.max_driving_turn_rad:
+        distance = math.hypot(float(target_xy[0]) - pose.x_m, float(target_xy[1]) - pose.y_m)
         for share in TURN_SPEED_SHARES:
             speed = share * params.max_linear_speed_mps
             if speed <= turn_speed:
                 break
+            if e > MAX_SLACK_TURN_RAD and _orbits(speed, distance, facing, params):
+                continue
             path_xy, sagitta_m = predict_path(pose, start_xy, target_xy, params, previous,
                                               dt_s, speed, brake_at_target)
             if path_is_safe(path_xy, sagitta_m):
@@ -93,6 +97,18 @@ def track_segment(pose: Pose2D, start_xy: np.ndarray, target_xy: np.ndarray,
                 break
     return _steer(pose, start_xy, target_xy, params, previous, dt_s, turn_speed, may_drive,
                   brake_at_target, max_turn)
+
+
+def _orbits(speed_mps: float, distance_m: float, facing_rad: float,
+            params: PlannerParams) -> bool:
+    """Return True if driving at speed_mps while turning would circle the target.
+
+    A unicycle orbits a target inside the circle it turns on: above the slack's angle the
+    robot drives only if that circle, radius v / omega_max, is within ORBIT_SHARE of the one
+    through the target (d away, e off the heading), d / (2 sin e); else it turns in place.
+    """
+    return speed_mps > ORBIT_SHARE * params.max_angular_speed_radps * distance_m / \
+        (2.0 * math.sin(abs(facing_rad)))
 
 
 def _steer(pose: Pose2D, start_xy: np.ndarray, target_xy: np.ndarray, params: PlannerParams,
@@ -122,12 +138,8 @@ def _steer(pose: Pose2D, start_xy: np.ndarray, target_xy: np.ndarray, params: Pl
     if abs(facing) > params.heading_tolerance_rad:
         v = min(v, turn_speed_mps) if abs(facing) <= max_turn_rad else 0.0
         w = TURN_GAIN * facing
-    if abs(facing) > MAX_SLACK_TURN_RAD:
-        # never on a circle that holds the target, which the robot would orbit: the turning
-        # radius v / omega_max stays within ORBIT_SHARE of d / (2 sin e), the largest whose
-        # circle passes by the target
-        v = min(v, ORBIT_SHARE * params.max_angular_speed_radps * distance /
-                (2.0 * math.sin(abs(facing))))
+    if abs(facing) > MAX_SLACK_TURN_RAD and _orbits(v, distance, facing, params):
+        v = 0.0
     if not may_drive or v <= 0.0:
         return limit(VelocityCommand(0.0, TURN_GAIN * facing), previous, params, dt_s)
     # Braking so as to stop at the target (v <= sqrt(2 a d)) where the lane ends there, and
