@@ -18,7 +18,7 @@ planner_node:
     max_linear_accel_mps2: 1.0
     max_angular_accel_radps2: 4.0
     heading_tolerance_rad: 0.05
-    max_driving_turn_rad: 1.57  # rule 7: turn in place above this heading error (about pi/2)
+    max_driving_turn_rad: 1.0472  # rule 7: turn in place above this heading error (about pi/3)
     strategy: closer          # left | right | closer (README: why closer)
     scan_memory_s: 10.0       # <360 degree scanners: remember the unseen sector (0 = off)
     # Termination rules of Alg. 3 (README, "Readings").

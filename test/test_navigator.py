@@ -495,15 +495,15 @@ def test_rounds_the_corners_of_a_box_at_speed_where_the_arc_is_safe():
 
 def test_rule_7_a_checked_turn_while_driving_reaches_max_driving_turn_rad():
     # Beyond pi/3 the lane's slack allows no drive, but a checked path does up to
-    # max_driving_turn_rad (pi/2); above that, and whenever the check fails, the robot turns
-    # in place.
+    # max_driving_turn_rad (here 1.57); above that, and whenever the check fails, the robot
+    # turns in place. The default limit is the slack's own.
     from nav_subgoal.planner.controller import MAX_SLACK_TURN_RAD, predict_path, track_segment
-    p = PlannerParams()
+    assert PlannerParams().max_driving_turn_rad == pytest.approx(math.pi / 3, abs=1e-4)
+    p = PlannerParams(max_driving_turn_rad=1.57)
     v_max = p.max_linear_speed_mps
     moving = VelocityCommand(v_max, 0.0)
     start, target = np.zeros(2), np.array([2.0, 0.0])
     assert MAX_SLACK_TURN_RAD == pytest.approx(math.pi / 3)
-    assert p.max_driving_turn_rad == pytest.approx(math.pi / 2, abs=1e-3)
 
     def turn(yaw, check, params=p):
         return track_segment(Pose2D(0.0, 0.0, yaw), start, target, params, moving, 0.1,
@@ -519,9 +519,8 @@ def test_rule_7_a_checked_turn_while_driving_reaches_max_driving_turn_rad():
         assert np.hypot(*(path[-1] - target)) < 1.2
         assert turn(yaw, lambda path, margin: False).linear_mps == 0.0
         assert turn(yaw, None).linear_mps == 0.0               # the slack alone: in place
-        # with the limit at pi/3 (the slack's), the robot turns in place there
-        old = p.with_changes(max_driving_turn_rad=math.pi / 3)
-        assert turn(yaw, lambda path, margin: True, old).linear_mps == 0.0
+        # with the default limit (the slack's), the robot turns in place there
+        assert turn(yaw, lambda path, margin: True, PlannerParams()).linear_mps == 0.0
     beyond = turn(1.7, lambda path, margin: True)
     assert beyond.linear_mps == 0.0 and beyond.angular_radps < 0.0
     wider = turn(1.7, lambda path, margin: True, p.with_changes(max_driving_turn_rad=2.0))
@@ -535,7 +534,7 @@ def test_rule_7_a_turn_while_driving_never_orbits_a_near_subgoal():
     # the checked speeds (0.27 m at top speed): driving, it would circle it for ever. It turns
     # in place instead, and gets there; 2 m away at the same bearing it drives while it turns.
     from nav_subgoal.planner.controller import ORBIT_SHARE, track_segment
-    p = PlannerParams()
+    p = PlannerParams(max_driving_turn_rad=1.57)
     moving = VelocityCommand(p.max_linear_speed_mps, 0.0)
     bearing = 1.45
     ahead = np.array([math.cos(bearing), math.sin(bearing)])
@@ -559,8 +558,9 @@ def test_rule_7_a_turn_while_driving_never_orbits_a_near_subgoal():
 def test_rule_7_rounds_right_angled_turns_between_far_subgoals_without_stopping():
     # The controller alone, closed loop round a 1.5 m square of subgoals (a chain's nodes),
     # each taken up 0.3 m before the last is reached: the next lies 75-90 degrees off the
-    # heading. With the path check passing, the robot never stops to turn; with the limit at
-    # the slack's pi/3 it turned in place at every corner, and took longer.
+    # heading. With the path check passing and max_driving_turn_rad 1.57, the robot never
+    # stops to turn; with the default limit, the slack's pi/3, it turns in place at every
+    # corner, and takes longer.
     from nav_subgoal.planner.controller import track_segment
     corners = [np.array(xy) for xy in ((1.5, 0.0), (1.5, 1.5), (0.0, 1.5), (0.0, 0.0))]
 
@@ -578,9 +578,8 @@ def test_rule_7_rounds_right_angled_turns_between_far_subgoals_without_stopping(
             if math.hypot(*(pose.xy - corners[k])) <= reach:
                 start, k = corners[k], k + 1
         return k, in_place, steps
-    p = PlannerParams()
-    done, in_place, steps = lap(p)
-    old_done, old_in_place, old_steps = lap(p.with_changes(max_driving_turn_rad=math.pi / 3))
+    done, in_place, steps = lap(PlannerParams(max_driving_turn_rad=1.57))
+    old_done, old_in_place, old_steps = lap(PlannerParams())
     assert done == old_done == len(corners)
     assert in_place == 0 and old_in_place >= 3
     assert steps < old_steps

@@ -230,11 +230,8 @@ def test_rule_13_a_run_planned_over_memory_from_a_repeat_keeps_the_memoryless_ve
     # Bench unreachable 11 ("narrow") with `left`: the same shuttle, then memory mode, whose
     # wall of remembered r-discs would close the room. That wall is no verdict in such a run
     # (with range noise it closed passages the robot fits through): it follows Alg. 3 instead.
-    # (The shuttle came with turns in place above pi/3 of heading error, as before rule 7's
-    # turn up to max_driving_turn_rad; with the default, `left` proves the verdict at 21 s.)
     result, reasons, planner = run_recording('unreachable', 11, 'left', max_time_s=120.0,
-                                             memory_on_repeat=True,
-                                             max_driving_turn_rad=math.pi / 3)
+                                             memory_on_repeat=True)
     assert planner._repeat is not None and result.contacts == 0
     assert result.outcome == 'timeout', result.summary_line()
     assert any('is no verdict' in reason for reason in reasons)
@@ -556,11 +553,8 @@ def test_rule_4c_a_lap_round_the_goal_is_no_verdict_without_a_wall_of_returns(st
     fam = FAMILIES['stress_noisy']
     case = generate_case('stress_noisy', 5)
     laser = case_laser(case, fam)
-    # (Found with turns in place above pi/3 of heading error, as before rule 7's turn up to
-    # max_driving_turn_rad; with the default these seeds take other ways in.)
     params = mounted_params(variant_params(case_params(case, fam), f'nav_subgoal-{strategy}',
-                                           laser), laser).with_changes(
-        max_driving_turn_rad=math.pi / 3)
+                                           laser), laser)
     nav = RecordingNavigator(params)
     result = run_closed_loop(case.world, params, laser, max_time_s=fam.max_time_s, seed=seed,
                              control_period_s=fam.control_period_s, planner=nav)

@@ -54,9 +54,10 @@ class PlannerParams:
     max_angular_accel_radps2: float = 4.0
     heading_tolerance_rad: float = 0.05     # turn in place until the heading error is below
     # Rule 7: above this heading error the robot turns in place; below it, it may drive while
-    # it turns where the path it would take is checked safe (the lane's slack alone allows a
-    # drive up to pi/3).
-    max_driving_turn_rad: float = 1.57        # rad, about pi/2
+    # it turns where the path it would take is checked safe. The default is the lane slack's
+    # own limit, pi/3; 1.57 (about pi/2) rounds far right-angled turns while driving (README,
+    # "Rule 7's wider turn": a little faster in memory mode, fewer runs reached memoryless).
+    max_driving_turn_rad: float = 1.0472      # rad, about pi/3
     strategy: str = 'closer'                # Fig. 12 (c); README: why the default
     # Seconds to remember returns in the sector a <360 degree scanner cannot see (0 = off).
     scan_memory_s: float = 10.0
