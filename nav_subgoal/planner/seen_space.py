@@ -114,16 +114,17 @@ class SeenSpace:
         crossed = inside & (dist + 0.5 * c < wedge) & (dist <= reach)
         gx, gy = np.nonzero(crossed)
         keys = _cell_keys(ix[gx], iy[gy])                 # sorted: by ix, then by iy
-        if self._keys.size:
-            pos = np.minimum(np.searchsorted(self._keys, keys), self._keys.size - 1)
-            keys = keys[self._keys[pos] != keys]
+        keys = keys[~self._holds(keys)]
         if keys.size:
             self._keys = np.insert(self._keys, np.searchsorted(self._keys, keys), keys)
         return int(keys.size)
 
     def seen(self, points_xy: np.ndarray) -> np.ndarray:
         """Return, per point, True if a beam has crossed its cell."""
-        keys = self.keys_of(points_xy)
+        return self._holds(self.keys_of(points_xy))
+
+    def _holds(self, keys: np.ndarray) -> np.ndarray:
+        """Return, per cell key, True if the cell is among those seen."""
         if self._keys.size == 0:
             return np.zeros(keys.size, dtype=bool)
         pos = np.minimum(np.searchsorted(self._keys, keys), self._keys.size - 1)

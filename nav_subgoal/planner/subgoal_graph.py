@@ -145,6 +145,15 @@ class ChainPlan:
         return self.waypoints_xy[0] if self.found and len(self.waypoints_xy) else None
 
 
+
+def _unseen_cost(seen, search: '_Witnesses', a: int, b: int, unseen_cost: float) -> float:
+    """Return rule 17's extra cost of the edge from node a to node b (search indices).
+
+    It is the factor times the edge's length through space no beam has crossed.
+    """
+    return unseen_cost * seen.unseen_length_m(search.xy(a), search.xy(b))
+
+
 class SubgoalGraph:
     """Subgoal nodes over an ObstacleMemory, with cached lazy edges and A* (module docstring)."""
 
@@ -639,8 +648,7 @@ class SubgoalGraph:
             if par >= 0 and not charged[n]:
                 known = extra.setdefault(n, {})
                 if unseen_cost > 0.0 and par not in known:     # the edge's cost first
-                    known[par] = unseen_cost * seen.unseen_length_m(search.xy(par),
-                                                                     search.xy(n))
+                    known[par] = _unseen_cost(seen, search, par, n, unseen_cost)
                     best[n] += known[par]
                     if best[n] > runner_up[n]:     # another parent may now be cheaper
                         self._reparent(n, closed, best, parent, charged, runner_up, known,
@@ -728,8 +736,7 @@ class SubgoalGraph:
             j = int(np.argmin(cost))
             if exact[j] or unseen_cost <= 0.0 or not np.isfinite(cost[j]):
                 break
-            extra[int(cl[j])] = e = unseen_cost * seen.unseen_length_m(search.xy(int(cl[j])),
-                                                                       search.xy(n))
+            extra[int(cl[j])] = e = _unseen_cost(seen, search, int(cl[j]), n, unseen_cost)
             cost[j] += e
             exact[j] = True
         if not np.isfinite(cost[j]):
