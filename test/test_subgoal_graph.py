@@ -731,3 +731,41 @@ def test_rule_17_of_two_chains_of_nearly_one_length_the_one_through_seen_space_w
     above = np.array([[2.0, 1.25], [3.0, 0.6]])
     seen = memory.seen_space
     assert seen.unseen_length_m(*below) > seen.unseen_length_m(*above) + 0.25
+
+
+def search_steps(graph, start, goal, params, opf):
+    """Return the steps a search takes (advance_search one step at a time) and its plan."""
+    graph.start_search(start, goal, params, opf)
+    steps = 1
+    while (plan := graph.advance_search(1)) is None:
+        steps += 1
+    return steps, plan
+
+
+def test_rule_17_costs_the_search_few_steps_more_than_lengths_alone():
+    """The witnesses go to every candidate parent, those whose unseen cost is known too.
+
+    Rule 17 works an edge's unseen cost out when the edge comes off the open list, so a node
+    is often re-parented. Its re-parenting tried the known witnesses only on the parents
+    whose cost was not worked out yet: one whose cost was, and whose edge a witness found
+    since blocks, went to the lane test (the edge cache's blocking point) and cost a search
+    step and a re-parenting each time. Bench `maze` 3 took some 22 000 steps a search
+    instead of 7 000 without the cost, 10 s of holding still at 400 a scan. Same chains.
+    """
+    rule_17 = P.with_changes(memory_unseen_cost=0.02)
+    assert rule_17.memory_unseen_cost == PlannerParams().memory_unseen_cost
+    lengths_only = P.with_changes(memory_unseen_cost=0.0)
+    steps = {0.0: 0, 0.02: 0}
+    for seed in (8, 10, 12, 13):
+        memory, graph, opf, start = cluttered_world(seed)
+        for g in (-start, start * [1.0, -1.0], start * [-1.0, 1.0], np.array([14.0, 0.5])):
+            if not np.all(np.hypot(*(memory.points_xy - g).T) > R + 0.1):
+                continue
+            for params in (lengths_only, rule_17):
+                graph._cache.clear()                # each search starts with no edge known
+                n, plan = search_steps(graph, start, g, params, opf)
+                again, replan = search_steps(graph, start, g, params, opf)   # cache kept
+                assert replan.length_m == plan.length_m
+                steps[params.memory_unseen_cost] += n + again
+    assert steps[0.0] > 1000
+    assert steps[0.02] <= 1.2 * steps[0.0]

@@ -722,16 +722,15 @@ class SubgoalGraph:
             hit[hit] = cl[pos[hit]] == known[hit]
             cost[pos[hit]] += np.fromiter(extra.values(), dtype=float, count=len(extra))[hit]
             exact[pos[hit]] = True
-        # only parents cheaper than the best checked one can win: the witnesses go to those
-        bound = cost[exact].min() if exact.any() else np.inf
-        trial = np.flatnonzero(~exact & (cost < bound))
-        if trial.size:
-            blocked = search.prefilter(cl[trial], n)
-            if blocked.any():
-                bad[cl[trial[blocked]]] = True
-                cost[trial[blocked]] = np.inf
+        # the witnesses go to every parent, those whose unseen cost is known too: a witness
+        # found since that cost was worked out may block its edge, and a parent left to the
+        # lane test costs a search step (and a re-parenting) for each such edge
         if cl.size == 0:
             return
+        blocked = search.prefilter(cl, n)
+        if blocked.any():
+            bad[cl[blocked]] = True
+            cost[blocked] = np.inf
         while True:
             j = int(np.argmin(cost))
             if exact[j] or unseen_cost <= 0.0 or not np.isfinite(cost[j]):
