@@ -750,7 +750,7 @@ def test_rule_17_costs_the_search_few_steps_more_than_lengths_alone():
     whose cost was not worked out yet: one whose cost was, and whose edge a witness found
     since blocks, went to the lane test (the edge cache's blocking point) and cost a search
     step and a re-parenting each time. Bench `maze` 3 took some 22 000 steps a search
-    instead of 7 000 without the cost, 10 s of holding still at 400 a scan. Same chains.
+    instead of 7 000 without the cost, 5-10 s of holding still at 400 a scan. Same chains.
     """
     rule_17 = P.with_changes(memory_unseen_cost=0.02)
     assert rule_17.memory_unseen_cost == PlannerParams().memory_unseen_cost

@@ -722,11 +722,11 @@ class SubgoalGraph:
             hit[hit] = cl[pos[hit]] == known[hit]
             cost[pos[hit]] += np.fromiter(extra.values(), dtype=float, count=len(extra))[hit]
             exact[pos[hit]] = True
+        if cl.size == 0:
+            return
         # the witnesses go to every parent, those whose unseen cost is known too: a witness
         # found since that cost was worked out may block its edge, and a parent left to the
         # lane test costs a search step (and a re-parenting) for each such edge
-        if cl.size == 0:
-            return
         blocked = search.prefilter(cl, n)
         if blocked.any():
             bad[cl[blocked]] = True
