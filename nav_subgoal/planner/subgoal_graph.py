@@ -145,7 +145,6 @@ class ChainPlan:
         return self.waypoints_xy[0] if self.found and len(self.waypoints_xy) else None
 
 
-
 def _unseen_cost(seen, search: '_Witnesses', a: int, b: int, unseen_cost: float) -> float:
     """Return rule 17's extra cost of the edge from node a to node b (search indices).
 
