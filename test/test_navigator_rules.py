@@ -709,3 +709,23 @@ def test_rule_16_the_goal_round_the_corner_of_a_bend_is_reached_without_followin
     assert run['mode_set'] == {Mode.MOVING_TO_GOAL, Mode.GOAL_REACHED}
     length = float(np.sum(np.hypot(*np.diff(run['path'], axis=0).T)))
     assert length < 1.3             # the corner's way is 1.08 m; following first is > 3 m
+
+
+@pytest.mark.parametrize('changes', [{'strategy': 'left'}, {'strategy': 'right'},
+                                     {'strategy': 'closer'}, {'memory': True}])
+def test_rule_19_a_goal_near_a_wall_seen_from_afar_is_approached_not_called_inside(changes):
+    # 2 cm outside r of a wall, 5 m away: eq. 2's u_i from there (r_i delta, 9 cm) put the
+    # goal inside the wall's expanded circles, and every mode called it unreachable within
+    # 10 scans. Only the returns themselves (u_i = 0) prove a goal inside (rule 19); the
+    # robot drives nearer, where u_i is small, and reaches it.
+    p = PlannerParams(**changes)
+    wall = polyline((-1.0, 0.0), (7.0, 0.0))
+    nav = Navigator(p)
+    nav.set_goal(5.0, p.effective_radius_m + 0.02)
+    r = drive(nav, wall, Pose2D(0.0, 0.6, 0.0), max_steps=600)
+    assert r['final'] is Mode.GOAL_REACHED and not r['contact'], r['outputs'][-1].reason
+    # a goal on the wall's face (within r less the goal tolerance of a return) is inside
+    nav = Navigator(p)
+    nav.set_goal(5.0, p.effective_radius_m - p.goal_tolerance_m - 0.02)
+    r = drive(nav, wall, Pose2D(0.0, 0.6, 0.0), max_steps=600)
+    assert r['final'] is Mode.UNREACHABLE and 'inside' in r['outputs'][-1].reason

@@ -651,16 +651,19 @@ class Navigator:
             self._params.progress_timeout_s
 
     def _goal_inside(self, opf: ObstaclePointField, d: float) -> bool:
-        """Return True if |O_i G| + goal tolerance < r + u_i for some point (unreachable).
+        """Rule 19: return True if |O_i G| + goal tolerance < r - m_i for some return.
 
-        Only points with abs(d - |C O_i|) < r + u_i - tolerance can pass (triangle
-        inequality), so the exact test runs on those alone.
+        With u_i = 0: eq. 2's u_i (r_i delta from afar) is no proof that G lies in an
+        obstacle, only the returns themselves are, each less its noise margin m_i (rule 9; 0
+        when the noise is not told). Only points with abs(d - |C O_i|) < r - m_i - tolerance
+        can pass (triangle inequality), so the exact test runs on those alone.
         """
         if opf.size == 0:
             return False
         p = self._params
         tol = p.goal_tolerance_m
-        radius = opf.expanded_radius_m(p)
+        margin = p.range_noise_margin_m if opf.noise_margin_m is None else opf.noise_margin_m
+        radius = np.broadcast_to(p.effective_radius_m - margin, (opf.size,))
         near = np.flatnonzero(np.abs(opf.distance_m - d) < radius - tol)
         if near.size == 0:
             return False

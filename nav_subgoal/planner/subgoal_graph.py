@@ -129,7 +129,9 @@ class ChainPlan:
     found: bool
     waypoints_xy: np.ndarray             # (K, 2) S_1 .. S_K = G (C not included)
     length_m: float                      # |C S_1| + ... + |S_K-1 G|; inf when not found
-    goal_inside: bool = False            # G lies in some circle (O_i, r + u_i)
+    # G and every place within the goal tolerance of it lie in some circle (O_i, r): with u_i
+    # = 0, so only the points themselves prove it (rule 19; u_i alone: a look from closer)
+    goal_inside: bool = False
     start_inside: bool = False           # C lies in some circle (O_i, r) (contact)
     # Only when no chain is found (None otherwise):
     chain_without_uncertainty: bool | None = None   # a chain exists with every u_i = 0
@@ -570,7 +572,7 @@ class SubgoalGraph:
         lanes = _Lanes(memory, c, params, opf, True)
         flat = _Lanes(memory, c, params, opf, False)
         start_inside = flat.blocker(c, c, with_opf=True) is not None
-        goal_inside = lanes.blocker(g, g, with_opf=False) is not None
+        goal_inside = flat.covers(g, params.goal_tolerance_m)               # rule 19
         expansions = 0
         ids = np.flatnonzero(self._alive)
         # a node the robot stands on is not a subgoal (it is reached)
@@ -908,6 +910,20 @@ class _Lanes:
         i = int(pos[0])
         return (float(self.xy[i, 0]), float(self.xy[i, 1]),
                 float(self.limits2(pos)[0]), key)
+
+    def covers(self, xy: np.ndarray, margin_m: float) -> bool:
+        """Return True if the disc of ``margin_m`` round ``xy`` lies in one point's circle.
+
+        The circle of a remembered point O_i is its lane's (r + u_i, less the tolerance):
+        |O_i X| + margin < that radius for some point.
+        """
+        xy = np.asarray(xy, dtype=float)
+        idx = self.memory.lane_indices(xy, xy, self.reach)
+        if idx.size == 0:
+            return False
+        p = self.xy[idx]
+        d = np.hypot(p[:, 0] - xy[0], p[:, 1] - xy[1])
+        return bool((d + margin_m < np.sqrt(self.limits2(idx))).any())
 
     def blocker(self, a: np.ndarray, b: np.ndarray, with_opf: bool,
                 robust: bool = False) -> tuple | None:
