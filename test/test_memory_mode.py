@@ -281,3 +281,72 @@ def test_rule_11_memory_mode_drives_a_forest_at_top_speed_without_circling_its_n
     record, _ = run_case(case, FAMILIES['forest'], 'nav_subgoal-memory')
     assert record.outcome == 'reached' and record.contacts == 0, record.reason
     assert record.time_s <= 1.05 * record.path_length_m / record.max_speed_mps
+
+
+def test_rule_18_a_lane_the_memory_holds_is_driven_as_far_as_this_scan_allows():
+    # A goal near a wall, 5 m off: seen from 1 m it lies outside r + u_i of the wall, and the
+    # memory keeps that view's small u_i; from 5 m the scan's u_i (r_i delta) is wider and
+    # its lane ends inside them. The chain holds: the robot drives to the farthest safe Q of
+    # [C G] and looks again from there, instead of searching anew and holding still.
+    from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
+    wall = polyline((-1.0, 0.0), (7.0, 0.0))
+    p = MEMORY
+    goal = np.array([5.0, p.effective_radius_m + 0.04])
+    nav = Navigator(p)
+    nav.set_goal(*goal)
+    near = Pose2D(4.0, 0.6, float(np.arctan2(goal[1] - 0.6, 1.0)))
+    out = nav.step(cast(near, wall), near, 0.1)
+    assert out.chain_xy is not None and len(out.chain_xy) == 2      # C, G: the lane holds
+    far = Pose2D(0.0, 0.6, float(np.arctan2(goal[1] - 0.6, goal[0])))
+    scan = cast(far, wall)
+    c = far.xy
+    opf = build_obstacle_point_field(scan, far, p)
+    graph = nav._graph
+    out = nav.step(scan, far, 0.1)
+    # the premise: safe for the memory, not for this scan
+    assert graph.segment_is_safe(c, goal, p, c, None)
+    assert not graph.segment_is_safe(c, goal, p, c, opf)
+    assert not out.replanned and not out.reason.startswith('searching'), out.reason
+    np.testing.assert_array_equal(out.chain_xy[1:], goal[None, :])
+    assert out.command.linear_mps > 0.0
+    q = nav._approach(out.chain_xy[1:], c, opf)
+    assert q is not None and np.hypot(*(q - c)) > 1.0              # far along [C G]
+    u, v = goal - c, q - c
+    assert abs(u[0] * v[1] - u[1] * v[0]) < 1e-9                   # on [C G]
+    assert graph.segment_is_safe(c, q, p, c, opf)
+    assert not graph.segment_is_safe(c, q + 0.05 * (goal - c), p, c, opf)
+    # without the close view the memory refuses the lane too: no approach, a search
+    fresh = Navigator(p)
+    fresh.set_goal(*goal)
+    fresh.step(scan, far, 0.1)
+    assert fresh._approach(goal[None, :], c, opf) is None
+
+
+def test_rule_18_memory_mode_holds_still_for_searches_less_in_a_room_world():
+    # bench rooms:9: lanes to nodes that the memory saw from close, which the scan from farther
+    # spoils in part, sent the robot into a search 11 times (12.1 s of holding still, 117.5 s
+    # to the goal); driving their safe part instead holds it still 3.0 s (106.0 s)
+    from nav_subgoal.bench.suite import case_laser, case_params, case_time_limit_s, \
+        mounted_params, variant_params
+    from nav_subgoal.sim.runner import run_closed_loop
+    fam = FAMILIES['rooms']
+    case = generate_case('rooms', 9)
+    laser = case_laser(case, fam)
+    params = mounted_params(variant_params(case_params(case, fam), 'nav_subgoal-memory', laser),
+                            laser)
+    nav = Navigator(params)
+    held = []
+    step = nav.step
+
+    def counted(scan, pose, dt_s):
+        out = step(scan, pose, dt_s)
+        held.append(out.reason.startswith('searching for a chain'))
+        return out
+
+    nav.step = counted
+    result = run_closed_loop(case.world, params, laser, max_time_s=case_time_limit_s(case, fam),
+                             seed=case.noise_seed, control_period_s=fam.control_period_s,
+                             planner=nav)
+    assert result.outcome == 'reached' and result.contacts == 0, result.reason
+    assert sum(held) * fam.control_period_s <= 6.0, sum(held)
+

@@ -456,10 +456,13 @@ class Navigator:
             chain = None                                        # a closer look ended there
         chain = self._passed(chain, c, opf)
         drivable = chain is not None and graph.segment_is_safe(c, chain[0], p, c, opf)
+        target = chain[0] if drivable else self._approach(chain, c, opf)
+        nearer = not drivable and target is not None           # rule 18: [C S_1] in part
+        drivable = target is not None
         due = not drivable or self._replan_needed or \
             self._clock_s - self._chain_time_s >= p.memory_replan_s or \
             (bool(np.isin(update.changed_coarse, self._chain_cells).any())
-             and not graph.chain_is_safe(c, chain, p, opf))
+             and not graph.chain_is_safe(c, chain, p, None if nearer else opf))
         plan = self._search_chain(c, opf) if due or graph.searching else None
         replanned = plan is not None
         if plan is None and not drivable:
@@ -498,9 +501,10 @@ class Navigator:
                 self._say(f'planning over memory: a chain of {len(chain)} subgoals, '
                           f'{plan.length_m:.2f} m to the goal')
         self._chain = chain
-        s = chain[0]
-        if self._plan is None or not np.array_equal(self._plan.subgoal_xy, s):
-            self._plan = _Plan(s.copy(), None, 0.0, c.copy())
+        node = chain[0]
+        s = target if nearer and not replanned else node          # rule 18: Q on [C S_1]
+        if self._plan is None or not np.array_equal(self._plan.subgoal_xy, node):
+            self._plan = _Plan(node.copy(), None, 0.0, c.copy())
         if self._mode is not Mode.MOVING_TO_GOAL:
             self._mode, self._episode = Mode.MOVING_TO_GOAL, None
         heading = math.atan2(s[1] - c[1], s[0] - c[0])
@@ -532,6 +536,23 @@ class Navigator:
                 self._graph.segment_is_safe(c, chain[1], p, c, opf):
             chain = chain[1:]
         return chain
+
+    def _approach(self, chain: np.ndarray | None, c: np.ndarray,
+                  opf: ObstaclePointField) -> np.ndarray | None:
+        """Rule 18: the point Q of [C S_1] to drive to when only this scan spoils the lane.
+
+        The memory keeps each place's smallest u_i; this scan sees it from where it is now,
+        often farther than that best view, and eq. 2's u_i then grows with the range. When
+        [C S_1] is safe for the memory but not for the scan, the robot drives to the farthest
+        Q of [C S_1] whose lane is safe for both (Sec. 3, the scan's own u_i), and looks
+        again from there, nearer, with smaller u_i; the chain holds. None (search again) when
+        the memory refuses the lane too, or when Q is within ``subgoal_tolerance_m`` of C.
+        """
+        p, graph = self._params, self._graph
+        if chain is None or not graph.segment_is_safe(c, chain[0], p, c, None):
+            return None
+        q = _farthest_safe(lambda a, b: graph.segment_is_safe(a, b, p, c, opf), c, chain[0])
+        return q if math.hypot(*(q - c)) > p.subgoal_tolerance_m else None
 
     def _search_chain(self, c: np.ndarray, opf: ObstaclePointField) -> ChainPlan | None:
         """Run the chain search for this cycle's steps; its plan when it ends, else None.
