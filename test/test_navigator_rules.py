@@ -729,3 +729,25 @@ def test_rule_19_a_goal_near_a_wall_seen_from_afar_is_approached_not_called_insi
     nav.set_goal(5.0, p.effective_radius_m - p.goal_tolerance_m - 0.02)
     r = drive(nav, wall, Pose2D(0.0, 0.6, 0.0), max_steps=600)
     assert r['final'] is Mode.UNREACHABLE and 'inside' in r['outputs'][-1].reason
+
+
+def test_rule_19_told_the_noise_a_return_proves_a_goal_inside_less_its_margin():
+    # 6 cm from a wall seen 1 m off: |O G| + goal tolerance = 0.11 m < r = 0.13 m, inside;
+    # told sigma = 1 cm, a return may lie 3 cm short of the wall: 0.11 > r - 3 sigma, no proof
+    from nav_subgoal.planner.obstacle_memory import ObstacleMemory
+    from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
+    from nav_subgoal.planner.subgoal_graph import _Lanes
+    wall = polyline((-1.0, 0.0), (7.0, 0.0))
+    pose = Pose2D(5.0, 1.0, 0.0)
+    goal = np.array([5.0, 0.06])
+    for sigma, inside in ((0.0, True), (0.01, False)):
+        p = PlannerParams(range_noise_sigma_m=sigma)
+        scan = cast(pose, wall)
+        opf = build_obstacle_point_field(scan, pose, p)
+        nav = Navigator(p)
+        nav.set_goal(*goal)
+        assert nav._goal_inside(opf, float(np.hypot(*(goal - pose.xy)))) is inside, sigma
+        memory = ObstacleMemory(p)
+        memory.update(scan, opf, p)
+        lanes = _Lanes(memory, pose.xy, p, None, False)
+        assert lanes.covers(goal, p.goal_tolerance_m) is inside, sigma

@@ -129,8 +129,8 @@ class ChainPlan:
     found: bool
     waypoints_xy: np.ndarray             # (K, 2) S_1 .. S_K = G (C not included)
     length_m: float                      # |C S_1| + ... + |S_K-1 G|; inf when not found
-    # G and every place within the goal tolerance of it lie in some circle (O_i, r): with u_i
-    # = 0, so only the points themselves prove it (rule 19; u_i alone: a look from closer)
+    # G and every place within the goal tolerance of it lie in some circle (O_i, r less the
+    # point's noise margin): u_i = 0, the points alone prove it (rule 19; u_i: a closer look)
     goal_inside: bool = False
     start_inside: bool = False           # C lies in some circle (O_i, r) (contact)
     # Only when no chain is found (None otherwise):
@@ -914,7 +914,8 @@ class _Lanes:
     def covers(self, xy: np.ndarray, margin_m: float) -> bool:
         """Return True if the disc of ``margin_m`` round ``xy`` lies in one point's circle.
 
-        The circle of a remembered point O_i is its lane's (r + u_i, less the tolerance):
+        The circle of a remembered point O_i is its lane's (r + u_i, less the tolerance), less
+        the point's noise margin (how far the kept point itself may lie short, rule 9):
         |O_i X| + margin < that radius for some point.
         """
         xy = np.asarray(xy, dtype=float)
@@ -923,7 +924,8 @@ class _Lanes:
             return False
         p = self.xy[idx]
         d = np.hypot(p[:, 0] - xy[0], p[:, 1] - xy[1])
-        return bool((d + margin_m < np.sqrt(self.limits2(idx))).any())
+        radius = np.sqrt(self.limits2(idx)) - self.memory.noise_margin_m[idx]
+        return bool((d + margin_m < radius).any())
 
     def blocker(self, a: np.ndarray, b: np.ndarray, with_opf: bool,
                 robust: bool = False) -> tuple | None:
