@@ -251,3 +251,35 @@ def test_points_near_positions_and_lanes_are_all_found():
         np.testing.assert_allclose(
             obstacle_memory.lane_sq_distances(pts[:, 0], pts[:, 1], a[0], a[1], b[0], b[1]),
             lane_distances(pts, a, b) ** 2, atol=1e-12)
+
+
+def test_the_safe_prefix_of_a_lane_is_where_the_first_point_meets_it():
+    # lane_prefix_share against the lane test itself: every prefix shorter than the share is
+    # safe, a prefix a little longer is not (or the share is the whole segment)
+    from nav_subgoal.planner.obstacle_memory import lane_prefix_share, lane_sq_distances
+    rng = np.random.default_rng(7)
+
+    def safe(px, py, l2, ax, ay, bx, by):
+        return bool((lane_sq_distances(px, py, ax, ay, bx, by) >= l2).all())
+
+    cases = 0
+    for _ in range(300):
+        n = int(rng.integers(1, 30))
+        px, py = rng.uniform(-2, 4, n), rng.uniform(-2, 2, n)
+        l2 = rng.uniform(0.05, 0.6, n) ** 2
+        ax, ay, bx, by = 0.0, 0.0, *rng.uniform(0.5, 3.0, 2)
+        t = lane_prefix_share(px, py, l2, ax, ay, bx, by)
+        assert 0.0 <= t <= 1.0
+        for k in np.linspace(0.0, 1.0, 11)[:-1] * t:               # shorter: safe
+            if k > 0:
+                assert safe(px, py, l2, ax, ay, ax + k * bx, ay + k * by), (t, k)
+        if t < 1.0:
+            u = min(t + 1e-6, 1.0)
+            assert not safe(px, py, l2, ax, ay, ax + u * bx, ay + u * by), t
+            cases += 1
+    assert cases > 50                       # most draws block the segment somewhere
+    # a point behind A, beyond its limit, blocks nothing; one within it blocks at once
+    assert lane_prefix_share(np.array([-1.0]), np.array([0.0]), np.array([0.25]),
+                             0.0, 0.0, 2.0, 0.0) == 1.0
+    assert lane_prefix_share(np.array([-0.1]), np.array([0.0]), np.array([0.25]),
+                             0.0, 0.0, 2.0, 0.0) == 0.0

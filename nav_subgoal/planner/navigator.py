@@ -551,7 +551,7 @@ class Navigator:
         p, graph = self._params, self._graph
         if chain is None or not graph.segment_is_safe(c, chain[0], p, c, None):
             return None
-        q = _farthest_safe(lambda a, b: graph.segment_is_safe(a, b, p, c, opf), c, chain[0])
+        q = c + graph.safe_share(c, chain[0], p, c, opf) * (chain[0] - c)
         return q if math.hypot(*(q - c)) > p.subgoal_tolerance_m else None
 
     def _search_chain(self, c: np.ndarray, opf: ObstaclePointField) -> ChainPlan | None:

@@ -116,6 +116,37 @@ def lane_sq_distances(px, py, ax, ay, bx, by) -> np.ndarray:
     return dx * dx + dy * dy
 
 
+# lane_prefix_share's t stops this share of [AB] short of the edge, so that rounding (1e-15
+# of a squared metre) does not put the prefix's end just inside the point's limit.
+PREFIX_ROUNDING = 1e-9
+
+
+def lane_prefix_share(px, py, limit2, ax, ay, bx, by) -> float:
+    """Return the largest t in [0, 1] with no point (px, py) nearer than its limit to [A, P_t].
+
+    P_t = A + t (B - A). The distance from a point to [A, P_t] only falls as t grows: a point
+    at perpendicular distance h from line AB, foot at s along it, meets the prefix from
+    t = s - sqrt(limit^2 - h^2) / |AB| on, if h < limit, never otherwise (Sec. 3's lane,
+    exactly, for every prefix at once). At that t the point lies on the lane's edge, which
+    the lane test counts as safe; a point within its limit of A blocks every prefix (t = 0).
+    """
+    dx, dy = bx - ax, by - ay
+    length2 = dx * dx + dy * dy
+    if length2 <= 0.0 or np.size(px) == 0:
+        return 1.0
+    apx, apy = px - ax, py - ay
+    s = (apx * dx + apy * dy) / length2
+    ap2 = apx * apx + apy * apy
+    h2 = ap2 - s * s * length2
+    at_a = ap2 < limit2                       # within its limit of A: no prefix is safe
+    meets = at_a | ((h2 < limit2) & (s > 0.0))
+    if not meets.any():
+        return 1.0
+    t = np.where(at_a[meets], 0.0,
+                 s[meets] - np.sqrt(np.maximum(limit2[meets] - h2[meets], 0.0) / length2))
+    return float(min(max(t.min() - PREFIX_ROUNDING, 0.0), 1.0))
+
+
 def dilate_coarse(coarse: np.ndarray) -> np.ndarray:
     """Return the coarse cells and their eight neighbours (sorted, unique)."""
     mask = (1 << _AXIS_BITS) - 1

@@ -83,6 +83,7 @@ from nav_subgoal.planner.exits import LEFT, RIGHT
 from nav_subgoal.planner.obstacle_memory import (
     angular_term,
     dilate_coarse,
+    lane_prefix_share,
     lane_sq_distances,
     MemoryUpdate,
     ObstacleMemory,
@@ -494,6 +495,26 @@ class SubgoalGraph:
         lanes = _Lanes(self.memory, center_xy, params, opf, with_uncertainty)
         return lanes.blocker(np.asarray(a_xy, dtype=float), np.asarray(b_xy, dtype=float),
                              with_opf=True) is None
+
+    def safe_share(self, a_xy: np.ndarray, b_xy: np.ndarray, params: PlannerParams,
+                   center_xy: np.ndarray, opf: ObstaclePointField | None = None) -> float:
+        """Return the largest t in [0, 1] with the lane of [A, A + t (B - A)] safe (Sec. 3).
+
+        For the remembered points (and ``opf``'s) as :meth:`segment_is_safe` tests them, u_i
+        seen from ``center_xy``: rule 18's farthest point of a lane, exactly.
+        """
+        a, b = np.asarray(a_xy, dtype=float), np.asarray(b_xy, dtype=float)
+        lanes = _Lanes(self.memory, center_xy, params, opf, True)
+        share = 1.0
+        if lanes.opf is not None:
+            share = lane_prefix_share(lanes.opf_x, lanes.opf_y, lanes.opf_l2, a[0], a[1],
+                                      b[0], b[1])
+        idx = self.memory.lane_indices(a, b, lanes.reach)
+        if idx.size:
+            p = lanes.xy[idx]
+            share = min(share, lane_prefix_share(p[:, 0], p[:, 1], lanes.limits2(idx), a[0],
+                                                 a[1], b[0], b[1]))
+        return share
 
     def _cells_near(self, a: np.ndarray, b: np.ndarray, reach: float) -> np.ndarray:
         """Coarse cells whose square comes within ``reach`` of [AB] (exactly, by centre)."""
