@@ -282,7 +282,16 @@ def gen_rooms(rng: np.random.Generator, fam: Family) -> tuple[World, str]:
 def gen_maze(rng: np.random.Generator, fam: Family) -> tuple[World, str]:
     """Draw a perfect maze (recursive backtracker) with 1- or 2-cell corridors."""
     width = int(rng.choice((1, 2)))
-    n = 10 if width == 1 else 7
+    occ = perfect_maze(rng, 10 if width == 1 else 7, width)
+    return _grid_world(occ[1:-1, 1:-1], rng, f'maze_w{width}', occ.shape[0] / 2.0), REACHABLE
+
+
+def perfect_maze(rng: np.random.Generator, n: int, width: int) -> np.ndarray:
+    """Return the occupancy (True: wall) of an n x n perfect maze, outer wall included.
+
+    Recursive backtracker: corridors ``width`` cells wide, walls one cell thick, every
+    corridor cell reachable from every other by exactly one way.
+    """
     pitch = width + 1
     size = n * pitch + 1
     occ = np.ones((size, size), dtype=bool)
@@ -308,7 +317,7 @@ def gen_maze(rng: np.random.Generator, fam: Family) -> tuple[World, str]:
             occ[r0:r0 + width, c0 + width] = False
         seen.add((k, m))
         stack.append((k, m))
-    return _grid_world(occ[1:-1, 1:-1], rng, f'maze_w{width}', size / 2.0), REACHABLE
+    return occ
 
 
 def gen_random_blocks(rng: np.random.Generator, fam: Family) -> tuple[World, str]:
