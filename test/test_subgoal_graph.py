@@ -12,6 +12,7 @@ from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.range_average import RangeAverager
 from nav_subgoal.planner.safety import segment_is_safe
+from nav_subgoal.planner import subgoal_graph as sg
 from nav_subgoal.planner.subgoal_graph import (
     _KeyedPoints,
     _Lanes,
@@ -769,3 +770,147 @@ def test_rule_17_costs_the_search_few_steps_more_than_lengths_alone():
                 steps[params.memory_unseen_cost] += n + again
     assert steps[0.0] > 1000
     assert steps[0.02] <= 1.2 * steps[0.0]
+
+
+def serpentine(walls=4, width_m=4.0, gap_m=0.8, pitch_m=1.0):
+    """Parallel walls across a box, each open at alternate ends: one way, back and forth."""
+    segs = list(box(-0.5 * width_m, 0.0, 0.5 * width_m, walls * pitch_m + pitch_m))
+    for k in range(walls):
+        y = (k + 1) * pitch_m
+        if k % 2:
+            segs.extend(polyline((-0.5 * width_m + gap_m, y), (0.5 * width_m, y)))
+        else:
+            segs.extend(polyline((-0.5 * width_m, y), (0.5 * width_m - gap_m, y)))
+    return np.array(segs, dtype=float).reshape(-1, 2, 2)
+
+
+def seen_serpentine():
+    """Return the serpentine seen from every lane of it: C in the first lane, G in the last."""
+    segments = serpentine()
+    poses = [Pose2D(x, y + 0.5) for y in range(5) for x in (-1.5, 0.0, 1.5)]
+    memory, graph, opf = explore(segments, poses[1:] + poses[:1])
+    return memory, graph, opf, np.array([-1.5, 0.5]), np.array([1.5, 4.5])
+
+
+class _NoBound(sg.FreeSpaceBound):
+    """The search without rule 20: no raster (Euclid alone, every edge offered)."""
+
+    def __init__(self, points_xy, radius_m, goal_xy, extent_xy):
+        super().__init__(points_xy[:0], radius_m, goal_xy, extent_xy)
+
+
+def test_rule_20_round_the_walls_the_search_tests_far_fewer_lanes(monkeypatch):
+    """In a serpentine the straight line to G runs through four walls.
+
+    With Euclid alone A* offers every node in reach and tries the lanes through the walls
+    first; with the bound round the walls it goes down the lanes. Same chain, far fewer
+    steps and lane tests.
+    """
+    memory, graph, opf, start, goal = seen_serpentine()
+    steps, plan = search_steps(graph, start, goal, P, opf)
+    assert plan.found
+    assert_chain_safe(memory, start, plan, opf)
+    checks = plan.edge_checks
+    monkeypatch.setattr(sg, 'FreeSpaceBound', _NoBound)
+    graph._cache.clear()
+    steps_without, without = search_steps(graph, start, goal, P, opf)
+    graph._cache.clear()
+    assert without.found and without.length_m == pytest.approx(plan.length_m, abs=1e-9)
+    assert 2 * steps < steps_without and 2 * checks < without.edge_checks, \
+        (steps, steps_without, checks, without.edge_checks)
+
+
+def test_rule_20_the_bound_at_c_never_exceeds_the_cheapest_chain():
+    """The brute-force worlds: s max(0, k - 2) at C is at most the cheapest chain's cost."""
+    checked = 0
+    for seed in (6, 7, 8, 9):
+        memory, graph, opf, start = cluttered_world(seed)
+        for g in (-start, start * [1.0, -1.0], start * [-1.0, 1.0]):
+            expected = reference_length(memory, graph, start, g, P, opf)
+            bound = sg.FreeSpaceBound(memory.points_xy, R - 1e-3, g, start[None, :])
+            got = float(bound.lower_bound_m(start[None, :])[0])
+            assert got <= expected + 1e-9
+            checked += math.isfinite(expected) and got > 0.0
+    assert checked >= 3
+
+
+def reverse_costs(memory, graph, c, g, params, opf):
+    """Per search row (nodes, C, G as plan() lays them out), the cheapest cost to G.
+
+    Dijkstra from G over every safe edge (brute-force lanes, as reference_length; edges to
+    C also against C's scan), lengths only.
+    """
+    r = params.effective_radius_m
+    field = memory.field(c, params)
+    nodes = graph.nodes_xy
+    nodes = nodes[np.hypot(*(nodes - c).T) > params.subgoal_tolerance_m]
+    pts = np.vstack((nodes, c, g))
+    m = len(nodes)
+    start, goal = m, m + 1
+    lim2 = np.maximum(r + field.uncertainty_m - 1e-9, 0.0) ** 2
+    scan_lim2 = np.maximum(r + opf.uncertainty_m - 1e-9, 0.0) ** 2
+
+    def blocked(q, l2, a, ab):
+        ap = q - a
+        len2 = np.maximum((ab ** 2).sum(axis=1), 1e-300)
+        t = np.clip(ap @ ab.T / len2, 0.0, 1.0)
+        d2 = (ap[:, None, 0] - t * ab[None, :, 0]) ** 2 + \
+            (ap[:, None, 1] - t * ab[None, :, 1]) ** 2
+        return (d2 < l2[:, None]).any(axis=0)
+
+    safe = np.array([~blocked(field.points_xy, lim2, pts[i], pts - pts[i])
+                     for i in range(len(pts))])
+    safe[start] &= ~blocked(opf.points_xy, scan_lim2, pts[start], pts - pts[start])
+    safe[:, start] = safe[start]
+    dist = np.full(len(pts), np.inf)
+    dist[goal] = 0.0
+    done = np.zeros(len(pts), dtype=bool)
+    while True:
+        n = int(np.argmin(np.where(done, np.inf, dist)))
+        if done[n] or not np.isfinite(dist[n]):
+            return pts, dist
+        done[n] = True
+        d = np.hypot(*(pts - pts[n]).T)
+        dist = np.where(safe[n] & ~done, np.minimum(dist, dist[n] + d), dist)
+
+
+@pytest.mark.parametrize('seed', [6, 7, 8])
+def test_rule_20_an_inconsistent_bound_still_gives_the_cheapest_chain(seed, monkeypatch):
+    """A node closed on a dearer way is re-opened when a cheaper one turns up.
+
+    The raster's bound is admissible but not consistent (a short edge's ends can differ by
+    a cell in it). Here the bound is the exact cost to G at the nodes of the cheapest chain
+    but one, S_k, and 0 elsewhere: admissible, and as inconsistent as that can be. A* then
+    takes S_k off the list by a dearer way first (the chain's own nodes wait at the full
+    cost), and without re-opening it ends on a dearer chain.
+    """
+    params = P.with_changes(memory_edge_max_m=100.0, memory_unseen_cost=0.0)   # one pass
+    memory, graph, opf, start = cluttered_world(seed)
+    tried = 0
+    for g in (-start, start * [1.0, -1.0], start * [-1.0, 1.0]):
+        if not np.all(np.hypot(*(memory.points_xy - g).T) > R + 0.1):
+            continue
+        pts, to_goal = reverse_costs(memory, graph, start, g, params, opf)
+        best = graph.plan(start, g, params, opf)
+        assert best.found == np.isfinite(to_goal[-2])
+        if not best.found:
+            continue
+        assert best.length_m == pytest.approx(to_goal[-2], abs=1e-9)
+        rows = [int(np.argmin(np.hypot(*(pts - w).T))) for w in best.waypoints_xy[:-1]]
+        for k in range(1, len(rows)):            # S_1 is seen from C: not that one
+            bound = np.zeros(len(pts))
+            bound[rows] = to_goal[rows]
+            bound[rows[k]] = 0.0
+
+            def lower_bound_m(self, xy, bound=bound, pts=pts):
+                near = np.argmin(np.hypot(xy[:, None, 0] - pts[None, :, 0],
+                                          xy[:, None, 1] - pts[None, :, 1]), axis=1)
+                return bound[near]
+            monkeypatch.setattr(sg.FreeSpaceBound, 'lower_bound_m', lower_bound_m)
+            graph._cache.clear()
+            plan = graph.plan(start, g, params, opf)
+            monkeypatch.undo()
+            assert plan.found
+            assert plan.length_m == pytest.approx(to_goal[-2], abs=1e-9)
+            tried += 1
+    assert tried >= 1

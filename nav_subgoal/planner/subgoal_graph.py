@@ -56,8 +56,14 @@ those of the full test: only the number of full tests changes.
 Search is lazy A* (edges are checked when a node is taken off the open list, which is where
 A* needs them): the cheapest safe chain C -> S_1 -> ... -> G, an edge costing its length plus
 ``memory_unseen_cost`` times its length through space no beam has crossed (rule 17,
-seen_space.py; 0: the shortest chain). The heuristic is |n G| plus that factor times the part
-of it inside the unseen disc round G, which every way to G crosses: a lower bound. Node-to-node
+seen_space.py; 0: the shortest chain). The heuristic is the larger of |n G| and the way to G
+round the remembered walls (rule 20, free_space_bound.py: a raster of the cells no lane may
+enter, searched breadth-first from G), plus that factor times the part of |n G| inside the
+unseen disc round G, which every way to G crosses: a lower bound. That raster also keeps from
+the open list the edges that run through a wall (their ends' levels differ too much), and the
+nodes it finds cut off from G. The bound is not consistent, so a node closed once is re-opened
+when a cheaper way to it turns up, by an edge checked at once (its children keep a true
+ancestor). Node-to-node
 edges are first tried up to ``memory_edge_max_m``; only if that finds no chain are all pairs
 tried, so a verdict never rests on the length limit. When no chain exists, the same search
 with every u_i = 0 (pure r) tells whether only the uncertainty closes the way (issue 10: such
@@ -80,6 +86,7 @@ import numpy as np
 
 from nav_subgoal.planner.boundaries import BoundaryField
 from nav_subgoal.planner.exits import LEFT, RIGHT
+from nav_subgoal.planner.free_space_bound import FreeSpaceBound, may_be_safe
 from nav_subgoal.planner.obstacle_memory import (
     angular_term,
     dilate_coarse,
@@ -106,6 +113,7 @@ _START, _GOAL = -1, -2   # edge-cache ids of C and G
 WITNESS_SLOTS = 4          # blocking points kept per node during a search (the first: its anchor)
 CACHE_REACH_SLACK = 0.5   # a safe lane is cached with the cells within r + max u + 0.5 r
 CACHE_MAX_EDGES = 500_000  # blocked edges remembered across searches (then forgotten at once)
+REOPEN_MARGIN_M = 1e-9    # a closed node is re-opened for a way cheaper by more than this
 # Dropped nodes are removed from the node arrays between searches once there are this many
 # and at least as many as live ones (nodes come and go with every scan: without it the arrays
 # grow by the nodes dropped, about 10 a scan in a maze, for as long as the robot runs).
@@ -604,6 +612,13 @@ class SubgoalGraph:
         # one set of witnesses for both passes: the lanes are the same, only longer edges
         search = _Witnesses(lanes, px, py, self._anchor[ids], ids.size)
         yield
+        # the way round the remembered walls bounds every chain from below (A*'s heuristic);
+        # its radius is the least lane limit of both passes (with u_i, and u_i = 0)
+        free = FreeSpaceBound(lanes.xy, lanes.r + min(lanes.floor_m, 0.0) - LANE_TOLERANCE_M,
+                              g, xy)
+        search.bound, search.level, search.level_cell_m = \
+            free.lower_bound_m(xy), free.levels(xy), free.cell_m
+        yield
         for limit in (params.memory_edge_max_m, math.inf):
             chain, n = yield from self._astar(ids, xy, search, limit, params.memory_unseen_cost)
             expansions += n
@@ -646,10 +661,17 @@ class SubgoalGraph:
         start, goal = m, m + 1
         px, py = search.px, search.py
         seen = search.lanes.memory.seen_space
-        h = np.hypot(px - xy[goal, 0], py - xy[goal, 1])
+        euclid = np.hypot(px - xy[goal, 0], py - xy[goal, 1])
+        h = np.maximum(euclid, search.bound)   # round the walls (free_space_bound.py)
         if unseen_cost > 0.0:          # any way to G crosses the unseen disc round it
-            h += unseen_cost * np.minimum(h, seen.unseen_radius_m(xy[goal]))
+            h += unseen_cost * np.minimum(euclid, seen.unseen_radius_m(xy[goal]))
+        h[start] = euclid[start]       # C may stand in a blocked cell (then no lane is safe)
+        to_goal = np.isfinite(h)       # a node the bound finds cut off from G has no chain
         closed = np.zeros(m + 2, dtype=bool)
+        # closed once: such a node is re-opened only by a parent whose edge is checked at
+        # once (the bound is not consistent), so a node with children never gets a parent
+        # that is not yet known safe, and no chain runs back through its own children
+        settled = np.zeros(m + 2, dtype=bool)
         best = np.full(m + 2, np.inf)
         parent = np.full(m + 2, -1, dtype=np.int64)
         charged = np.zeros(m + 2, dtype=bool)  # best[n] holds its edge's full cost
@@ -686,16 +708,25 @@ class SubgoalGraph:
                 if heap and best[n] + h[n] > heap[0][0]:
                     heapq.heappush(heap, (float(best[n] + h[n]), n))
                     continue                   # no longer the cheapest open node
-            closed[n] = True
+            closed[n] = settled[n] = True
             if n == goal:
                 break
             expansions += 1
             d = np.hypot(px - px[n], py - py[n])
             gk = best[n] + d
-            offered = ~closed
+            offered = to_goal.copy()
             if n != start:
                 offered[:m] &= d[:m] <= edge_max
             offered[start] = False
+            if search.level[n] >= 0:           # an edge through a wall is not offered
+                offered &= may_be_safe(search.level, search.level[n], d, search.level_cell_m)
+            again = np.flatnonzero(offered & settled & (gk < best - REOPEN_MARGIN_M))
+            if again.size:
+                again = again[~search.prefilter(again, n)]
+                for k in again.tolist():
+                    self._reopen(k, n, gk, best, parent, closed, charged, extra, search,
+                                 cache_id, start, h, heap, unseen_cost, seen)
+            offered &= ~settled
             better = offered & (gk < best)
             # the parent that loses, or this one, is the other way for the runner-up
             np.minimum(runner_up, np.where(better, best, gk), out=runner_up, where=offered)
@@ -716,6 +747,28 @@ class SubgoalGraph:
             n = int(parent[n])
         return np.array(path[::-1]), expansions
 
+    def _reopen(self, k: int, n: int, gk: np.ndarray, best: np.ndarray, parent: np.ndarray,
+                closed: np.ndarray, charged: np.ndarray, extra: dict, search: _Witnesses,
+                cache_id: list, start: int, h: np.ndarray, heap: list, unseen_cost: float,
+                seen) -> None:
+        """Give node k, closed once, parent n if that edge is safe and cheaper; re-open it.
+
+        The edge's unseen cost and lane are checked now, so k's cost stays that of a chain
+        known safe (charged) and it is never re-parented: its children keep a true ancestor.
+        """
+        known = extra.setdefault(k, {})
+        if n not in known:
+            known[n] = _unseen_cost(seen, search, n, k, unseen_cost) if unseen_cost > 0.0 \
+                else 0.0
+        cost = float(gk[k]) + known[n]
+        if cost >= best[k] - REOPEN_MARGIN_M or search.bad(k)[n]:
+            return
+        if not self._edge_ok(n, k, cache_id, search, start):
+            search.bad(k)[n] = True
+            return
+        best[k], parent[k], closed[k], charged[k] = cost, n, False, True
+        heapq.heappush(heap, (float(cost + h[k]), k))
+
     @staticmethod
     def _reparent(n: int, closed: np.ndarray, best: np.ndarray, parent: np.ndarray,
                   charged: np.ndarray, runner_up: np.ndarray, extra: dict[int, float],
@@ -731,9 +784,10 @@ class SubgoalGraph:
         bad = search.bad(n)
         cl = np.flatnonzero(closed & ~bad)
         d = np.hypot(px[cl] - px[n], py[cl] - py[n])
+        ok = may_be_safe(search.level[cl], search.level[n], d, search.level_cell_m)
         if n != goal:
-            ok = (d <= edge_max) | (cl == start)
-            cl, d = cl[ok], d[ok]
+            ok &= (d <= edge_max) | (cl == start)
+        cl, d = cl[ok], d[ok]
         best[n], parent[n], charged[n], runner_up[n] = np.inf, -1, False, np.inf
         cost = best[cl] + d
         exact = np.zeros(cl.size, dtype=bool)
@@ -1013,6 +1067,9 @@ class _Witnesses:
         self._from_c: list[tuple] = []
         self._c_arrays: tuple | None = None
         self._bad: dict[int, np.ndarray] = {}
+        self.bound = np.zeros(size)      # per node, a lower bound of its way to G (0: none)
+        self.level = np.full(size, -1, dtype=np.int64)   # its free-space level (-1: none)
+        self.level_cell_m = math.inf
 
     def relaxed(self, lanes: _Lanes) -> _Witnesses:
         """Return the same witnesses for a search with every u_i = 0 (``lanes``).
