@@ -914,3 +914,98 @@ def test_rule_20_an_inconsistent_bound_still_gives_the_cheapest_chain(seed, monk
             assert plan.length_m == pytest.approx(to_goal[-2], abs=1e-9)
             tried += 1
     assert tried >= 1
+
+
+def corridor_world(width_m, length_m=1.6, bend_rad=0.0):
+    """Two blocks with a corridor between them, from x = 0 along y = 0, bent halfway.
+
+    Returns the segments and the corridor's centre line (its mouth, bend and exit).
+    """
+    h = 0.5 * width_m
+    c0, c1 = np.zeros(2), np.array([0.5 * length_m, 0.0])
+    c2 = c1 + 0.5 * length_m * np.array([math.cos(bend_rad), math.sin(bend_rad)])
+    n1, n2 = np.array([0.0, 1.0]), np.array([-math.sin(bend_rad), math.cos(bend_rad)])
+    miter = (n1 + n2) / (1.0 + math.cos(bend_rad))
+    segs = list(box(-3.0, -3.0, length_m + 3.0, 3.0))
+    for side in (1.0, -1.0):
+        wall = [c0 + side * h * n1, c1 + side * h * miter, c2 + side * h * n2]
+        segs.extend(polyline((wall[0][0], 3.0 * side), *map(tuple, wall),
+                             (wall[2][0], 3.0 * side)))
+    return np.array(segs, dtype=float).reshape(-1, 2, 2), np.array([c0, c1, c2])
+
+
+@pytest.mark.parametrize('rule_21', [True, False])
+def test_rule_21_a_bent_corridor_2_2_r_wide_gets_nodes_on_its_axis_and_a_chain_through(
+        rule_21, monkeypatch):
+    """A corridor 2.2 r wide and 1.6 m long, bent 12 degrees halfway: no node keeps epsilon in it.
+
+    Rule 21 puts nodes at the middles of its walls' returns: on its axis, each kept while
+    every point leaves it PASSAGE_MIN_MARGIN_M over r + u_i. The chain from a C west of it
+    to a G east of it runs through them. Without the rule the only edges through would run
+    from a node before the mouth to one after the exit, and round the bend there is none:
+    no chain (a straight corridor needs those two nodes within a few mm of its axis).
+    """
+    if not rule_21:
+        monkeypatch.setattr(sg, '_passage_middles', lambda *a: None)
+    width = 2.2 * R
+    segments, axis = corridor_world(width, bend_rad=math.radians(12.0))
+    c0, c1, c2 = axis
+    out = (c2 - c1) / np.hypot(*(c2 - c1))
+    poses = [Pose2D(-0.4, 0.0), Pose2D(0.3, 0.0), Pose2D(*(c1 + 0.3 * out)),
+             Pose2D(*(c2 + 0.4 * out))]
+    memory, graph, opf = explore(segments, poses, beams=1080)
+    start, goal = np.array([-1.0, 0.4]), c2 + 1.0 * out + np.array([0.0, -0.4])
+    xy = graph.nodes_xy
+    # distance of each node to the centre line, and whether it lies along the corridor
+    t1 = np.clip(xy[:, 0] / c1[0], 0.0, 1.0)
+    d1 = np.hypot(xy[:, 0] - t1 * c1[0], xy[:, 1])
+    s2 = (xy - c1) @ out
+    d2 = np.abs((xy - c1) @ np.array([-out[1], out[0]]))
+    along = ((xy[:, 0] > 0.0) & (xy[:, 0] < c1[0]) & (d1 < 0.5 * width)) | \
+        ((s2 > 0.0) & (s2 < np.hypot(*(c2 - c1))) & (d2 < 0.5 * width))
+    inside = xy[along]
+    plan = graph.plan(start, goal, P, None)
+    if not rule_21:
+        assert inside.shape[0] == 0
+        assert not plan.found
+        return
+    assert inside.shape[0] >= 10
+    assert np.minimum(d1, d2)[along].max() < 0.003
+    d = np.hypot(inside[:, None, 0] - memory.points_xy[None, :, 0],
+                 inside[:, None, 1] - memory.points_xy[None, :, 1])
+    assert (d - R - memory.angular_m[None, :]).min() >= sg.PASSAGE_MIN_MARGIN_M - 1e-9
+    assert plan.found
+    pts = np.vstack((start, plan.waypoints_xy))
+    field = memory.field(start, P)
+    for a, b in zip(pts[:-1], pts[1:]):
+        assert segment_is_safe(field, P, a, b)
+
+
+@pytest.mark.parametrize('width_r', [1.9, 2.8])
+def test_rule_21_no_passage_nodes_where_the_gap_is_closed_or_wide_enough_for_epsilon(width_r):
+    """Narrower than 2 r (closed even with u = 0) or wider than 2 (r + u + epsilon): none."""
+    segments, _ = corridor_world(width_r * R)
+    memory, graph, opf = explore(segments, [Pose2D(-0.4, 0.0), Pose2D(2.0, 0.0)], beams=1080)
+    runs = sg._Runs(opf.points_xy, build_boundary_field(opf, P), opf.size - opf.remembered_count)
+    u = sg.angular_term(opf.range_m, opf.angular_resolution_rad, P, opf.noise_margin_m)
+    assert sg._passage_middles(runs, u[runs.idx], R, EPS) is None
+
+
+@pytest.mark.parametrize('sigma_m, expect', [(0.001, True), (0.005, False)])
+def test_rule_21_under_range_noise_a_passage_must_leave_three_sigmas_more(sigma_m, expect):
+    """A middle is off the axis by its pair's noise: the margin must be 3 sigma over 2 mm.
+
+    The corridor of 2.2 r leaves 1.3 cm less u_i: with sigma 1 mm its nodes are made, with
+    sigma 5 mm (3 sigma + 2 mm = 1.7 cm) none.
+    """
+    segments, _ = corridor_world(2.2 * R)
+    memory = ObstacleMemory(P)
+    graph = SubgoalGraph(memory, P)
+    for pose in (Pose2D(-0.4, 0.0), Pose2D(0.3, 0.0), Pose2D(1.3, 0.0)):
+        scan = cast(pose, segments, beams=1080)
+        opf = build_obstacle_point_field(scan, pose, P)
+        graph.add_scan(opf, build_boundary_field(opf, P), P, memory.update(scan, opf, P),
+                       reading_sigma_m=sigma_m)
+    xy = graph.nodes_xy
+    inside = (xy[:, 0] > 0.0) & (xy[:, 0] < 1.6) & (np.abs(xy[:, 1]) < 1.1 * R)
+    assert inside.any() == expect

@@ -28,6 +28,11 @@ from every scan's boundaries (eq. 4-6) and kept:
   followed at once. A corner node stands on the outermost point along its normal of the
   boundary between its vertex's two neighbours (outermost_points), not on the vertex, which
   can lie a chord from the corner: every point there is at least r + u + epsilon from it.
+- **Passage nodes** (rule 21). Where a return's nearest return of another boundary lies
+  closer than 2 (r + u + epsilon) but not closer than 2 r + u_i + u_j (eq. 4 kept them apart),
+  the passage between them is too narrow for a node with epsilon: a node stands at the middle
+  of the pair, with a margin of PASSAGE_MIN_MARGIN_M in place of epsilon. In a corridor 2.2 r
+  wide these are a chain of nodes along its axis, each centred where it stands.
 - A node is kept only if it lies outside every remembered point's circle (O_i, r + u_i); a node
   nearer than r + u_i + epsilon to one is pushed out along its normal (``PUSH_OUT`` passes),
   and dropped if it is still unsafe. The remembered points stand for the returns up to 0.18 r
@@ -89,6 +94,8 @@ from nav_subgoal.planner.exits import LEFT, RIGHT
 from nav_subgoal.planner.free_space_bound import FreeSpaceBound, may_be_safe
 from nav_subgoal.planner.obstacle_memory import (
     angular_term,
+    cell_indices,
+    cell_keys,
     dilate_coarse,
     lane_prefix_share,
     lane_sq_distances,
@@ -108,6 +115,11 @@ EXTENSION_FACTOR = 4.0   # an end's last arc node is extended 4 r along the unse
 ANCHOR_CELL_FACTOR = 0.5  # one node per direction for the anchors within a cell of 0.5 r
 LEVEL_SNAP = 1e-9         # a heading this close to a whole arc step (in steps) is on it
 PUSH_OUT = 3             # passes that push a too-close node out along its normal
+PASSAGE_CELL_FACTOR = 0.25  # rule 21 pairs one return per cell of r / 4 across a passage
+PASSAGE_PARTNER_FACTOR = 0.125  # with one return per cell of r / 8 on the other side
+PASSAGE_MIN_MARGIN_M = 0.002  # rule 21: a passage node keeps at least this over r + u_i
+PASSAGE_NOISE_SIGMAS = 3.0  # and is made only where the passage leaves 3 range sigmas more
+_PASSAGE_BINS = 1 << 14   # sets a passage node's direction bins apart from the arcs' ones
 _KEY_OFFSET = 1 << 23     # shifts anchor cells to non-negative in a node key
 _START, _GOAL = -1, -2   # edge-cache ids of C and G
 WITNESS_SLOTS = 4          # blocking points kept per node during a search (the first: its anchor)
@@ -181,6 +193,9 @@ class SubgoalGraph:
         # per node, an upper bound of max(r + u_i + epsilon - |node O_i|) over the remembered
         # points (exact when the node was made or last checked; new points raise it)
         self._crowding = np.zeros(0)
+        # per node, epsilon less its own margin: 0, but epsilon - PASSAGE_MIN_MARGIN_M for a
+        # passage node (rule 21); its crowding is measured with its own margin
+        self._slack = np.zeros(0)
         self._cache: dict[tuple, tuple[bool, int, np.ndarray]] = {}
         self._goal_key: tuple[float, float] | None = None
         self._search = None                 # the search in progress (start_search)
@@ -210,6 +225,7 @@ class SubgoalGraph:
         self._serial = np.zeros(0, dtype=np.int64)
         self._key = np.zeros(0, dtype=np.int64)
         self._crowding = np.zeros(0)
+        self._slack = np.zeros(0)
         self._cache.clear()
         self._search = None
 
@@ -218,15 +234,22 @@ class SubgoalGraph:
         """Update the nodes after ``memory.update`` with this scan; return the nodes added.
 
         Drops nodes whose anchor was cleared and nodes that new points make unsafe, then adds
-        the end exits and corner nodes of the scan's boundaries. ``reading_sigma_m``: the range
-        noise of one reading when the field's points are averaged or fitted (rules 9, 14, 15),
-        which leave some of them (corners, rims) as noisy as that; 0: read off the boundaries.
+        the end exits, corner nodes and passage nodes of the scan's boundaries.
+        ``reading_sigma_m``: the range noise of one reading when the field's points are
+        averaged or fitted (rules 9, 14, 15), which leave some of them (corners, rims) as noisy
+        as that; 0: read off the boundaries.
         """
         self._drop_stale(update, params)
         returns = _own_returns(opf, params, self.memory)
         self._drop_crowded_by_scan(returns, params)
         self._compact()
         xy, normals, anchors, anchor_xy = self._candidates(opf, obf, params, reading_sigma_m)
+        added = self._add_nodes(xy, normals, anchors, anchor_xy, params, returns)
+        return added + self._add_passages(opf, obf, params, returns, reading_sigma_m)
+
+    def _add_nodes(self, xy, normals, anchors, anchor_xy, params: PlannerParams,
+                   returns: _KeyedPoints) -> int:
+        """Add the candidates whose key no live node has, pushed clear (PUSH_OUT)."""
         if xy.shape[0] == 0:
             return 0
         bins = np.round(np.arctan2(normals[:, 1], normals[:, 0])
@@ -242,14 +265,73 @@ class SubgoalGraph:
         new = np.flatnonzero(keep)
         added = int(new.size)
         if added:
-            self._xy = np.vstack((self._xy, xy[new]))
-            self._anchor = np.concatenate((self._anchor, anchors[fresh[new]].astype(np.int64)))
-            self._key = np.concatenate((self._key, keys[fresh[new]]))
-            self._crowding = np.concatenate((self._crowding, crowding[new]))
-            self._alive = np.concatenate((self._alive, np.ones(added, dtype=bool)))
-            self._serial = np.concatenate((self._serial, self._next_serial + np.arange(added)))
-            self._next_serial += added
+            self._append(xy[new], anchors[fresh[new]], keys[fresh[new]], crowding[new],
+                         np.zeros(added))
         return added
+
+    def _append(self, xy, anchors, keys, crowding, slack) -> None:
+        added = xy.shape[0]
+        self._xy = np.vstack((self._xy, xy))
+        self._anchor = np.concatenate((self._anchor, anchors.astype(np.int64)))
+        self._key = np.concatenate((self._key, keys))
+        self._crowding = np.concatenate((self._crowding, crowding))
+        self._slack = np.concatenate((self._slack, slack))
+        self._alive = np.concatenate((self._alive, np.ones(added, dtype=bool)))
+        self._serial = np.concatenate((self._serial, self._next_serial + np.arange(added)))
+        self._next_serial += added
+
+    def _add_passages(self, opf: ObstaclePointField, obf: BoundaryField,
+                      params: PlannerParams, returns: _KeyedPoints,
+                      reading_sigma_m: float = 0.0) -> int:
+        """Add nodes on the middle line of passages too narrow for epsilon (rule 21).
+
+        A return P of the scan whose nearest return Q of another boundary lies at w with
+        2 r + u_P + u_Q <= w < 2 (r + u + epsilon) (u the larger of the two) bounds a passage
+        the disc passes (eq. 4 kept the two apart) but where no node keeps epsilon: a node at
+        the middle of [P Q] keeps w / 2 - r - u from both (as the memoryless "Narrow gaps"
+        exits share their margin). Its own margin is PASSAGE_MIN_MARGIN_M in place of epsilon:
+        it is made, and kept while every remembered point and return (each with its u_i, which
+        a farther view widens) leaves it that much over r + u_i; in a corridor 2.2 r wide the
+        middles of its walls' returns are a chain of nodes along its axis, each centred where
+        it stands (an edge from a node before the mouth to one after the exit must run within
+        a few mm of the axis over the whole length). Under range noise (sigma read off the
+        boundaries, as for the corner nodes, or ``reading_sigma_m``) a middle is off the axis
+        by as much as its pair's noise: the passage must leave PASSAGE_NOISE_SIGMAS sigma more.
+        """
+        r, eps = params.effective_radius_m, params.exit_clearance_m
+        own = opf.size - opf.remembered_count
+        if own == 0 or obf.count < 2:
+            return 0
+        runs = _Runs(opf.points_xy, obf, own)
+        if runs.count < 2:
+            return 0
+        angular = angular_term(opf.range_m, opf.angular_resolution_rad, params,
+                               opf.noise_margin_m)
+        noise = max(boundary_noise_m(runs, opf.sensor_pose.xy), reading_sigma_m)
+        found = _passage_middles(runs, angular[runs.idx], r, eps,
+                                 PASSAGE_MIN_MARGIN_M + PASSAGE_NOISE_SIGMAS * noise)
+        if found is None:
+            return 0
+        xy, axis, at = found
+        bins = np.round(np.mod(np.arctan2(axis[:, 1], axis[:, 0]), math.pi)
+                        / _arc_step(params.memory_corner_step_rad)).astype(np.int64)
+        near = np.floor(xy / (ANCHOR_CELL_FACTOR * r)).astype(np.int64)
+        keys = _node_keys(near, bins + _PASSAGE_BINS)
+        unique, first = np.unique(keys, return_index=True)
+        fresh = np.sort(first[~np.isin(unique, self._key[self._alive])])
+        if fresh.size == 0:
+            return 0
+        xy = xy[fresh]
+        over = np.maximum(self._intrusion(xy, params), self._intrusion_of(xy, returns, params,
+                                                                          0.0))
+        crowding = over + PASSAGE_MIN_MARGIN_M
+        new = np.flatnonzero(crowding <= LANE_TOLERANCE_M)
+        if new.size == 0:
+            return 0
+        anchors = self.memory.cell_keys_of(runs.q[at[fresh[new]]])
+        self._append(xy[new], anchors, keys[fresh[new]], crowding[new],
+                     np.full(new.size, eps - PASSAGE_MIN_MARGIN_M))
+        return int(new.size)
 
     def _compact(self) -> None:
         """Remove the dropped nodes from the arrays, between searches (bounded memory).
@@ -266,6 +348,7 @@ class SubgoalGraph:
         keep = self._alive
         self._xy, self._anchor, self._key = self._xy[keep], self._anchor[keep], self._key[keep]
         self._crowding, self._serial = self._crowding[keep], self._serial[keep]
+        self._slack = self._slack[keep]
         self._alive = np.ones(self._xy.shape[0], dtype=bool)
 
     def _drop_stale(self, update: MemoryUpdate, params: PlannerParams) -> None:
@@ -283,7 +366,7 @@ class SubgoalGraph:
             return
         dead = alive[np.isin(self._anchor[alive], update.removed_keys)]
         raised = self._crowding.copy()
-        by_new = self._crowded_by(update.inserted_keys, alive, params)
+        by_new = self._crowded_by(update.inserted_keys, alive, params) - self._slack[alive]
         raised[alive] = np.maximum(raised[alive], by_new)
         if update.changed_coarse.size:
             near = np.flatnonzero(np.isin(self.memory.coarse_cells_of(self._xy[alive]),
@@ -292,7 +375,8 @@ class SubgoalGraph:
                           & ~(by_new[near] > LANE_TOLERANCE_M)]
             if unsure.size:
                 raised[alive[unsure]] = self._intrusion(self._xy[alive[unsure]], params,
-                                                        params.exit_clearance_m)
+                                                        params.exit_clearance_m) \
+                    - self._slack[alive[unsure]]
             crowded = alive[near[raised[alive[near]] > LANE_TOLERANCE_M]]
             dead = np.union1d(dead, crowded)
         self._crowding = raised
@@ -325,7 +409,8 @@ class SubgoalGraph:
         if alive.size == 0 or returns.xy.shape[0] == 0:
             return
         crowded = self._intrusion_of(self._xy[alive], returns, params,
-                                       params.exit_clearance_m) > LANE_TOLERANCE_M
+                                       params.exit_clearance_m) - self._slack[alive] \
+            > LANE_TOLERANCE_M
         self._alive[alive[crowded]] = False
 
     def _intrusion_of(self, xy: np.ndarray, points: _KeyedPoints, params: PlannerParams,
@@ -1172,6 +1257,45 @@ def _own_returns(opf: ObstaclePointField, params: PlannerParams,
                         angular_term(opf.range_m[:own], opf.angular_resolution_rad, params,
                                      None if opf.noise_margin_m is None
                                      else opf.noise_margin_m[:own])[order], keys[order])
+
+
+def _passage_middles(runs: _Runs, u: np.ndarray, r: float, eps: float,
+                     least_m: float = PASSAGE_MIN_MARGIN_M):
+    """Return rule 21's passage middles: (xy, axis, point into runs.q), or None.
+
+    ``u`` per point of runs.q. Each query point is paired with its nearest point of another
+    boundary (pairs_near_keys over the thinned points); a pair is taken if the margin it
+    leaves is under epsilon and at least ``least_m``.
+    """
+    rows = np.arange(runs.count)
+    run_of = np.repeat(rows, runs.length)
+    # one query per cell of PASSAGE_CELL_FACTOR r (nodes are one per 0.5 r cell anyway),
+    # paired with one point per cell of PASSAGE_PARTNER_FACTOR r: across two parallel walls
+    # the middle stays on their middle line whichever points of a cell are taken
+    _, queries = np.unique(cell_keys(*cell_indices(runs.q, PASSAGE_CELL_FACTOR * r)),
+                           return_index=True)
+    spacing = PASSAGE_PARTNER_FACTOR * r
+    keys, partners = np.unique(cell_keys(*cell_indices(runs.q, spacing)), return_index=True)
+    reach = 2.0 * (r + float(u.max()) + eps)
+    at, pos = pairs_near_keys(keys, spacing, runs.q[queries], reach)
+    query, other = queries[at], partners[pos]
+    keep = run_of[other] != run_of[query]
+    query, other = query[keep], other[keep]
+    if query.size == 0:
+        return None
+    d = np.hypot(*(runs.q[query] - runs.q[other]).T)
+    nearest = np.lexsort((d, query))
+    first = nearest[np.flatnonzero(np.diff(query[nearest], prepend=-1))]
+    p, q, w = query[first], other[first], d[first]
+    top = np.maximum(u[p], u[q])
+    margin = 0.5 * w - r - top
+    # the margin this view leaves: under epsilon, and at least what the node keeps
+    ok = (w >= 2.0 * r + u[p] + u[q]) & (margin < eps) & (margin >= least_m)
+    if not ok.any():
+        return None
+    p, q, w = p[ok], q[ok], w[ok]
+    along = (runs.q[q] - runs.q[p]) / w[:, None]
+    return 0.5 * (runs.q[p] + runs.q[q]), np.column_stack((-along[:, 1], along[:, 0])), p
 
 
 def _node_keys(near: np.ndarray, bins: np.ndarray) -> np.ndarray:
