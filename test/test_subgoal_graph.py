@@ -11,7 +11,7 @@ from nav_subgoal.planner.obstacle_memory import dilate_coarse, lane_sq_distances
 from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
 from nav_subgoal.planner.params import PlannerParams
 from nav_subgoal.planner.range_average import RangeAverager
-from nav_subgoal.planner.safety import segment_is_safe
+from nav_subgoal.planner.safety import LANE_TOLERANCE_M, segment_is_safe
 from nav_subgoal.planner import subgoal_graph as sg
 from nav_subgoal.planner.subgoal_graph import (
     _KeyedPoints,
@@ -814,7 +814,6 @@ def test_rule_20_round_the_walls_the_search_tests_far_fewer_lanes(monkeypatch):
     monkeypatch.setattr(sg, 'FreeSpaceBound', _NoBound)
     graph._cache.clear()
     steps_without, without = search_steps(graph, start, goal, P, opf)
-    graph._cache.clear()
     assert without.found and without.length_m == pytest.approx(plan.length_m, abs=1e-9)
     assert 2 * steps < steps_without and 2 * checks < without.edge_checks, \
         (steps, steps_without, checks, without.edge_checks)
@@ -827,7 +826,9 @@ def test_rule_20_the_bound_at_c_never_exceeds_the_cheapest_chain():
         memory, graph, opf, start = cluttered_world(seed)
         for g in (-start, start * [1.0, -1.0], start * [-1.0, 1.0]):
             expected = reference_length(memory, graph, start, g, P, opf)
-            bound = sg.FreeSpaceBound(memory.points_xy, R - 1e-3, g, start[None, :])
+            # the search's radius: the least lane limit, r + eq. 2's floor (0) - tolerance
+            bound = sg.FreeSpaceBound(memory.points_xy, R - LANE_TOLERANCE_M, g,
+                                      start[None, :])
             got = float(bound.lower_bound_m(start[None, :])[0])
             assert got <= expected + 1e-9
             checked += math.isfinite(expected) and got > 0.0

@@ -243,9 +243,22 @@ class SubgoalGraph:
         returns = _own_returns(opf, params, self.memory)
         self._drop_crowded_by_scan(returns, params)
         self._compact()
-        xy, normals, anchors, anchor_xy = self._candidates(opf, obf, params, reading_sigma_m)
+        own = opf.size - opf.remembered_count
+        if own == 0 or obf.count == 0:
+            return 0
+        runs = _Runs(opf.points_xy, obf, own)
+        if runs.count == 0:
+            return 0
+        # the observation's angular term (>= the memory's smallest), as the nodes' u
+        angular = angular_term(opf.range_m, opf.angular_resolution_rad, params,
+                               opf.noise_margin_m)
+        # range noise read off the scan's own boundaries (README: corner nodes under range
+        # noise), or one reading's
+        noise = max(boundary_noise_m(runs, opf.sensor_pose.xy), reading_sigma_m)
+        xy, normals, anchors, anchor_xy = self._candidates(opf, obf, runs, angular, noise,
+                                                           params)
         added = self._add_nodes(xy, normals, anchors, anchor_xy, params, returns)
-        return added + self._add_passages(opf, obf, params, returns, reading_sigma_m)
+        return added + self._add_passages(runs, angular, noise, params, returns)
 
     def _add_nodes(self, xy, normals, anchors, anchor_xy, params: PlannerParams,
                    returns: _KeyedPoints) -> int:
@@ -280,9 +293,8 @@ class SubgoalGraph:
         self._serial = np.concatenate((self._serial, self._next_serial + np.arange(added)))
         self._next_serial += added
 
-    def _add_passages(self, opf: ObstaclePointField, obf: BoundaryField,
-                      params: PlannerParams, returns: _KeyedPoints,
-                      reading_sigma_m: float = 0.0) -> int:
+    def _add_passages(self, runs: _Runs, angular: np.ndarray, noise_m: float,
+                      params: PlannerParams, returns: _KeyedPoints) -> int:
         """Add nodes on the middle line of passages too narrow for epsilon (rule 21).
 
         A return P of the scan whose nearest return Q of another boundary lies at w with
@@ -294,22 +306,15 @@ class SubgoalGraph:
         a farther view widens) leaves it that much over r + u_i; in a corridor 2.2 r wide the
         middles of its walls' returns are a chain of nodes along its axis, each centred where
         it stands (an edge from a node before the mouth to one after the exit must run within
-        a few mm of the axis over the whole length). Under range noise (sigma read off the
-        boundaries, as for the corner nodes, or ``reading_sigma_m``) a middle is off the axis
-        by as much as its pair's noise: the passage must leave PASSAGE_NOISE_SIGMAS sigma more.
+        a few mm of the axis over the whole length). Under range noise (``noise_m``, the
+        sigma the corner nodes use too) a middle is off the axis by as much as its pair's
+        noise: the passage must leave PASSAGE_NOISE_SIGMAS sigma more.
         """
-        r, eps = params.effective_radius_m, params.exit_clearance_m
-        own = opf.size - opf.remembered_count
-        if own == 0 or obf.count < 2:
-            return 0
-        runs = _Runs(opf.points_xy, obf, own)
         if runs.count < 2:
             return 0
-        angular = angular_term(opf.range_m, opf.angular_resolution_rad, params,
-                               opf.noise_margin_m)
-        noise = max(boundary_noise_m(runs, opf.sensor_pose.xy), reading_sigma_m)
+        r, eps = params.effective_radius_m, params.exit_clearance_m
         found = _passage_middles(runs, angular[runs.idx], r, eps,
-                                 PASSAGE_MIN_MARGIN_M + PASSAGE_NOISE_SIGMAS * noise)
+                                 PASSAGE_MIN_MARGIN_M + PASSAGE_NOISE_SIGMAS * noise_m)
         if found is None:
             return 0
         xy, axis, at = found
@@ -446,31 +451,20 @@ class SubgoalGraph:
         np.maximum.at(out, at[n], value)
         return out
 
-    def _candidates(self, opf: ObstaclePointField, obf: BoundaryField, params: PlannerParams,
-                    reading_sigma_m: float = 0.0) -> tuple[np.ndarray, ...]:
+    def _candidates(self, opf: ObstaclePointField, obf: BoundaryField, runs: _Runs,
+                    angular: np.ndarray, noise: float,
+                    params: PlannerParams) -> tuple[np.ndarray, ...]:
         """Return candidate node positions, outward normals, anchor cell keys and anchors.
 
-        Per boundary, in order: its right end's arc, its left end's arc (Sec. 5's point
-        exits; none for a closed ring round C, none where the memory continues the outline),
-        its corner nodes; all boundaries at once.
+        Per boundary of ``runs`` (the scan's own points of ``obf``), in order: its right end's
+        arc, its left end's arc (Sec. 5's point exits; none for a closed ring round C, none
+        where the memory continues the outline), its corner nodes; all boundaries at once.
+        ``angular`` is each OPF point's angular term, ``noise`` the scan's range sigma.
         """
         r, eps = params.effective_radius_m, params.exit_clearance_m
-        own = opf.size - opf.remembered_count
-        empty = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=np.int64),
-                 np.zeros((0, 2)))
-        if own == 0 or obf.count == 0:
-            return empty
-        runs = _Runs(opf.points_xy, obf, own)
-        if runs.count == 0:
-            return empty
-        # the observation's angular term (>= the memory's smallest), as the nodes' u
-        angular = angular_term(opf.range_m, opf.angular_resolution_rad, params,
-                               opf.noise_margin_m)
         step = _arc_step(params.memory_corner_step_rad)
-        # range noise read off the scan's own boundaries: chords long enough that it does not
-        # read as turning, and a level it takes the heading back over is held (README: corner
-        # nodes under range noise); without noise, 0.5 r chords and no hysteresis
-        noise = max(boundary_noise_m(runs, opf.sensor_pose.xy), reading_sigma_m)
+        # under range noise, chords long enough that it does not read as turning, and a level
+        # the heading is taken back over is held; without noise, 0.5 r chords, no hysteresis
         chord = max(CHORD_FACTOR * r, NOISE_CHORD_SIGMAS * noise)
         band = HYSTERESIS_SIGMAS * math.sqrt(2.0) * noise / chord / step    # in arc steps
         parts = []                          # (run, kind, xy, normal, OPF index) per part
