@@ -10,7 +10,8 @@ with the paper's parameters (as before issue 11) and once with ``range_noise_sig
 Each noisy run is seeded. A row per noisy run gives the outcome, the time to goal and its ratio
 to the two noiseless runs, and the cycles spent in contact recovery: all of them, and those
 with the robot's true distance to every obstacle at least r (the disc of radius r was clear,
-so only noise put a return inside r).
+so only noise put a return inside r), and the scans the robot stood still for a return read
+inside the contact radius by less than its noise (rule 22's second look).
 """
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ import time
 
 import numpy as np
 
+from nav_subgoal.planner.navigator import CONTACT_LOOK_REASON, Navigator
 from nav_subgoal.sim.runner import laser_for_world, params_for_world, run_closed_loop
 from nav_subgoal.sim.world import load_world
 
@@ -29,6 +31,19 @@ WORLDS = Path(__file__).resolve().parents[1] / 'config' / 'worlds'
 DEFAULT_WORLDS = ('pillar_forest', 'clutter', 'paper_fig8', 'default')
 STRATEGIES = ('left', 'right', 'closer')
 CONTACT = 'stopped_for_contact'
+
+
+class _CountingLooks(Navigator):
+    """The navigator, counting the scans held for a second look at a contact (rule 22)."""
+
+    def __init__(self, params):
+        super().__init__(params)
+        self.looks = 0
+
+    def step(self, scan, pose, dt_s):
+        out = super().step(scan, pose, dt_s)
+        self.looks += out.reason == CONTACT_LOOK_REASON
+        return out
 
 
 def contact_cycles(world, result, period_s: float) -> tuple[int, int]:
@@ -61,8 +76,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f'noise sigma {args.sigma} m, dropouts {args.dropout}, period {args.period} s; '
           f'ratios are noisy time / noiseless time (paper params | same params)')
     print(f'{"world":14} {"strategy":8} {"seed":>4}  {"params":12} {"outcome":11} '
-          f'{"time s":>7} {"x paper":>7} {"x same":>7} {"contact":>7} {"noise-only":>10}')
-    summary = {label: {'runs': 0, 'reached': 0, 'contact': 0, 'noise_only': 0,
+          f'{"time s":>7} {"x paper":>7} {"x same":>7} {"contact":>7} {"noise-only":>10} '
+          f'{"looked":>6}')
+    summary = {label: {'runs': 0, 'reached': 0, 'contact': 0, 'noise_only': 0, 'looks': 0,
                        'paper': [], 'same': []} for label in ('paper', 'sigma')}
     for name in args.worlds:
         world = load_world(WORLDS / f'{name}.yaml')
@@ -73,17 +89,23 @@ def main(argv: list[str] | None = None) -> int:
             def run(params, noisy: bool, seed: int = 0):
                 laser = laser_for_world(world, noise_sigma_m=args.sigma if noisy else 0.0,
                                         dropout_prob=args.dropout if noisy else 0.0)
-                return run_closed_loop(world, params, laser, max_time_s=args.max_time,
-                                       control_period_s=args.period, seed=seed)
-            clean = {'paper': run(paper, False), 'sigma': run(sigma, False)}
+                navigator = _CountingLooks(params.with_changes(    # as run_closed_loop mounts it
+                    laser_x_m=laser.mount_x_m, laser_y_m=laser.mount_y_m,
+                    laser_yaw_rad=laser.mount_yaw_rad))
+                result = run_closed_loop(world, params, laser, max_time_s=args.max_time,
+                                         control_period_s=args.period, seed=seed,
+                                         planner=navigator)
+                return result, navigator.looks
+            clean = {'paper': run(paper, False)[0], 'sigma': run(sigma, False)[0]}
             for label, params in (('paper', paper), ('sigma', sigma)):
                 for seed in range(1, args.seeds + 1):
-                    result = run(params, True, seed)
+                    result, looks = run(params, True, seed)
                     contact, noise_only = contact_cycles(world, result, args.period)
                     s = summary[label]
                     s['runs'] += 1
                     s['contact'] += contact
                     s['noise_only'] += noise_only
+                    s['looks'] += looks
                     ratio_paper = result.time_s / clean['paper'].time_s
                     ratio_same = result.time_s / clean[label].time_s
                     ok = result.outcome == 'reached'
@@ -96,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
                     shown = 'sigma=' + f'{args.sigma:g}' if label == 'sigma' else 'sigma=0'
                     print(f'{name:14} {strategy:8} {seed:4d}  {shown:12} {result.outcome:11} '
                           f'{result.time_s:7.1f} {ratio_paper:7.2f} {ratio_same:7.2f} '
-                          f'{contact:7d} {noise_only:10d}'
+                          f'{contact:7d} {noise_only:10d} {looks:6d}'
                           + ('' if ok else f'  ({result.reason})'), flush=True)
             print(f'{"":14} {strategy:8} {"":4}  noiseless: sigma=0 {clean["paper"].outcome} '
                   f'{clean["paper"].time_s:.1f} s, sigma={args.sigma:g} '
@@ -114,6 +136,7 @@ def main(argv: list[str] | None = None) -> int:
                     f'<= 1.3x in {within}/{len(values)}')
         print(f'{shown}: reached {s["reached"]}/{s["runs"]}; contact-recovery cycles '
               f'{s["contact"]}, with the r disc clear (noise only) {s["noise_only"]}; '
+              f'scans held for a second look {s["looks"]}; '
               f'time vs noiseless paper: {spread(s["paper"])}; '
               f'vs noiseless same params: {spread(s["same"])}')
     print(f'cpu {time.process_time() - t0:.1f} s')

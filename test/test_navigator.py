@@ -376,6 +376,7 @@ def test_range_noise_a_return_inside_r_by_less_than_the_noise_is_no_contact():
     closer = polyline((-1.0, 0.095), (1.0, 0.095))     # inside r - 3 sigma: a contact
     nav = Navigator(single)
     nav.set_goal(3.0, 0.0)
+    nav.step(cast(Pose2D(), closer), Pose2D(), 0.1)    # within the noise: seen twice (rule 22)
     assert nav.step(cast(Pose2D(), closer), Pose2D(), 0.1).mode is Mode.CONTACT
 
 

@@ -751,3 +751,46 @@ def test_rule_19_told_the_noise_a_return_proves_a_goal_inside_less_its_margin():
         memory.update(scan, opf, p)
         lanes = _Lanes(memory, pose.xy, p, None, False)
         assert lanes.covers(goal, p.goal_tolerance_m) is inside, sigma
+
+
+# Rule 22: sigma 1 cm told, each reading with its full 3 sigma (rules 9 and 15 off). The contact
+# radius is max(r - 3 sigma, body) = 0.10 m; a return between 0.07 and 0.10 m may be noise.
+NOISY_SINGLE = PlannerParams(range_noise_sigma_m=0.01, range_average_s=0.0, surface_fit=False)
+
+
+def _wall_at(y_m: float):
+    return polyline((-1.0, y_m), (1.0, y_m))
+
+
+def test_rule_22_a_contact_within_the_noise_stops_for_one_scan_then_recovers_if_seen_again():
+    from nav_subgoal.planner.navigator import CONTACT_LOOK_REASON
+    nav = Navigator(NOISY_SINGLE)
+    nav.set_goal(3.0, 0.0)
+    held = nav.step(cast(Pose2D(), _wall_at(0.095)), Pose2D(), 0.1)
+    assert held.mode is Mode.MOVING_TO_GOAL and held.reason == CONTACT_LOOK_REASON
+    assert held.command.linear_mps == 0.0 and held.command.angular_radps == 0.0
+    again = nav.step(cast(Pose2D(), _wall_at(0.095)), Pose2D(), 0.1)
+    assert again.mode is Mode.CONTACT
+    # seen again on the other side (another place): still the second scan in a row, recovery
+    nav = Navigator(NOISY_SINGLE)
+    nav.set_goal(3.0, 0.0)
+    assert nav.step(cast(Pose2D(), _wall_at(0.095)), Pose2D(), 0.1).mode is not Mode.CONTACT
+    assert nav.step(cast(Pose2D(), _wall_at(-0.095)), Pose2D(), 0.1).mode is Mode.CONTACT
+
+
+def test_rule_22_a_single_short_reading_is_no_contact_recovery_and_the_robot_drives_on():
+    # the wall is at 0.115 m (between the contact radius and r); one scan reads it 2 cm short
+    nav = Navigator(NOISY_SINGLE)
+    nav.set_goal(3.0, 0.0)
+    assert nav.step(cast(Pose2D(), _wall_at(0.095)), Pose2D(), 0.1).mode is not Mode.CONTACT
+    r = drive(nav, _wall_at(0.115), Pose2D(), max_steps=600)
+    assert r['final'] is Mode.GOAL_REACHED and not r['contact']
+    assert all(out.mode is not Mode.CONTACT for out in r['outputs'])
+
+
+@pytest.mark.parametrize('sigma_m, y_m', [(0.01, 0.065), (0.0, 0.125)])
+def test_rule_22_deeper_than_the_noise_or_without_noise_a_contact_recovers_at_once(sigma_m, y_m):
+    # 0.065 m: more than 3 sigma inside the contact radius; without noise, r = 0.13 m itself
+    nav = Navigator(NOISY_SINGLE.with_changes(range_noise_sigma_m=sigma_m))
+    nav.set_goal(3.0, 0.0)
+    assert nav.step(cast(Pose2D(), _wall_at(y_m)), Pose2D(), 0.1).mode is Mode.CONTACT

@@ -59,6 +59,7 @@ from nav_subgoal.planner.exits import boundary_exits, LEFT, RIGHT
 from nav_subgoal.planner.obstacle_memory import MemoryUpdate, ObstacleMemory
 from nav_subgoal.planner.obstacle_points import (
     build_obstacle_point_field,
+    contact_beyond_noise,
     contact_points,
     ObstaclePointField,
 )
@@ -137,6 +138,8 @@ REPEAT_HEADING_RAD = math.pi / 6
 # Parameters whose change invalidates the remembered field (its cells and circles).
 MEMORY_SHAPE = ('memory', 'memory_spacing_factor', 'body_radius_m', 'safety_clearance_m',
                 'memory_corner_step_rad')
+CONTACT_LOOK_REASON = ('a return reads inside the contact radius by less than its noise: '
+                       'stopped, looking again')
 BLIND_REASON = ('the way to the subgoal lies in a run of invalid beams (NaN, 0 or below '
                 'range_min: not seen): not driving until it is seen')
 
@@ -272,6 +275,7 @@ class Navigator:
         self._stalled_at: np.ndarray | None = None      # memory mode: C at the last stall
         self._walled_off = False
         self._verdict_scans, self._verdict_cycle = 0, -2
+        self._contact_look_cycle = -2                   # rule 22: the last cycle held for it
         # (C, its scan's points, their noise margins or None)
         self._views: list[tuple[np.ndarray, np.ndarray, np.ndarray | None]] = []
         self._views_wall: str | None = None
@@ -352,7 +356,10 @@ class Navigator:
             return self._finish(Mode.GOAL_REACHED, 'goal reached', opf, obf, d)
         close = contact_points(opf, p)
         if close is not None:
-            return self._recover(opf, obf, pose, close, d, dt_s)
+            if self._mode is Mode.CONTACT or self._contact_look_cycle == self._cycle - 1 or \
+                    contact_beyond_noise(opf, close, p):
+                return self._recover(opf, obf, pose, close, d, dt_s)
+            return self._look_again_at_contact(opf, obf, d)                   # rule 22
         if self._mode is Mode.CONTACT:
             self._mode = self._resume_mode   # re-plan, from the last plan's OPAS (Step 5)
         if self._goal_inside(opf, d):
@@ -1251,6 +1258,18 @@ class Navigator:
         self._reason = 'a return lies closer than r: moving away'
         command = limit(command, self._command, p, dt_s)
         return self._output(command, opf, obf, d, False)
+
+    def _look_again_at_contact(self, opf, obf, d: float) -> NavigatorOutput:
+        """Rule 22: stop for one scan on a contact that the range noise alone may explain.
+
+        A return inside the contact radius by less than its noise term enters contact
+        recovery only when the next scan has one too (or one deeper than its noise): two such
+        tails in a row are as rare as the square of one. Meanwhile the robot stops, which is
+        safe whatever the return is; at most one scan in a row is held so.
+        """
+        self._contact_look_cycle = self._cycle
+        self._say(CONTACT_LOOK_REASON)
+        return self._output(STOP, opf, obf, d, False)
 
     def _verdict(self, reason: str, opf, obf, d: float) -> NavigatorOutput:
         """Rule 4: end the run as unreachable once VERDICT_SCANS scans in a row agree.

@@ -208,6 +208,19 @@ def contact_points(opf: ObstaclePointField, params: PlannerParams) -> np.ndarray
     return close if close.any() else None
 
 
+def contact_beyond_noise(opf: ObstaclePointField, close: np.ndarray,
+                         params: PlannerParams) -> bool:
+    """Return True if a return in contact lies inside the contact radius by more than its noise.
+
+    Rule 22: a return within its own noise term k sigma_i inside the contact radius may be a
+    surface outside it read short (a 3 sigma tail comes with every few hundred readings); one
+    deeper than that is a contact whatever the noise. Without a noise term every contact is.
+    """
+    noise = params.range_noise_margin_m if opf.noise_margin_m is None else \
+        opf.noise_margin_m[close]
+    return bool(np.any(opf.distance_m[close] < contact_radii_m(noise, params) - noise))
+
+
 BLIND_RUN_BEAMS = 3   # invalid beams in a row that make a blind sector (single dropouts do not)
 
 
