@@ -88,19 +88,22 @@ def test_readings_the_planner_can_use_are_used_with_one_note_per_kind():
     ranges[20] = -0.5
     ranges[30] = -math.inf
     ranges[40] = math.inf
-    ranges[50:52] = [10.0, 42.0]                      # at and above range_max
+    ranges[50:53] = [10.0, 42.0, 11.0]                # at range_max (no note), above it
     msg.ranges = ranges.tolist()
     msg.intensities = [1.0, 2.0]                     # another length: ignored
     notes = []
     scan = conv.scan_from_msg(msg, notes)
     kinds = dict(notes)
-    assert set(kinds) == {'nan', 'below_min', 'too_close', 'at_or_above_max', 'intensities'}
+    assert set(kinds) == {'nan', 'below_min', 'too_close', 'above_max', 'intensities'}
     assert '3 of 360 readings are NaN' in kinds['nan']
     assert '4 of 360 readings are below range_min' in kinds['below_min']
-    assert '2 of 360 readings are at or above range_max' in kinds['at_or_above_max']
+    assert '2 of 360 readings are above range_max' in kinds['above_max']
     assert '2 intensities for 360 ranges: ignored' in kinds['intensities']
     np.testing.assert_array_equal(scan.ranges_m, ranges)       # the readings as sent
     assert conv.scan_from_msg(make_scan_msg(), notes := []) and notes == []
+    at_max = make_scan_msg(rng=2.0)                   # "no return" sent as range_max itself
+    at_max.ranges = [at_max.range_max] * 180 + [2.0] * 180
+    assert conv.scan_from_msg(at_max, notes := []) and notes == []
 
 
 def test_reversed_scanner_with_a_negative_increment_is_accepted():

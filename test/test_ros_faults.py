@@ -38,11 +38,11 @@ def _fill(value):
     return mangle
 
 
-def _ahead(value):
-    """Set the readings within +-10 degrees of the heading (beams 170-190 of 360)."""
+def _ahead(*values):
+    """Set the readings within +-10 degrees of the heading (beams 170-190 of 360), in turn."""
     def mangle(msg):
         r = list(msg.ranges)
-        r[170:191] = [value] * 21
+        r[170:191] = [values[k % len(values)] for k in range(21)]
         msg.ranges = r
         return msg
     return mangle
@@ -80,9 +80,9 @@ SCAN_CASES = [
              'readings is invalid (360 below range_min'),
     ScanCase('all NaN', _fill(math.nan), True, 'readings is invalid (360 NaN)'),
     ScanCase('NaN ahead', _ahead(math.nan), False, 'readings are NaN'),
-    ScanCase('zeros ahead', _ahead(0.0), False, 'below range_min'),
+    ScanCase('zeros and negatives ahead', _ahead(0.0, -0.5, -1e-3), False, 'below range_min'),
     ScanCase('-inf ahead', _ahead(-math.inf), False, 'are -inf'),
-    ScanCase('above range_max', _fill(42.0), False, 'at or above range_max', drives=True),
+    ScanCase('above range_max', _fill(42.0), False, 'are above range_max', drives=True),
     ScanCase('empty ranges', _set(ranges=[]), True, 'ranges is empty'),
     ScanCase('too few ranges', lambda m: _set(ranges=list(m.ranges)[:100])(m), True,
              '100 ranges but angle_min/angle_max/angle_increment give'),
@@ -130,6 +130,24 @@ def test_every_scan_case_has_its_behaviour_and_one_warning_and_never_a_traceback
         assert 'Traceback' not in proc.output() and 'callback failed' not in proc.output()
 
 
+def test_the_laser_frame_parameter_refuses_other_frames_and_drives_on_its_own():
+    # laser_frame set (with a leading '/', as tf1 wrote frames): the feeder's 'laser' scans
+    # are refused from the first one on; scans in that frame are planned on
+    with planner_session('laser_frame:=/base_scan') as (proc, probe, feeder):
+        cmds = probe.collect(Twist, 'cmd_vel', RELIABLE)
+        _received, status = statuses(probe)
+        assert send_goal(probe, status, 5.0, 0.0)[0], proc.output()
+        words = "frame_id 'laser' is not the laser_frame 'base_scan'"
+        assert probe.spin_until(lambda: words in status().get('reason', '') and
+                                status().get('outcome') == 'stopped', 5.0), proc.output()
+        assert not moving(cmds)
+        feeder.mangle = _frame('base_scan')
+        assert probe.spin_until(lambda: status().get('outcome') == 'active' and
+                                moving(cmds[-3:]), 5.0), proc.output()
+        assert 'scan refused, robot stopped: scan: ' + words in proc.output()   # the warning
+        assert proc.alive() and 'Traceback' not in proc.output()
+
+
 def _goal_pub(probe):
     return probe.node.create_publisher(PoseStamped, 'goal_pose', 10)
 
@@ -174,6 +192,15 @@ def test_goal_cases_nan_frame_inside_at_the_robot_replaced_and_sent_again():
         assert status()['goal'] == [3.0, 0.0]
         assert proc.output().count('goal accepted') == accepted
         assert proc.output().count('is the one being driven to') == 1   # one warning
+        # a goal refused during the run: the status says why, the run goes on
+        pub.publish(rosutil.goal_msg(math.nan, 1.0))
+        assert probe.spin_until(lambda: any('(nan, 1.0) is not finite' in m.data
+                                            for _t, m in received), 5.0), proc.output()
+        t_refused = time.monotonic()
+        probe.spin_for(0.5)
+        assert status()['outcome'] == 'active' and status()['goal'] == [3.0, 0.0]
+        assert status()['subgoal'] == subgoal
+        assert moving([c for c in cmds if c[0] > t_refused])
         # a new goal during the run replaces it
         pub.publish(rosutil.goal_msg(-3.0, 0.0))
         assert probe.spin_until(lambda: status().get('goal') == [-3.0, 0.0], 5.0)
@@ -227,6 +254,11 @@ def test_odometry_nan_stale_jump_outage_and_skew():
         # odometry behind the scan's time (stamped 1 s old): not planned on
         feeder.odom_stamp_offset_s = -1.0
         stops_within(0.3, 'odometry is behind the scan by 1.0')
+        feeder.odom_stamp_offset_s = 0.0
+        resumes()
+        # and the other way: the scan older than odometry (odometry stamped 1 s ahead)
+        feeder.odom_stamp_offset_s = 1.0
+        stops_within(0.3, 'the scan is older than odometry by')
         feeder.odom_stamp_offset_s = 0.0
         resumes()
         # a jump while odometry flows: the run ends, the goal must be sent again

@@ -232,9 +232,10 @@ def test_range_noise_sigma_keeps_noise_out_of_contact_recovery(name, seed):
 
     With the paper's parameters and each reading as read (rules 9, 14 and 15 off) the noise
     alone puts returns inside r (contact recovery although the disc of radius r is clear); with
-    the defaults (the noise read off the scans, rules 14 and 15) and with range_noise_sigma_m
-    set to the laser's sigma there is none, and told, the time to the goal stays within 1.3x of
-    the noiseless run. (The symptom is the noise's: in the default world the paper run enters
+    range_noise_sigma_m set to the laser's sigma and still each reading as read there is none
+    (the parameter alone does it); with the defaults (the noise read off the scans, rules 14
+    and 15) there is none, and told, the time to the goal stays within 1.3x of the noiseless
+    run. (The symptom is the noise's: in the default world the paper run enters
     contact recovery with 4 of the seeds 0-4 since rule 16, not with seed 2, used before it.)
     """
     w = world(name)
@@ -243,9 +244,13 @@ def test_range_noise_sigma_keeps_noise_out_of_contact_recovery(name, seed):
     def go(params, laser_settings):
         return run_closed_loop(w, params, laser_settings, max_time_s=MAX_TIME_S,
                                control_period_s=0.1, seed=seed)
-    paper = go(params_for_world(w, strategy='right', range_average_s=0.0, surface_fit=False),
-               laser)
+    single = params_for_world(w, strategy='right', range_average_s=0.0, surface_fit=False)
+    paper = go(single, laser)
     assert any(m == Mode.CONTACT.value for _t, m in paper.modes)     # the issue's symptom
+    # the parameter alone (each reading as read) keeps the noise out of contact recovery
+    told_alone = go(single.with_changes(range_noise_sigma_m=0.02), laser)
+    check(name, told_alone)
+    assert all(m != Mode.CONTACT.value for _t, m in told_alone.modes), told_alone.modes
     untold = go(params_for_world(w, strategy='right'), laser)
     check(name, untold)
     assert all(m != Mode.CONTACT.value for _t, m in untold.modes), untold.modes

@@ -95,8 +95,9 @@ def scan_from_msg(msg, notes: list | None = None) -> LaserScan:
     rate-limited warning): NaN readings (``nan``) and readings below range_min, e.g. the 0.0 or
     negative values of a failed reading (``below_min``), are REP 117 invalid: not points, and a
     run of them is a blind sector the robot does not drive into; -inf (``too_close``) is a point
-    at range_min; finite readings at or above range_max (``at_or_above_max``) and +inf (no
-    note) are no return within range; intensities of another length than ranges are ignored
+    at range_min; finite readings above range_max (``above_max``) are no return within range,
+    as are +inf and readings at range_max itself (no note: many drivers send range_max for "no
+    return"); intensities of another length than ranges are ignored
     (``intensities``: the planner does not use them); more than MANY_BEAMS beams
     (``many_beams``) are used as they are.
     """
@@ -160,11 +161,11 @@ def scan_notes(scan: LaserScan, intensities=None) -> list[tuple[str, str]]:
         out.append(('below_min', f'scan: {below} of {n} readings are below range_min '
                                  f'{scan.range_min_m:g} (0.0 or negative: a failed reading; '
                                  'REP 117 invalid, treated like NaN)'))
-    above = int(np.count_nonzero(finite & (ranges >= scan.range_max_m)))
+    above = int(np.count_nonzero(finite & (ranges > scan.range_max_m)))
     if above:
-        out.append(('at_or_above_max', f'scan: {above} of {n} readings are at or above '
-                                       f'range_max {scan.range_max_m:g}: no return within '
-                                       'range'))
+        out.append(('above_max', f'scan: {above} of {n} readings are above range_max '
+                                 f'{scan.range_max_m:g}: no return within range (REP 117 '
+                                 'sends +inf for that)'))
     if intensities is not None and len(intensities) not in (0, n):
         out.append(('intensities', f'scan: {len(intensities)} intensities for {n} ranges: '
                                    'ignored (the planner does not use them)'))
