@@ -9,7 +9,8 @@ cluttered scene with a wall across the goal line (so there is always a blocking 
 It prints the median and p99 of the core's cycle, the median of the literal reference's
 (test/reference_impl.py) in the same run, the speed-up, and the growth from 1080 to 10,000
 beams against the beam ratio. Targets: p99 <= 0.5 ms at 1080 beams, >= 100x the reference,
-linear growth.
+linear growth. Last, a whole Navigator.step (every rule on, the defaults) at 1080, 10,000 and
+100,000 beams of that scene: what a 100,000-beam scan with returns costs (issue 11).
 """
 from __future__ import annotations
 
@@ -35,6 +36,7 @@ from reference_impl import (  # noqa: E402
 )
 
 from nav_subgoal.planner.boundaries import build_boundary_field  # noqa: E402
+from nav_subgoal.planner.navigator import Navigator  # noqa: E402
 from nav_subgoal.planner.obstacle_points import build_obstacle_point_field  # noqa: E402
 from nav_subgoal.planner.params import PlannerParams  # noqa: E402
 from nav_subgoal.planner.safety import blocking_boundary  # noqa: E402
@@ -143,6 +145,30 @@ def print_stages():
         print(f'{beams:>6}: ' + ', '.join(cells))
 
 
+NAVIGATOR_STEPS = {1080: 200, 10_000: 40, 100_000: 8}
+
+
+def print_navigator_steps():
+    """Print the median and p99 of a whole Navigator.step (every rule on) up to 100,000 beams.
+
+    The robot stands at POSE with the goal behind the wall, so every step plans; the range
+    averager (rule 9) fills with the scans of the steps before, as on a robot at rest.
+    """
+    print('\nNavigator.step, default parameters, the same scene (ms):')
+    for beams, steps in NAVIGATOR_STEPS.items():
+        scans = [make_scan(beams, seed) for seed in range(1, steps + 1)]
+        navigator = Navigator(PARAMS)
+        navigator.set_goal(float(GOAL[0]), float(GOAL[1]))
+        out = np.empty(steps)
+        for k, scan in enumerate(scans):
+            t0 = time.perf_counter()
+            navigator.step(scan, POSE, 0.1)
+            out[k] = time.perf_counter() - t0
+        print(f'{beams:>7} beams, {steps:>3} steps: median {1e3 * np.median(out):7.2f}, '
+              f'p99 {1e3 * np.percentile(out, 99):7.2f}; '
+              f'{1e6 * np.median(out) / beams:.1f} us per beam')
+
+
 def main(argv) -> int:
     print(f'planning cycle = OPF + OBF + blocking boundary + subgoal_pair (LEFT); '
           f'r = {PARAMS.effective_radius_m:.2f} m, 360 deg scans, goal {tuple(GOAL)}')
@@ -164,6 +190,7 @@ def main(argv) -> int:
               f'{1e3 * med:>11.3f} {1e3 * p99:>11.3f} {1e3 * np.median(ref):>10.1f} '
               f'{speedup:>8.0f}x {CORE_REPS[beams]:>5}/{REF_REPS[beams]:<4}')
     print_stages()
+    print_navigator_steps()
     growth = medians[10_000] / medians[1080]
     print(f'growth 1080 -> 10000 beams: time x{growth:.2f} for beams x{10_000 / 1080:.2f} '
           f'(linear or better: {growth <= 10_000 / 1080})')

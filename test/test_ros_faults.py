@@ -378,6 +378,9 @@ def _rss_kb(pid: int) -> int:
     raise AssertionError('no VmRSS')
 
 
+WINDOWS_200HZ = 11      # 5 s windows after a 5 s warm-up: the minute
+
+
 def test_scans_at_200_hz_for_a_minute_grow_neither_memory_nor_latency():
     from geometry_msgs.msg import TwistStamped
     domain = rosutil.new_domain_id()
@@ -398,24 +401,30 @@ def test_scans_at_200_hz_for_a_minute_grow_neither_memory_nor_latency():
                                          lambda: status().get('outcome') == 'active', 20.0)
 
             def window(seconds):
+                """Return the scans answered per second and the median latency (s)."""
                 start = len(received)
                 t0 = time.time()
                 probe.spin_for(seconds)
                 got = received[start:]
+                answered = len({stamp for _t, stamp in got})    # one stamp per scan
                 latency = np.array([t - stamp for t, stamp in got])
-                return len(got) / (time.time() - t0), float(np.median(latency))
+                return answered / (time.time() - t0), float(np.median(latency))
             probe.spin_for(5.0)                                  # warm up
             rss0 = _rss_kb(planner.proc.pid)
-            rate0, lat0 = window(5.0)
-            probe.spin_for(45.0)
+            windows = [window(5.0) for _ in range(WINDOWS_200HZ)]
             rss1 = _rss_kb(planner.proc.pid)
-            rate1, lat1 = window(5.0)
             assert status()['outcome'] == 'active', (status(), planner.output()[-3000:])
-            print(f'200 Hz for a minute: RSS {rss0} -> {rss1} kB, cmd_vel {rate0:.0f} -> '
-                  f'{rate1:.0f} Hz, median latency {lat0 * 1e3:.2f} -> {lat1 * 1e3:.2f} ms')
-            assert rss1 - rss0 < 20_000, (rss0, rss1)            # kB: no growth per scan
-            assert rate1 > 0.7 * rate0 and rate0 > 100.0, (rate0, rate1)
-            assert lat1 < 2.0 * lat0 + 0.005, (lat0, lat1)       # no queue building up
+            rates = [rate for rate, _lat in windows]
+            lat = [1e3 * lat for _rate, lat in windows]
+            print(f'200 Hz for a minute: RSS {rss0} -> {rss1} kB; scans answered per second '
+                  f'{", ".join(f"{r:.0f}" for r in rates)}; median latency ms '
+                  f'{", ".join(f"{v:.2f}" for v in lat)}')
+            assert rss1 - rss0 < 5_000, (rss0, rss1)     # kB: < 0.5 kB per scan answered
+            # every window answers most scans, the last as many as the first
+            assert min(rates) > 150.0 and rates[-1] > 0.85 * rates[0], rates
+            # no queue building up: the last windows' latency is the first windows'
+            first, last = float(np.median(lat[:3])), float(np.median(lat[-3:]))
+            assert last < 1.5 * first + 1.0, lat
             assert planner.alive() and 'Traceback' not in planner.output()
     finally:
         planner.stop()
