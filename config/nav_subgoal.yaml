@@ -28,7 +28,7 @@ planner_node:
     side_hysteresis_m: 0.2    # 'closer': the held side wins unless the other is this much closer
     max_reversals: 2          # reversals of the following direction per run (an integer)
     # Remembered obstacle field and safe subgoal graph (planning over everything seen).
-    speckle_filter: false     # true: lone returns (dust, reflections) are no obstacle points
+    speckle_filter: false     # true: lone returns (dust, reflections) count once seen in 3 scans
     memory: false             # true: plan over everything seen (README: memory mode)
     memory_on_repeat: false   # true, memory off: plan over memory once the path repeats itself (rule 13)
     memory_replan_s: 2.0      # memory mode: re-plan this long after the last search, s

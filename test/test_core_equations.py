@@ -290,26 +290,6 @@ def test_boundary_exit_is_well_defined_across_the_minus_pi_bearing():
     assert segment_is_safe(opf, P, np.zeros(2), left.exit_xy)
 
 
-def test_the_speckle_filter_drops_lone_returns_and_keeps_what_two_beams_see():
-    from nav_subgoal.planner.obstacle_points import build_obstacle_point_field
-    beams = 360
-    ranges = np.full(beams, 3.0)                       # a ring of wall 3 m round the robot
-    ranges[100] = 0.5                                  # a lone spurious return
-    ranges[200:202] = 0.11                             # something real, close: two beams
-    scan = LaserScan(-math.pi, 2 * math.pi / beams, 0.05, 8.0, ranges)
-    plain = build_obstacle_point_field(scan, Pose2D(), P)
-    filtered = build_obstacle_point_field(scan, Pose2D(), P.with_changes(speckle_filter=True))
-    assert plain.size == beams and filtered.size == beams - 1
-    assert 100 not in filtered.beam_index and {200, 201} <= set(filtered.beam_index)
-    far_pole = ranges.copy()
-    far_pole[:] = np.inf
-    far_pole[50] = 4.0                                 # one beam on a pole far away
-    lone = build_obstacle_point_field(LaserScan(-math.pi, 2 * math.pi / beams, 0.05, 8.0,
-                                                far_pole), Pose2D(),
-                                      P.with_changes(speckle_filter=True))
-    assert lone.size == 0                              # dropped: nearer beams will resolve it
-
-
 def test_a_lone_return_inside_r_is_no_contact_two_are():
     from nav_subgoal.planner.obstacle_points import build_obstacle_point_field, contact_points
     beams = 360

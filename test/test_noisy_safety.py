@@ -2,11 +2,12 @@
 
 The benchmark runs 540 noisy closed-loop runs over the bench's families and prints the figures;
 CI runs 8 of them with sigma 3 cm and 2 % dropouts, the planner told sigma: four with 5 %
-spurious short returns (the issue's worst noise; the planner mostly refuses to move, see the
-benchmark's figures; 100 simulated seconds each) and four without, in which it drives close
-to the obstacles; and the four without told nothing (the defaults: rules 14 and 15 read the
-noise off the scans; 100 simulated seconds each). The assertion is the safety one: the body
-never touches an obstacle.
+spurious short returns (the issue's worst noise, with the speckle filter on; 100 simulated
+seconds each) and four without, in which it drives close to the obstacles; and the four
+without told nothing (the defaults: rules 14 and 15 read the noise off the scans; 100
+simulated seconds each). The assertion is the safety one: the body never touches an obstacle;
+and with spurious returns, rule 23 keeps them out of the obstacle points so that most runs
+still end right (before it, all four timed out, the robot mostly holding still).
 """
 import importlib.util
 from pathlib import Path
@@ -41,6 +42,10 @@ def test_a_seeded_subset_of_the_noisy_runs_has_no_contact():
     assert all(o.min_clearance_m > 0.0 for o in outcomes)
     totals = bench.tally(outcomes)[('total', '')]
     assert totals['runs'] == 8 and totals['contacts'] == 0
+    # rule 23: with spurious returns most runs end right (2 reached, 1 unreachable found)
+    spurious = [o for o in outcomes if o.run.spurious > 0.0]
+    assert sum(o.outcome == o.expected for o in spurious) >= 3, \
+        [(o.case_id, o.outcome, o.reason) for o in spurious]
     # without spurious returns the robot drives: the runs above are not all stopped at once
     driven = [o for o in outcomes if o.run.spurious == 0.0]
     assert sum(o.outcome == 'reached' for o in driven) >= 2

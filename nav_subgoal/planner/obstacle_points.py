@@ -18,7 +18,7 @@ reading is invalid (nothing is known anywhere).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import functools
 import math
 from typing import Callable, Sequence
@@ -358,15 +358,13 @@ class ScanReturns:
     unknown: np.ndarray | None  # invalid readings: NaN, finite below range_min (None: none)
 
 
-def scan_returns(ranges: np.ndarray, geometry: LaserScan,
-             params: PlannerParams | None = None) -> ScanReturns:
+def scan_returns(ranges: np.ndarray, geometry: LaserScan) -> ScanReturns:
     """Eq. 1's input: ccw order (a negative increment reversed) and the valid returns.
 
     REP 117: +inf is no return, -inf "too close", i.e. a point at range_min; a reading at or
     above range_max is the scanner's "no echo"; NaN and finite readings below range_min (0.0,
-    negative) are invalid. With ``params.speckle_filter`` a return that neither neighbouring
-    beam's return joins (eq. 4) is a speckle and no obstacle point. One scan or a batch (last
-    axis).
+    negative) are invalid. One scan or a batch (last axis). The speckle filter needs the
+    scans before (rule 23: ``lone_returns``, applied by rule 9's RangeAverager).
     """
     n = ranges.shape[-1]
     inc = float(geometry.angle_increment_rad)
@@ -389,42 +387,58 @@ def scan_returns(ranges: np.ndarray, geometry: LaserScan,
     if below.any():
         unknown = below if unknown is None else unknown | below
     valid = finite & (ranges >= geometry.range_min_m) & (ranges < geometry.range_max_m)
-    if params is not None and params.speckle_filter:
-        valid &= ~speckles(ranges, valid, inc, full, params)
     return ScanReturns(ranges, beam, angle_min, inc, full, valid, unknown)
 
 
-def speckles(ranges: np.ndarray, valid: np.ndarray, delta_rad: float, full_circle: bool,
-             params: PlannerParams) -> np.ndarray:
-    """Mark the valid returns that neither neighbouring beam's return joins (last axis, ccw).
+# Rule 23: two returns of adjacent beams lie on one surface when they are no farther apart
+# than the beams are, at up to this incidence, plus both noise terms.
+LONE_MAX_INCIDENCE_RAD = math.radians(80.0)
+LONE_RUN_BEAMS = 2   # a run of at most this many joined returns is lone (a speckle candidate)
 
-    Two returns of adjacent beams join when |O_i O_i+1| < rho + u_i + u_i+1 (eq. 4, with the
-    angular and noise terms of eq. 2; the distance by the law of cosines). A return that joins
-    neither neighbour is a lone point: dust, a reflection, a spurious echo, or an object
-    narrower than the beams are apart at its range (r_i delta), which nearer beams resolve.
+
+def lone_returns(opf: ObstaclePointField, noise_m: np.ndarray) -> np.ndarray:
+    """Mark the scan's own returns that lie in a run of at most LONE_RUN_BEAMS (rule 23).
+
+    Returns i and i + 1 of adjacent beams join when |O_i O_i+1| <= (r_i + r_i+1) / 2 delta /
+    cos(LONE_MAX_INCIDENCE_RAD) + n_i + n_i+1: the spacing of beams on one surface, up to that
+    incidence, and each return's noise term n (k sigma, eq. 2 extended). A surface gives long
+    runs. Dust, a reflection or a mixed pixel gives one return, or two when two adjacent beams
+    read short (at 5 % spurious returns, about one pair in every scan of 720 beams); so does an
+    object narrower than a few beam spacings at its range. ``noise_m`` has one term per own
+    return (the first ``opf.size - opf.remembered_count`` points).
     """
-    r = np.where(valid, ranges, np.nan)
-    noise = params.range_noise_margin_m
-    cos_d = math.cos(delta_rad)
-    isolated = valid.copy()
-    for shift in (1, -1):
-        other = np.roll(r, shift, axis=-1)
-        if not full_circle:
-            edge = np.zeros(r.shape[-1], dtype=bool)
-            edge[0 if shift == 1 else -1] = True
-            other = np.where(edge, np.nan, other)
-        gap = np.sqrt(np.maximum(r * r + other * other - 2.0 * r * other * cos_d, 0.0))
-        limit = params.rho_m + (r + other) * delta_rad + 2.0 * noise
-        with np.errstate(invalid='ignore'):
-            isolated &= ~(gap < limit)
-    return isolated
+    n = opf.size - opf.remembered_count
+    if n == 0:
+        return np.zeros(0, dtype=bool)
+    p, r, beam = opf.points_xy[:n], opf.range_m[:n], opf.beam_index[:n].astype(int)
+    spacing = opf.angular_resolution_rad / math.cos(LONE_MAX_INCIDENCE_RAD)
+    step = np.hypot(*(p[1:] - p[:-1]).T)
+    limit = 0.5 * (r[1:] + r[:-1]) * spacing + noise_m[1:] + noise_m[:-1]
+    joins = (np.abs(np.diff(beam)) == 1) & (step <= limit)
+    run = np.concatenate([[0], np.cumsum(~joins)])     # run label of each return, ccw
+    if opf.full_circle and n > 2 and abs(beam[-1] - beam[0]) == opf.beam_count - 1 and \
+            float(np.hypot(*(p[0] - p[-1]))) <= 0.5 * (r[0] + r[-1]) * spacing + \
+            noise_m[0] + noise_m[-1]:
+        run = np.where(run == run[-1], 0, run)          # the last beam's run goes on at the first
+    return np.bincount(run)[run] <= LONE_RUN_BEAMS
+
+
+def without_returns(opf: ObstaclePointField, drop: np.ndarray) -> ObstaclePointField:
+    """Return the field without the own returns marked in ``drop`` (they become no points)."""
+    keep = np.concatenate([~drop, np.ones(opf.remembered_count, dtype=bool)])
+    return replace(opf, points_xy=opf.points_xy[keep], beam_index=opf.beam_index[keep],
+                   range_m=opf.range_m[keep], distance_m=opf.distance_m[keep],
+                   uncertainty_m=opf.uncertainty_m[keep],
+                   noise_margin_m=None if opf.noise_margin_m is None else
+                   opf.noise_margin_m[keep],
+                   invalid_count=opf.invalid_count + int(drop.sum()), _derived={})
 
 
 def build_obstacle_point_field(scan: LaserScan, pose: Pose2D,
                                params: PlannerParams) -> ObstaclePointField:
     """Build Omega (eq. 1-3) from a scan taken with the robot at ``pose`` (base_link in odom)."""
     check_scan(scan)
-    ret = scan_returns(np.asarray(scan.ranges_m, dtype=float), scan, params)
+    ret = scan_returns(np.asarray(scan.ranges_m, dtype=float), scan)
     n, angle_min, delta, full = ret.beam.size, ret.angle_min_rad, ret.delta_rad, ret.full_circle
     unknown_count = 0 if ret.unknown is None else int(ret.unknown.sum())
     blind = blind_beams(ret.unknown, full) if unknown_count >= BLIND_RUN_BEAMS else None
@@ -477,7 +491,7 @@ def obstacle_point_fields_flat(ranges_m: np.ndarray, geometry: LaserScan,
     if n != len(geometry.ranges_m):
         raise ScanError('shape', f'{n} beams per scan, but the geometry has '
                                  f'{len(geometry.ranges_m)}')
-    ret = scan_returns(ranges, geometry, params)
+    ret = scan_returns(ranges, geometry)
     ranges, beam, valid = ret.ranges, ret.beam, ret.valid
     angle_min, delta, full = ret.angle_min_rad, ret.delta_rad, ret.full_circle
     unknown_counts = np.zeros(m, dtype=int) if ret.unknown is None else \

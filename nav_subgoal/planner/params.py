@@ -81,8 +81,9 @@ class PlannerParams:
     # (False, the default: the paper's memoryless Alg. 3 to the end; memory mode's cost per
     # scan is not bounded under range noise, README: Known limits).
     memory_on_repeat: bool = False
-    # True: a return that neither neighbouring beam's return joins (eq. 4) is a speckle (dust,
-    # a reflection) and no obstacle point; False: every valid return is one (the paper).
+    # Rule 23, True: a return in a run of at most 2 that no neighbouring beam continues (a
+    # speckle: dust, a reflection) is an obstacle point only once read in 3 scans along its
+    # beam (rule 9's window, range_average_s); False: every valid return is one (the paper).
     speckle_filter: bool = False
     memory_replan_s: float = 2.0
     # The remembered obstacle field and the safe subgoal graph (planner/obstacle_memory.py,
@@ -212,6 +213,9 @@ class PlannerParams:
             raise ParameterError('heading_tolerance_rad', 'must be < pi/2')
         if self.max_driving_turn_rad >= math.pi:
             raise ParameterError('max_driving_turn_rad', 'must be < pi')
+        if self.speckle_filter and self.range_average_s <= 0.0:
+            raise ParameterError('speckle_filter', 'needs range_average_s > 0: a lone return '
+                                 'counts once the scans of that window read it again')
         if self.exit_clearance_m >= self.effective_radius_m:
             raise ParameterError('exit_clearance_m',
                                  'must be smaller than the effective radius r')

@@ -35,8 +35,9 @@ import math
 
 import numpy as np
 
-from nav_subgoal.planner.obstacle_points import (ObstaclePointField, contact_radii_m,
-                                                 uncertainty_from_term)
+from nav_subgoal.planner.obstacle_points import (lone_returns, ObstaclePointField,
+                                                 contact_radii_m, uncertainty_from_term,
+                                                 without_returns)
 from nav_subgoal.planner.params import RANGE_NOISE_SIGMAS, PlannerParams
 from nav_subgoal.planner.surface_fit import fit_surfaces
 
@@ -49,6 +50,10 @@ NOISE_MIN_COS = 0.5       # the noise estimate leaves out beams more grazing tha
 NOISE_MIN_TRIPLES = 20    # and needs this many point triples, else it reads no noise
 MAD_TO_SIGMA = 1.4826     # sigma of a Gaussian per median absolute deviation
 NOISE_FLOOR_M = 0.002     # rule 14: scans that show less noise than this are not averaged
+# Rule 23: a lone return counts once read this often along its beam, itself included. With
+# noisy_safety.py's laser (5 % spurious, sigma 1 cm), 2 let 2.8 % of the spurious returns far
+# from any surface through (an earlier spurious one agreed by chance), 3 let 0.06 % through.
+SPECKLE_READINGS = 3
 
 
 def triple_noise_sigma_m(a: np.ndarray, b: np.ndarray, c: np.ndarray, sensor_xy: np.ndarray,
@@ -108,7 +113,9 @@ class RangeAverager:
 
         The field's points keep their beams' bearings; their ranges become the means of the
         readings that agree, and their noise terms (``noise_margin_m``) k sigma / sqrt(n) (0
-        when the noise is not told: rule 14). A field without noise comes back as it is.
+        when the noise is not told: rule 14). A field without noise comes back as it is. With
+        ``params.speckle_filter`` the lone returns not yet read SPECKLE_READINGS times are no
+        points (rule 23).
         """
         own = opf.size - opf.remembered_count
         horizon = params.range_average_s
@@ -128,11 +135,24 @@ class RangeAverager:
         if horizon > 0.0:
             self._scans.append((time_s, opf.points_xy[:own].copy(), read))
         sensor, delta = opf.sensor_pose, opf.angular_resolution_rad
-        if own == 0 or delta <= 0.0 or self.sigma_m == 0.0:
+        speckles = params.speckle_filter
+        if own == 0 or delta <= 0.0 or (self.sigma_m == 0.0 and not speckles):
             return opf                        # no noise told, and none read (rule 14)
         cur = opf.points_xy[:own] - sensor.xy
         cur_range = np.hypot(cur[:, 0], cur[:, 1])
-        count, mean = _along_beams(opf, cur, cur_range, past, sigma)
+        # a clean scanner (rule 14 reads no noise) still reads a surface again within the floor
+        count, mean = _along_beams(opf, cur, cur_range, past, max(sigma, NOISE_FLOOR_M))
+        if speckles:
+            # Rule 23: a lone return is an obstacle point once rule 9 finds it SPECKLE_READINGS
+            # times along its beam (itself and earlier scans' readings that agree with it).
+            noise = np.full(own, RANGE_NOISE_SIGMAS * self.sigma_m)    # told, or read
+            drop = lone_returns(opf, noise) & (count < SPECKLE_READINGS)
+            if drop.any():
+                opf, kept = without_returns(opf, drop), ~drop
+                own = own - int(drop.sum())
+                cur, cur_range, count, mean = cur[kept], cur_range[kept], count[kept], mean[kept]
+            if self.sigma_m == 0.0 or own == 0:
+                return opf                    # nothing to average (rule 14)
         variance = beam_variance = 1.0 / count
         if params.surface_fit:                                                  # rule 15
             fit = fit_surfaces(sensor.xy + cur * (mean / np.maximum(cur_range, 1e-12))[:, None],

@@ -75,9 +75,10 @@ FIELD_DOCS: dict[str, tuple[str, tuple[float, float] | None]] = {
     'memory_on_repeat': ('Memory off: when the memoryless path comes back a second time to '
                          'a place, going the same way, no closer to the goal, plan over '
                          'memory from there to the end of the run (rule 13).', None),
-    'speckle_filter': ("Drop a return that neither neighbouring beam's return joins (eq. 4): "
-                       'dust, reflections, spurious echoes; false: every return (the paper).',
-                       None),
+    'speckle_filter': ('A run of at most 2 returns that no neighbouring beam continues '
+                       '(dust, reflections, spurious echoes) counts only once read in 3 '
+                       'scans (rule 23; needs range_average_s > 0); false: every return '
+                       '(the paper).', None),
     'memory_replan_s': ('Memory mode: re-plan the chain this long after the last search '
                         'ended, s.', (0.05, 3600.0)),
     'memory_spacing_factor': ('Remembered obstacle field: thinning cell = factor * r (one point '
