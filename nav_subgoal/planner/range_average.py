@@ -141,7 +141,8 @@ class RangeAverager:
         cur = opf.points_xy[:own] - sensor.xy
         cur_range = np.hypot(cur[:, 0], cur[:, 1])
         # a clean scanner (rule 14 reads no noise) still reads a surface again within the floor
-        count, mean = _along_beams(opf, cur, cur_range, past, max(sigma, NOISE_FLOOR_M))
+        gate_sigma = sigma if self.sigma_m > 0.0 else NOISE_FLOOR_M
+        count, mean = _along_beams(opf, cur, cur_range, past, gate_sigma)
         if speckles:
             # Rule 23: a lone return is an obstacle point once rule 9 finds it SPECKLE_READINGS
             # times along its beam (itself and earlier scans' readings that agree with it).
