@@ -307,36 +307,39 @@ def _reach(probe, status, pub, timeout_s=60.0):
 
 
 def test_laser_node_killed_and_restarted_mid_run_stops_then_resumes():
+    from geometry_msgs.msg import TwistStamped
     from nav_msgs.msg import Odometry
-    from rclpy.qos import qos_profile_sensor_data
-    from sensor_msgs.msg import LaserScan
     domain = rosutil.new_domain_id()
-    laser, planner = _laser(domain), _planner(domain)
+    # stamped commands: a command answering a scan carries that scan's stamp, the watchdog's
+    # stop the planner's clock when it decided, so the delay measured is the planner's own and
+    # not the probe's (a CI run under load received the stop 0.99 s after the last scan)
+    laser = _laser(domain, 'use_stamped_cmd_vel:=true')
+    planner = _planner(domain, 'use_stamped_cmd_vel:=true')
     try:
         with rosutil.probe(domain) as probe:
-            cmds = probe.collect(Twist, 'cmd_vel', RELIABLE)
-            scans = probe.collect(LaserScan, 'scan', qos_profile_sensor_data)
+            stamped = probe.collect(TwistStamped, 'cmd_vel', RELIABLE)
             odom = probe.collect(Odometry, 'odom', 50)
             _received, status = statuses(probe)
             pub = _goal_pub(probe)
+
+            def cmds():
+                return [(conv.stamp_to_s(m.header.stamp), m.twist) for _t, m in stamped]
             assert rosutil.publish_until(probe, pub, rosutil.goal_msg(*GOAL_XY),
-                                         lambda: moving(cmds[-1:]), 20.0), planner.output()
-            # moving, and the probe has scans of its own (best effort: under load the first
-            # ones can be lost) before the scanner dies
-            assert probe.spin_until(lambda: scans and odom and odom_speed(odom[-1][1]) > 0.05,
-                                    10.0)
+                                         lambda: moving(cmds()[-1:]), 20.0), planner.output()
+            assert probe.spin_until(lambda: odom and odom_speed(odom[-1][1]) > 0.05, 10.0)
             laser.kill()                            # SIGKILL: the scanner (and the sim) die
-            t_kill = time.monotonic()
             probe.spin_for(1.0)
-            last_scan = max(t for t, _m in scans if t <= t_kill + 0.05)
-            zero = next(t for t, m in cmds if t > last_scan and not moving([(t, m)]))
+            sent = cmds()
+            last = max(k for k, c in enumerate(sent) if moving([c]))
+            last_scan = sent[last][0]               # the stamp of the last scan answered
+            zero = next(t for t, m in sent[last + 1:] if not moving([(t, m)]))
             assert zero - last_scan <= 0.3, zero - last_scan
-            assert not moving([c for c in cmds if c[0] > zero])
+            assert not moving([c for c in cmds() if c[0] > zero])
             # the status says why (it may reach the probe after the zero command: a CI run
             # under load read 'moving toward the goal' 1 s after the kill, the robot stopped)
             assert probe.spin_until(lambda: 'scan is stale' in status().get('reason', '')
                                     and status().get('outcome') == 'stopped', 5.0), status()
-            laser = _laser(domain)                  # restarted: the robot at the start again
+            laser = _laser(domain, 'use_stamped_cmd_vel:=true')   # restarted: at the start again
             assert probe.spin_until(lambda: status().get('outcome') == 'reached', 60.0), \
                 (status(), planner.output()[-3000:])
             assert 'odometry resumed after' in planner.output()

@@ -113,17 +113,25 @@ def test_best_effort_scans_drive_reliable_cmd_vel_with_status_markers_and_path()
 
 
 def test_scans_stop_then_cmd_vel_is_zero_within_0_3_s():
-    with planner_session() as (proc, probe, feeder):
-        cmds, status = start_driving(proc, probe)
+    # Timed by the stamps, not by when the probe got the messages: a command answering a scan
+    # carries that scan's stamp, the watchdog's stop the planner's clock when it decided.
+    with planner_session('use_stamped_cmd_vel:=true') as (proc, probe, feeder):
+        stamped = probe.collect(TwistStamped, 'cmd_vel', RELIABLE)
+        _received, status = statuses(probe)
+
+        def cmds():
+            return [(conv.stamp_to_s(m.header.stamp), m.twist) for _t, m in stamped]
+        assert send_goal(probe, status, 5.0, 0.0)[0], proc.output()
+        assert probe.spin_until(lambda: moving(cmds()), 5.0), proc.output()
         feeder.stop_scans()
-        stopped_at = feeder.last_scan_t
-        assert probe.spin_until(lambda: cmds[-1][0] > stopped_at and not moving(cmds[-1:]),
-                                2.0)
-        first_zero = next(t for t, m in cmds if t > stopped_at and not moving([(t, m)]))
-        assert first_zero - stopped_at <= 0.3, first_zero - stopped_at
-        probe.spin_for(0.3)
+        probe.spin_for(1.0)
+        sent = cmds()
+        last = max(k for k, c in enumerate(sent) if moving([c]))
+        last_scan = sent[last][0]                   # the stamp of the last scan answered
+        first_zero = next(t for t, m in sent[last + 1:] if not moving([(t, m)]))
+        assert first_zero - last_scan <= 0.3, first_zero - last_scan
         assert status()['outcome'] == 'stopped' and 'scan' in status()['reason']
-        assert not moving([c for c in cmds if c[0] > first_zero])
+        assert not moving([c for c in cmds() if c[0] > first_zero])
 
 
 def test_parameters_at_start_and_at_run_time_and_invalid_ones_refused():
