@@ -258,6 +258,27 @@ def standstill_stamps(odom: list, after_s: float) -> list[float]:
     return [s for s, m in stamps if s > after_s and odom_speed(m) == 0.0]
 
 
+def stamped_commands(received: list) -> list[tuple[float, object]]:
+    """Return collected TwistStamped messages as (header stamp in s, Twist) pairs."""
+    from nav_subgoal.ros import conversions as conv
+    return [(conv.stamp_to_s(m.header.stamp), m.twist) for _t, m in received]
+
+
+def stop_after_motion(commands: list) -> tuple[float, float]:
+    """Return the stamps (s) of the last moving command and of the first stop after it.
+
+    For stamped_commands of planner_node: a command answering a scan carries that scan's
+    stamp, a stop sent by the watchdog the planner's clock when it decided. So their difference
+    is the planner's own delay, not the probe's (a CI run under load received a stop 0.99 s
+    after the last scan).
+    """
+    def moves(twist) -> bool:
+        return abs(twist.linear.x) > 1e-3 or abs(twist.angular.z) > 1e-3
+    last = max(k for k, (_s, twist) in enumerate(commands) if moves(twist))
+    stop = next(s for s, twist in commands[last + 1:] if not moves(twist))
+    return commands[last][0], stop
+
+
 def goal_msg(x: float, y: float, frame: str = 'odom'):
     """Return a PoseStamped goal."""
     from geometry_msgs.msg import PoseStamped

@@ -310,9 +310,7 @@ def test_laser_node_killed_and_restarted_mid_run_stops_then_resumes():
     from geometry_msgs.msg import TwistStamped
     from nav_msgs.msg import Odometry
     domain = rosutil.new_domain_id()
-    # stamped commands: a command answering a scan carries that scan's stamp, the watchdog's
-    # stop the planner's clock when it decided, so the delay measured is the planner's own and
-    # not the probe's (a CI run under load received the stop 0.99 s after the last scan)
+    # timed by the stamps (rosutil.stop_after_motion), not by when the probe got them
     laser = _laser(domain, 'use_stamped_cmd_vel:=true')
     planner = _planner(domain, 'use_stamped_cmd_vel:=true')
     try:
@@ -322,19 +320,15 @@ def test_laser_node_killed_and_restarted_mid_run_stops_then_resumes():
             _received, status = statuses(probe)
             pub = _goal_pub(probe)
 
-            def cmds():
-                return [(conv.stamp_to_s(m.header.stamp), m.twist) for _t, m in stamped]
-            assert rosutil.publish_until(probe, pub, rosutil.goal_msg(*GOAL_XY),
-                                         lambda: moving(cmds()[-1:]), 20.0), planner.output()
+            assert rosutil.publish_until(
+                probe, pub, rosutil.goal_msg(*GOAL_XY),
+                lambda: moving(rosutil.stamped_commands(stamped)[-1:]), 20.0), planner.output()
             assert probe.spin_until(lambda: odom and odom_speed(odom[-1][1]) > 0.05, 10.0)
             laser.kill()                            # SIGKILL: the scanner (and the sim) die
             probe.spin_for(1.0)
-            sent = cmds()
-            last = max(k for k, c in enumerate(sent) if moving([c]))
-            last_scan = sent[last][0]               # the stamp of the last scan answered
-            zero = next(t for t, m in sent[last + 1:] if not moving([(t, m)]))
+            last_scan, zero = rosutil.stop_after_motion(rosutil.stamped_commands(stamped))
             assert zero - last_scan <= 0.3, zero - last_scan
-            assert not moving([c for c in cmds() if c[0] > zero])
+            assert not moving([c for c in rosutil.stamped_commands(stamped) if c[0] > zero])
             # the status says why (it may reach the probe after the zero command: a CI run
             # under load read 'moving toward the goal' 1 s after the kill, the robot stopped)
             assert probe.spin_until(lambda: 'scan is stale' in status().get('reason', '')

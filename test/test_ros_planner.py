@@ -113,25 +113,19 @@ def test_best_effort_scans_drive_reliable_cmd_vel_with_status_markers_and_path()
 
 
 def test_scans_stop_then_cmd_vel_is_zero_within_0_3_s():
-    # Timed by the stamps, not by when the probe got the messages: a command answering a scan
-    # carries that scan's stamp, the watchdog's stop the planner's clock when it decided.
+    # timed by the stamps (rosutil.stop_after_motion), not by when the probe got them
     with planner_session('use_stamped_cmd_vel:=true') as (proc, probe, feeder):
         stamped = probe.collect(TwistStamped, 'cmd_vel', RELIABLE)
         _received, status = statuses(probe)
-
-        def cmds():
-            return [(conv.stamp_to_s(m.header.stamp), m.twist) for _t, m in stamped]
         assert send_goal(probe, status, 5.0, 0.0)[0], proc.output()
-        assert probe.spin_until(lambda: moving(cmds()), 5.0), proc.output()
+        assert probe.spin_until(lambda: moving(rosutil.stamped_commands(stamped)), 5.0), \
+            proc.output()
         feeder.stop_scans()
         probe.spin_for(1.0)
-        sent = cmds()
-        last = max(k for k, c in enumerate(sent) if moving([c]))
-        last_scan = sent[last][0]                   # the stamp of the last scan answered
-        first_zero = next(t for t, m in sent[last + 1:] if not moving([(t, m)]))
+        last_scan, first_zero = rosutil.stop_after_motion(rosutil.stamped_commands(stamped))
         assert first_zero - last_scan <= 0.3, first_zero - last_scan
         assert status()['outcome'] == 'stopped' and 'scan' in status()['reason']
-        assert not moving([c for c in cmds() if c[0] > first_zero])
+        assert not moving([c for c in rosutil.stamped_commands(stamped) if c[0] > first_zero])
 
 
 def test_parameters_at_start_and_at_run_time_and_invalid_ones_refused():
