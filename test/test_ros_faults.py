@@ -218,22 +218,32 @@ def test_goal_cases_nan_frame_inside_at_the_robot_replaced_and_sent_again():
 
 
 def test_odometry_nan_stale_jump_outage_and_skew():
-    with planner_session() as (proc, probe, feeder):
-        cmds, status = start_driving(proc, probe)
+    from geometry_msgs.msg import TwistStamped
+    # timed by the stamps of the commands (the scan each answers, or the planner's clock for
+    # the watchdog's stops) against the system clock when a fault starts, not by when the
+    # probe got them (rosutil.stop_after_motion)
+    with planner_session('use_stamped_cmd_vel:=true') as (proc, probe, feeder):
+        stamped = probe.collect(TwistStamped, 'cmd_vel', RELIABLE)
+        _received, status = statuses(probe)
+
+        def cmds():
+            return rosutil.stamped_commands(stamped)
+        assert send_goal(probe, status, 5.0, 0.0)[0], proc.output()
+        assert probe.spin_until(lambda: moving(cmds()), 5.0), proc.output()
 
         def stops_within(seconds, words):
-            t0 = time.monotonic()
-            assert probe.spin_until(lambda: cmds[-1][0] > t0 and not moving(cmds[-1:]) and
+            t0 = time.time()                     # the stamps are system time
+            assert probe.spin_until(lambda: cmds()[-1][0] > t0 and not moving(cmds()[-1:]) and
                                     words in status().get('reason', ''), 2.0), \
                 (words, status(), proc.output()[-2000:])
-            first = next(t for t, m in cmds if t > t0 and not moving([(t, m)]))
+            first = next(t for t, m in cmds() if t > t0 and not moving([(t, m)]))
             assert first - t0 <= seconds, (words, first - t0)
             probe.spin_for(0.3)
-            assert not moving([c for c in cmds if c[0] > first]), words
+            assert not moving([c for c in cmds() if c[0] > first]), words
 
         def resumes():
             assert probe.spin_until(lambda: status().get('outcome') == 'active' and
-                                    moving(cmds[-2:]), 5.0), (status(), proc.output()[-2000:])
+                                    moving(cmds()[-2:]), 5.0), (status(), proc.output()[-2000:])
 
         # a NaN pose: refused, the robot stops at once; a valid pose again: it drives on
         def nan_pose(msg):
@@ -267,9 +277,9 @@ def test_odometry_nan_stale_jump_outage_and_skew():
         assert probe.spin_until(lambda: 'odometry jumped' in status().get('reason', ''), 2.0)
         assert status()['outcome'] == 'stopped'
         probe.spin_for(0.5)
-        t_jump = time.monotonic()
+        t_jump = time.time()
         probe.spin_for(0.5)
-        assert not moving([c for c in cmds if c[0] > t_jump])
+        assert not moving([c for c in cmds() if c[0] > t_jump])
         pub = _goal_pub(probe)
         assert rosutil.publish_until(probe, pub, rosutil.goal_msg(5.0, 0.0),
                                      lambda: status().get('outcome') == 'active', 5.0)
