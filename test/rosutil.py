@@ -279,6 +279,30 @@ def stop_after_motion(commands: list) -> tuple[float, float]:
     return commands[last][0], stop
 
 
+SERVICE_SETTLE_S = 0.5   # s, spun after the server is seen, before the first request
+
+
+def call_service(probe: Probe, srv_type, name: str, request, timeout_s: float = 5.0,
+                 idempotent: bool = False):
+    """Call a service from the probe and return the response (AssertionError if none).
+
+    A client can see the server before the server's response writer has matched the client's
+    reader, and the response of a request sent then is lost (ros2/rmw_fastrtps#238,
+    ros2/rmw_cyclonedds#74; one CI run here: get_parameters did not answer in 5 s). So the
+    probe spins SERVICE_SETTLE_S first, and a request that may be repeated (``idempotent``,
+    e.g. get/set_parameters) is sent again, up to three times within ``timeout_s``.
+    """
+    client = probe.node.create_client(srv_type, name)
+    assert probe.spin_until(client.service_is_ready, timeout_s), f'{name} not available'
+    probe.spin_for(SERVICE_SETTLE_S)
+    tries = 3 if idempotent else 1
+    for _ in range(tries):
+        future = client.call_async(request)
+        if probe.spin_until(future.done, timeout_s / tries):
+            return future.result()
+    raise AssertionError(f'{name} did not answer')
+
+
 def goal_msg(x: float, y: float, frame: str = 'odom'):
     """Return a PoseStamped goal."""
     from geometry_msgs.msg import PoseStamped

@@ -70,18 +70,15 @@ def moving(cmds):
     return any(abs(m.linear.x) > 1e-3 or abs(m.angular.z) > 1e-3 for _t, m in cmds)
 
 
-def call(probe, srv_type, name, request, timeout_s=5.0):
-    client = probe.node.create_client(srv_type, name)
-    assert probe.spin_until(client.service_is_ready, timeout_s), f'{name} not available'
-    future = client.call_async(request)
-    assert probe.spin_until(future.done, timeout_s), f'{name} did not answer'
-    return future.result()
+def call(probe, srv_type, name, request, timeout_s=5.0, idempotent=False):
+    return rosutil.call_service(probe, srv_type, name, request, timeout_s, idempotent)
 
 
 def set_params(probe, **values):
     request = SetParameters.Request(parameters=[Parameter(k, value=v).to_parameter_msg()
                                                 for k, v in values.items()])
-    return call(probe, SetParameters, '/planner_node/set_parameters', request).results
+    return call(probe, SetParameters, '/planner_node/set_parameters', request,
+                idempotent=True).results
 
 
 def test_best_effort_scans_drive_reliable_cmd_vel_with_status_markers_and_path():
@@ -131,7 +128,8 @@ def test_scans_stop_then_cmd_vel_is_zero_within_0_3_s():
 def test_parameters_at_start_and_at_run_time_and_invalid_ones_refused():
     with planner_session('max_linear_speed_mps:=0.15', 'strategy:=right') as (proc, probe, _f):
         got = call(probe, GetParameters, '/planner_node/get_parameters',
-                   GetParameters.Request(names=['max_linear_speed_mps', 'strategy']))
+                   GetParameters.Request(names=['max_linear_speed_mps', 'strategy']),
+                   idempotent=True)
         assert got.values[0].type == ParameterType.PARAMETER_DOUBLE
         assert got.values[0].double_value == 0.15 and got.values[1].string_value == 'right'
         cmds = probe.collect(Twist, 'cmd_vel', RELIABLE)
@@ -153,7 +151,8 @@ def test_parameters_at_start_and_at_run_time_and_invalid_ones_refused():
         result = set_params(probe, use_stamped_cmd_vel=True)[0]       # read-only
         assert not result.successful
         got = call(probe, GetParameters, '/planner_node/get_parameters',
-                   GetParameters.Request(names=['exit_clearance_m', 'max_linear_speed_mps']))
+                   GetParameters.Request(names=['exit_clearance_m', 'max_linear_speed_mps']),
+                   idempotent=True)
         assert got.values[0].double_value == 0.02 and got.values[1].double_value == 0.35
         assert proc.alive()
 

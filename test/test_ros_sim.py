@@ -300,12 +300,10 @@ def test_memory_mode_reaches_the_goal_over_dds_and_publishes_the_chain():
             assert {'memory', 'chain', 'obstacle_points'} <= namespaces
             chain = next(m for _, array in markers for m in array.markers if m.ns == 'chain')
             assert len(chain.points) >= 2
-            client = probe.node.create_client(Trigger, 'planner_node/clear_memory')
-            assert client.wait_for_service(timeout_sec=5.0)
-            future = client.call_async(Trigger.Request())
-            assert probe.spin_until(future.done, 5.0)
-            assert future.result().success and 'forgot' in future.result().message
-            assert 'forgot 0 ' not in future.result().message      # it had remembered points
+            result = rosutil.call_service(probe, Trigger, 'planner_node/clear_memory',
+                                          Trigger.Request())
+            assert result.success and 'forgot' in result.message
+            assert 'forgot 0 ' not in result.message               # it had remembered points
     finally:
         planner.stop()
         laser.stop()
