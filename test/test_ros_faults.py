@@ -221,7 +221,7 @@ def test_odometry_nan_stale_jump_outage_and_skew():
     from geometry_msgs.msg import TwistStamped
     # timed by the stamps of the commands (the scan each answers, or the planner's clock for
     # the watchdog's stops) against the system clock when a fault starts, not by when the
-    # probe got them (rosutil.stop_after_motion)
+    # probe got them (why: rosutil.stop_after_motion)
     with planner_session('use_stamped_cmd_vel:=true') as (proc, probe, feeder):
         stamped = probe.collect(TwistStamped, 'cmd_vel', RELIABLE)
         _received, status = statuses(probe)
@@ -329,7 +329,6 @@ def test_laser_node_killed_and_restarted_mid_run_stops_then_resumes():
             odom = probe.collect(Odometry, 'odom', 50)
             _received, status = statuses(probe)
             pub = _goal_pub(probe)
-
             assert rosutil.publish_until(
                 probe, pub, rosutil.goal_msg(*GOAL_XY),
                 lambda: moving(rosutil.stamped_commands(stamped)[-1:]), 20.0), planner.output()
@@ -441,7 +440,7 @@ def test_scans_at_200_hz_for_a_minute_grow_neither_memory_nor_latency():
                   f'{", ".join(f"{v:.2f}" for v in cpu)}')
             assert rss1 - rss0 < 5_000, (rss0, rss1)     # kB: < 0.5 kB per scan answered
             # The wall clock is shared with the other tests on two cores: a window in which
-            # they take the CPU answers fewer scans, later (145 Hz in one CI run, 92 Hz when
+            # they take the CPU answers fewer scans, later (145 Hz in one CI run, 88 Hz when
             # run alone). So the level is loose and the trends compare the best of the first
             # three windows with the best of the last three, which a growth moves too.
             assert float(np.median(rates)) > 100.0, rates        # at least half the scans
