@@ -258,6 +258,11 @@ def standstill_stamps(odom: list, after_s: float) -> list[float]:
     return [s for s, m in stamps if s > after_s and odom_speed(m) == 0.0]
 
 
+def moving(cmds: list) -> bool:
+    """Return True if any of the (time, Twist) pairs commands motion."""
+    return any(abs(m.linear.x) > 1e-3 or abs(m.angular.z) > 1e-3 for _t, m in cmds)
+
+
 def stamped_commands(received: list) -> list[tuple[float, object]]:
     """Return collected TwistStamped messages as (header stamp in s, Twist) pairs."""
     from nav_subgoal.ros import conversions as conv
@@ -272,10 +277,8 @@ def stop_after_motion(commands: list) -> tuple[float, float]:
     is the planner's own delay, not the probe's (a CI run under load received a stop 0.99 s
     after the last scan).
     """
-    def moves(twist) -> bool:
-        return abs(twist.linear.x) > 1e-3 or abs(twist.angular.z) > 1e-3
-    last = max(k for k, (_s, twist) in enumerate(commands) if moves(twist))
-    stop = next(s for s, twist in commands[last + 1:] if not moves(twist))
+    last = max(k for k, c in enumerate(commands) if moving([c]))
+    stop = next(s for s, twist in commands[last + 1:] if not moving([(s, twist)]))
     return commands[last][0], stop
 
 

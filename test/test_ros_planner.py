@@ -23,6 +23,7 @@ from nav_subgoal.ros import conversions as conv
 from nav_subgoal.sim.world import World
 from nav_subgoal.planner.types import Pose2D
 import rosutil
+from rosutil import moving
 
 OPEN = World(bounds=(-10.0, -10.0, 10.0, 10.0))
 # A wall across the way to the goal at (3, 0): a blocking boundary with two exits.
@@ -64,10 +65,6 @@ def start_driving(proc, probe, x=5.0, y=0.0):
     assert send_goal(probe, status, x, y)[0], proc.output()
     assert probe.spin_until(lambda: moving(cmds), 5.0), proc.output()
     return cmds, status
-
-
-def moving(cmds):
-    return any(abs(m.linear.x) > 1e-3 or abs(m.angular.z) > 1e-3 for _t, m in cmds)
 
 
 def call(probe, srv_type, name, request, timeout_s=5.0, idempotent=False):

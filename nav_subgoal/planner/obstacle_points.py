@@ -412,13 +412,14 @@ def lone_returns(opf: ObstaclePointField, noise_m: np.ndarray) -> np.ndarray:
         return np.zeros(0, dtype=bool)
     p, r, beam = opf.points_xy[:n], opf.range_m[:n], opf.beam_index[:n].astype(int)
     spacing = opf.angular_resolution_rad / math.cos(LONE_MAX_INCIDENCE_RAD)
-    step = np.hypot(*(p[1:] - p[:-1]).T)
-    limit = 0.5 * (r[1:] + r[:-1]) * spacing + noise_m[1:] + noise_m[:-1]
-    joins = (np.abs(np.diff(beam)) == 1) & (step <= limit)
-    run = np.concatenate([[0], np.cumsum(~joins)])     # run label of each return, ccw
-    if opf.full_circle and n > 2 and abs(beam[-1] - beam[0]) == opf.beam_count - 1 and \
-            float(np.hypot(*(p[0] - p[-1]))) <= 0.5 * (r[0] + r[-1]) * spacing + \
-            noise_m[0] + noise_m[-1]:
+    # pair k joins return k and return k + 1 (mod n: the last pair is the last and the first)
+    after = np.roll(np.arange(n), -1)
+    step = np.hypot(*(p[after] - p).T)
+    limit = 0.5 * (r[after] + r) * spacing + noise_m[after] + noise_m
+    gap = np.abs(beam[after] - beam)
+    joins = (step <= limit) & ((gap == 1) | (opf.full_circle & (gap == opf.beam_count - 1)))
+    run = np.concatenate([[0], np.cumsum(~joins[:-1])])     # run label of each return, ccw
+    if n > 2 and joins[-1]:
         run = np.where(run == run[-1], 0, run)          # the last beam's run goes on at the first
     return np.bincount(run)[run] <= LONE_RUN_BEAMS
 
