@@ -55,6 +55,7 @@ _AXIS_BITS = 21                   # coarse index range per axis: +-2^20 coarse c
 _OFFSET = 1 << (_AXIS_BITS - 1 + COARSE_BITS)   # shifts thinning indices to non-negative
 _FINE_MASK = COARSE_CELLS - 1
 RADIUS_TRIM_EVERY = 16            # updates between two passes of the radius bound
+ACROSS_MAX_BEAMS = 64             # seen_through(across=True) reads at most this many beams
 BUDGET_SLACK = 0.05               # over budget, forget down to (1 - slack) of it at once
 SQRT2 = math.sqrt(2.0)
 _TINY = 1e-300                    # stands in for a zero segment length (no division by 0)
@@ -521,7 +522,6 @@ class ObstacleMemory:
         """Ray clearing: remove the points both neighbouring beams passed beyond (see above)."""
         if self._keys.size == 0 or opf.beam_count < 2:
             return 0
-        n, delta = ret.beam.size, ret.delta_rad
         reach = min(float(free.max()), params.memory_radius_m + self._coarse_m)
         if reach <= scan.range_min_m:
             return 0
@@ -530,24 +530,9 @@ class ObstacleMemory:
         idx = self.indices_in_coarse(self.coarse_cells_in_box(s_xy - reach, s_xy + reach))
         if idx.size == 0:
             return 0
-        v = self._xy[idx] - s_xy
-        rho = np.hypot(v[:, 0], v[:, 1])
-        rel = (np.arctan2(v[:, 1], v[:, 0]) - sensor.yaw_rad - ret.angle_min_rad) % (2 * math.pi)
-        j0 = np.floor(rel / delta).astype(np.int64)
-        j1 = j0 + 1
-        if ret.full_circle:
-            j0 %= n
-            j1 %= n
-            inside = np.ones(idx.size, dtype=bool)
-        else:
-            inside = j1 <= n - 1
-            j0 = np.minimum(j0, n - 1)
-            j1 = np.minimum(j1, n - 1)
-        wedge = np.minimum(free[j0], free[j1])
-        # The beam's own angular term at the point's range (eq. 2, with any range terms).
-        beam_u = angular_term(rho, delta, params)
-        margin = beam_u + self._angular[idx] + SQRT2 * self._spacing
-        gone = inside & (rho > scan.range_min_m) & (rho + margin < wedge)
+        gone = seen_through(self._xy[idx], self._angular[idx], self._spacing, sensor,
+                            ret.angle_min_rad, ret.delta_rad, ret.full_circle, free,
+                            scan.range_min_m, params)
         if not gone.any():
             return 0
         drop = idx[gone]
@@ -624,6 +609,45 @@ class ObstacleMemory:
             vals[np.searchsorted(keys, old_keys)] = old_vals
         vals[np.searchsorted(keys, coarse)] = self._updates
         self._stamps[kind] = (keys, vals)
+
+
+def seen_through(points_xy: np.ndarray, angular_m: np.ndarray, cell_m: float,
+                 sensor_pose: Pose2D, angle_min_rad: float, delta_rad: float,
+                 full_circle: bool, free_m: np.ndarray, range_min_m: float,
+                 params: PlannerParams, across: bool = False) -> np.ndarray:
+    """Return which points a scan saw through (ray clearing, see the module docstring).
+
+    ``free_m``: how far each counter-clockwise beam (sensor frame, from ``angle_min_rad`` by
+    ``delta_rad``) saw free space, 0 where it says nothing. A point is seen through when the
+    beams beside its bearing that say something (at least two) all passed beyond it by more
+    than a margin: its own angular term (``angular_m``), the beam's at that range and
+    sqrt(2) ``cell_m`` (the cell its place stands for); and it lies farther than
+    ``range_min_m`` from the sensor. Without ``across`` those are the two beams beside its
+    bearing; with it, every beam whose bearing passes within that margin of the point (up to
+    ACROSS_MAX_BEAMS of them; a point wider than that is not seen through), so that a point
+    read off by its noise beside a gap is not cleared by the beams through the gap.
+    """
+    n = free_m.size
+    v = np.asarray(points_xy, dtype=float) - [sensor_pose.x_m, sensor_pose.y_m]
+    rho = np.hypot(v[:, 0], v[:, 1])
+    rel = (np.arctan2(v[:, 1], v[:, 0]) - sensor_pose.yaw_rad - angle_min_rad) % (2 * math.pi)
+    # The beam's own angular term at the point's range (eq. 2, with any range terms).
+    margin = angular_term(rho, delta_rad, params) + angular_m + SQRT2 * cell_m
+    half = np.arcsin(np.minimum(margin / np.maximum(rho, _TINY), 1.0)) if across else 0.0
+    first = np.floor((rel - half) / delta_rad).astype(np.int64)
+    last = np.floor((rel + half) / delta_rad).astype(np.int64) + 1
+    width = last - first + 1                       # 2 beams without ``across``
+    beams = first[:, None] + np.arange(min(int(width.max(initial=2)), ACROSS_MAX_BEAMS))
+    if full_circle:
+        beams %= n
+        blind = np.zeros(beams.shape, dtype=bool)
+    else:
+        blind = (beams < 0) | (beams > n - 1)      # outside the scan: it says nothing there
+    seen = np.where(blind, 0.0, free_m[np.clip(beams, 0, n - 1)])
+    says = (seen > 0.0) & (first[:, None] + np.arange(beams.shape[1]) <= last[:, None])
+    wedge = np.where(says, seen, np.inf).min(axis=1)
+    return (width <= ACROSS_MAX_BEAMS) & (says.sum(axis=1) >= 2) & (rho > range_min_m) & \
+        (rho + margin < wedge)
 
 
 def _free_ranges(ret, scan: LaserScan) -> np.ndarray:
