@@ -62,3 +62,17 @@ def test_untold_the_noise_read_off_the_scans_keeps_the_same_runs_off_the_obstacl
     assert all(o.contacts == 0 and o.outcome != 'collision' and o.min_clearance_m > 0.0
                for o in outcomes), [(o.case_id, o.outcome, o.reason) for o in outcomes]
     assert sum(o.outcome == 'reached' for o in outcomes) >= 2
+
+
+def test_rule_24_spurious_returns_seen_through_from_elsewhere_prove_no_wall():
+    # corridor 5 (a slot 2.2 r wide into the goal's room), sigma 1 cm told, 2 % dropouts, 5 %
+    # spurious returns, strategy right: the robot follows the first room's walls, too
+    # uncertain to enter the slot. Spurious returns that the speckle filter let through,
+    # kept in rule 4's views, lay in the slot's mouth and the proof called the goal
+    # unreachable at 239 s; the other views saw through them, and now they do not count.
+    bench = _benchmark()
+    run = bench.NoisyRun('corridor', 5, 0.01, 1, 0.02, 0.05, max_time_s=245.0)
+    assert bench.STRATEGIES[run.seed % len(bench.STRATEGIES)] == 'right'
+    outcome = bench.run_noisy(run)
+    assert outcome.contacts == 0
+    assert outcome.outcome != 'unreachable', outcome.reason

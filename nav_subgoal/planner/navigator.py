@@ -64,6 +64,7 @@ from nav_subgoal.planner.obstacle_points import (
     ObstaclePointField,
 )
 from nav_subgoal.planner.params import PlannerParams
+from nav_subgoal.planner.proof_views import ProofView, refute, view_of
 from nav_subgoal.planner.range_average import RangeAverager
 from nav_subgoal.planner.safety import (
     blocking_boundary,
@@ -277,7 +278,7 @@ class Navigator:
         self._verdict_scans, self._verdict_cycle = 0, -2
         self._contact_look_cycle = -2                   # rule 22: the last cycle held for it
         # (C, its scan's points, their noise margins or None)
-        self._views: list[tuple[np.ndarray, np.ndarray, np.ndarray | None]] = []
+        self._views: list[ProofView] = []
         self._views_wall: str | None = None
         self._path = RunPath(PATH_PLACE_RADII * p.effective_radius_m)     # rule 13
         self._repeat: PathRepeat | None = None          # rule 13 engaged: memory from here
@@ -1063,13 +1064,13 @@ class Navigator:
         return True when one was added.
         """
         spacing = PROOF_VIEW_SPACING_RADII * self._params.effective_radius_m
-        if opf.size == 0 or any(float(np.hypot(*(v - c))) < spacing for v, _, _ in self._views):
+        if opf.size == 0 or any(float(np.hypot(*(v.center_xy - c))) < spacing
+                                for v in self._views):
             return False
         # one point per cell of r / 4 (fewer discs can only open a wall)
-        cells = np.floor(opf.points_xy / (VIEW_CELL_RADII * self._params.effective_radius_m))
-        keep = np.sort(np.unique(cells, axis=0, return_index=True)[1])
-        margins = None if opf.noise_margin_m is None else opf.noise_margin_m[keep]
-        self._views.append((c.copy(), opf.points_xy[keep], margins))
+        view = view_of(opf, self._params, VIEW_CELL_RADII * self._params.effective_radius_m)
+        refute(self._views, view, self._params)                              # rule 24
+        self._views.append(view)
         del self._views[:-PROOF_VIEWS]
         return True
 
@@ -1081,9 +1082,10 @@ class Navigator:
         """
         if len(self._views) < 2:
             return None
-        points = np.vstack([pts for _, pts, _ in self._views])
-        margins = None if any(m is None for _, _, m in self._views) else \
-            np.concatenate([m for _, _, m in self._views])
+        # rule 24: only the returns no other view saw through
+        points = np.vstack([v.counted_xy for v in self._views])
+        margins = None if any(v.noise_margin_m is None for v in self._views) else \
+            np.concatenate([v.counted_noise_margin_m for v in self._views])
         # discs of the body alone: the body cannot pass, whatever the safety clearance, and
         # the noise of many scans together has that clearance more to close a gap with
         if not self._walled_off_by(points, c, VIEW_PROOF_CELL_RADII,
