@@ -277,8 +277,7 @@ class Navigator:
         self._walled_off = False
         self._verdict_scans, self._verdict_cycle = 0, -2
         self._contact_look_cycle = -2                   # rule 22: the last cycle held for it
-        # (C, its scan's points, their noise margins or None)
-        self._views: list[ProofView] = []
+        self._views: list[ProofView] = []              # rule 4 (a'), rule 24
         self._views_wall: str | None = None
         self._path = RunPath(PATH_PLACE_RADII * p.effective_radius_m)     # rule 13
         self._repeat: PathRepeat | None = None          # rule 13 engaged: memory from here

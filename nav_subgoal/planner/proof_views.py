@@ -7,8 +7,10 @@ open: a spurious short reading (dust, a mixed pixel) that the speckle filter let
 kept from one place, bridges a corridor in the proof (rule 24). So each view also keeps how
 far each of its beams saw free space, and a view's return that another view saw through (the
 ray clearing of obstacle_memory.seen_through, with every beam that passes within the angular
-terms, the noise and the cell of it passing beyond it) no longer counts in the proof. A return
+terms and the noise terms of it passing beyond it) no longer counts in the proof. A return
 that no view saw through still counts, so a wall seen from one place alone still walls off.
+A kept return is tested at its own place (no cell term): the returns thinned out beside it
+are not in the proof.
 """
 from __future__ import annotations
 
@@ -28,10 +30,9 @@ class ProofView:
     """One place's returns for rule 4's proof, with what its beams saw through."""
 
     center_xy: np.ndarray           # (2,) C where the scan was taken
-    points_xy: np.ndarray           # (K, 2) its returns, one per cell of cell_m
+    points_xy: np.ndarray           # (K, 2) its returns, one per thinning cell
     noise_margin_m: np.ndarray | None  # (K,) their noise terms (None: the parameters')
     angular_m: np.ndarray           # (K,) their angular terms from this view (eq. 2, |CO| = inf)
-    cell_m: float                   # the cell each kept return stands for
     sensor_pose: Pose2D
     angle_min_rad: float            # the beams, counter-clockwise in the sensor frame
     delta_rad: float
@@ -71,8 +72,8 @@ def view_of(opf: ObstaclePointField, params: PlannerParams, cell_m: float) -> Pr
     ranges = np.hypot(*(points - s_xy).T)
     noise = None if opf.noise_margin_m is None else opf.noise_margin_m[keep]
     return ProofView(center_xy=opf.center_xy.copy(), points_xy=points, noise_margin_m=noise,
-                     angular_m=angular_term(ranges, delta, params, noise), cell_m=cell_m,
-                     sensor_pose=sensor, angle_min_rad=opf.angle_min_rad, delta_rad=delta,
+                     angular_m=angular_term(ranges, delta, params, noise), sensor_pose=sensor,
+                     angle_min_rad=opf.angle_min_rad, delta_rad=delta,
                      full_circle=opf.sees_all_round, free_m=free,
                      counted=np.ones(points.shape[0], dtype=bool))
 
@@ -90,6 +91,6 @@ def refute(views: list[ProofView], new: ProofView, params: PlannerParams) -> Non
 def _seen_by(looker: ProofView, seen: ProofView, params: PlannerParams) -> np.ndarray:
     if seen.points_xy.shape[0] == 0 or looker.free_m.size < 2 or looker.delta_rad <= 0.0:
         return np.zeros(seen.points_xy.shape[0], dtype=bool)
-    return seen_through(seen.points_xy, seen.angular_m, 0.0, looker.sensor_pose,
+    return seen_through(seen.points_xy, seen.angular_m, 0.0, looker.sensor_pose,   # no cell
                         looker.angle_min_rad, looker.delta_rad, looker.full_circle,
                         looker.free_m, params.body_radius_m, params, across=True)
