@@ -7,7 +7,8 @@ seconds each) and four without, in which it drives close to the obstacles; and t
 without told nothing (the defaults: rules 14 and 15 read the noise off the scans; 100
 simulated seconds each). The assertion is the safety one: the body never touches an obstacle;
 and with spurious returns, rule 23 keeps them out of the obstacle points so that most runs
-still end right (before it, all four timed out, the robot mostly holding still).
+still end right (before it, all four timed out, the robot mostly holding still). One more run,
+corridor 5 at sigma 1 cm, is the one wrong verdict of the 540 before rule 24.
 """
 import importlib.util
 from pathlib import Path
